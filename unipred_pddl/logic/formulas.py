@@ -1,5 +1,7 @@
 """First-order formulas over atoms: the language of preconditions, goals and axiom bodies.
 
+A ``GroundAtom`` is a closed formula too (so nullary ``p()`` works everywhere).
+
 ``And(())`` is true and ``Or(())`` is false. Formulas are immutable and hashable.
 """
 
@@ -60,7 +62,7 @@ class Exists:
     body: Formula
 
 
-Formula = Atom | Equals | IsOfType | Not | And | Or | Imply | Forall | Exists
+Formula = Atom | GroundAtom | Equals | IsOfType | Not | And | Or | Imply | Forall | Exists
 TRUE = And(())
 FALSE = Or(())
 
@@ -79,6 +81,8 @@ def conjunction(parts: Iterable[Formula]) -> Formula:
 def _terms_of(f: Formula) -> tuple[Term, ...]:
     if isinstance(f, Atom):
         return f.terms
+    if isinstance(f, GroundAtom):
+        return f.objects
     if isinstance(f, Equals):
         return (f.left, f.right)
     if isinstance(f, IsOfType):
@@ -87,7 +91,7 @@ def _terms_of(f: Formula) -> tuple[Term, ...]:
 
 
 def free_variables(f: Formula) -> frozenset[Variable]:
-    if isinstance(f, (Atom, Equals, IsOfType)):
+    if isinstance(f, (Atom, GroundAtom, Equals, IsOfType)):
         return frozenset(t for t in _terms_of(f) if isinstance(t, Variable))
     if isinstance(f, Not):
         return free_variables(f.body)
@@ -105,7 +109,7 @@ def free_variables(f: Formula) -> frozenset[Variable]:
 
 def substitute(f: Formula, mapping: Mapping[Variable, Term]) -> Formula:
     """Replace free variables; bound variables shadow the mapping."""
-    if not mapping:
+    if not mapping or isinstance(f, GroundAtom):
         return f
 
     def sub(t: Term) -> Term:
@@ -135,6 +139,8 @@ def atoms_with_polarity(f: Formula, positive: bool = True) -> Iterator[tuple[Ato
     """Every atom occurrence with its polarity (False under an odd number of negations)."""
     if isinstance(f, Atom):
         yield f, positive
+    elif isinstance(f, GroundAtom):
+        yield Atom(f.predicate, f.objects), positive
     elif isinstance(f, Not):
         yield from atoms_with_polarity(f.body, not positive)
     elif isinstance(f, (And, Or)):
@@ -153,7 +159,7 @@ def predicates_in(f: Formula) -> frozenset[Predicate]:
 
 def to_nnf(f: Formula, negate: bool = False) -> Formula:
     """Negation normal form: ``Not`` only directly above atoms, equalities and type tests."""
-    if isinstance(f, (Atom, Equals, IsOfType)):
+    if isinstance(f, (Atom, GroundAtom, Equals, IsOfType)):
         return Not(f) if negate else f
     if isinstance(f, Not):
         return to_nnf(f.body, not negate)
@@ -219,6 +225,8 @@ def evaluate(
     def ev(g: Formula) -> bool:
         if isinstance(g, Atom):
             return test(GroundAtom(g.predicate, tuple(val(t) for t in g.terms)))
+        if isinstance(g, GroundAtom):
+            return test(g)
         if isinstance(g, Equals):
             return val(g.left) == val(g.right)
         if isinstance(g, IsOfType):
