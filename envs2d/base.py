@@ -1,0 +1,180 @@
+"""The environment contract every 2D domain implements, and what it gives learning and the oracle.
+
+What the method may read: ``types`` (with feature names), ``controllers`` (typed signatures and
+parameter boxes), ``given_predicates`` with ``classifiers`` (goal and static predicates only),
+``partial_pddl_path``, ``sample_task`` / ``step`` / ``observe`` / ``render``. What it must not read:
+``oracle()`` (oracle PDDL, oracle classifiers of the dynamic predicates, oracle samplers) — it is
+for generating demonstrations and for evaluation only.
+
+States are ``unipred_pddl.data.State``. ``step`` is deterministic: the same state and action give a
+bit-identical next state. An env may keep simulator-only data in ``State.hidden``; ``observe``
+strips it (and, in image modes, adds the rendered scene and crops).
+"""
+
+from __future__ import annotations
+
+from abc import ABC, abstractmethod
+from collections.abc import Callable, Iterable, Mapping
+from dataclasses import dataclass, field
+from itertools import product
+from pathlib import Path
+from typing import TYPE_CHECKING, Any, ClassVar
+
+import numpy as np
+
+from unipred_pddl.data import Action, ControllerSpec, Dataset, GoalAtom, ParamSpace, State, Trajectory
+from unipred_pddl.logic import Object, Predicate, PredicateKind, Type, Variable
+
+if TYPE_CHECKING:
+    from PIL import Image
+
+Classifier = Callable[[State, tuple[Object, ...]], bool]
+"""``holds(state, (o1, ..., ok))`` for one predicate."""
+
+Sampler = Callable[[State, tuple[Object, ...], np.random.Generator], np.ndarray]
+"""``params = sample(state, controller_objects, rng)`` for one controller."""
+
+SPLITS = ("train", "test")
+PDDL_ROOT = Path(__file__).resolve().parents[1] / "domains_pddl"
+
+__all__ = [
+    "PDDL_ROOT", "SPLITS", "Action", "Classifier", "ControllerSpec", "Env", "EnvTask", "Oracle",
+    "ParamSpace", "Sampler", "State", "ground_atoms", "predicate",
+]
+
+
+def predicate(name: str, *arg_types: str, kind: PredicateKind = PredicateKind.BASIC) -> Predicate:
+    """``predicate("in-box", "toy", "box", kind=GOAL)`` with variables ``?a0 ?a1``."""
+    return Predicate(name, tuple(Variable(f"?a{i}", (t,)) for i, t in enumerate(arg_types)), kind)
+
+
+@dataclass(frozen=True, eq=False)
+class EnvTask:
+    """One task: objects, initial (simulator) state and goal atoms."""
+
+    domain: str
+    split: str
+    objects: tuple[Object, ...]
+    init: State
+    goal: tuple[GoalAtom, ...]
+    name: str = ""
+    meta: Mapping[str, Any] = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
+class Oracle:
+    """Demonstration and evaluation only: never handed to learning."""
+
+    domain_path: Path
+    classifiers: Mapping[str, Classifier]
+    samplers: Mapping[str, Sampler]
+
+
+def ground_atoms(
+    state: State, predicates: Iterable[Predicate], classifiers: Mapping[str, Classifier]
+) -> set[GoalAtom]:
+    """Every atom of ``predicates`` over the state's objects (typed) that its classifier accepts."""
+    out: set[GoalAtom] = set()
+    for p in predicates:
+        fn = classifiers[p.name]
+        pools = [[o for o in state.objects if any(t in o.types for t in v.types)] for v in p.parameters]
+        for combo in product(*pools):
+            if len(set(combo)) < len(combo):
+                continue
+            if fn(state, combo):
+                out.add((p.name, *(o.name for o in combo)))
+    return out
+
+
+class Env(ABC):
+    """A 2D domain: types, controllers, given predicates, task distributions, physics, pictures."""
+
+    name: ClassVar[str]
+    types: tuple[Type, ...]
+    controllers: tuple[ControllerSpec, ...]
+    given_predicates: tuple[Predicate, ...]  # goal and static predicates only
+
+    # -- the method's view ------------------------------------------------------------------
+    @property
+    def pddl_dir(self) -> Path:
+        return PDDL_ROOT / self.name
+
+    @property
+    def partial_pddl_path(self) -> Path:
+        return self.pddl_dir / "partial.pddl"
+
+    @property
+    def feature_names(self) -> dict[str, tuple[str, ...]]:
+        return {t.name: t.feature_names for t in self.types}
+
+    def controller(self, name: str) -> ControllerSpec:
+        for c in self.controllers:
+            if c.name == name:
+                return c
+        raise KeyError(f"{self.name} has no controller {name}")
+
+    @abstractmethod
+    def classifiers(self) -> Mapping[str, Classifier]:
+        """Classifiers of the given (goal and static) predicates."""
+
+    @abstractmethod
+    def sample_task(self, split: str, rng: np.random.Generator) -> EnvTask: ...
+
+    @abstractmethod
+    def step(self, state: State, action: Action) -> State:
+        """Deterministic transition; an infeasible action leaves the world as physics has it."""
+
+    def observe(self, state: State) -> State:
+        """What learning sees of a simulator state."""
+        return state.observation()
+
+    @abstractmethod
+    def render(self, state: State) -> Image.Image: ...
+
+    # -- oracle (demonstrations and evaluation only) ----------------------------------------
+    @property
+    def oracle_pddl_path(self) -> Path:
+        return self.pddl_dir / "oracle.pddl"
+
+    @abstractmethod
+    def oracle(self) -> Oracle: ...
+
+    # -- helpers ------------------------------------------------------------------------------
+    def check_action(self, state: State, action: Action) -> ControllerSpec:
+        """The controller of ``action`` after checking arity, argument types and parameter bounds."""
+        c = self.controller(action.controller)
+        if len(action.objects) != len(c.arg_types):
+            raise ValueError(f"{action}: {c.name} takes {len(c.arg_types)} objects")
+        for n, t in zip(action.objects, c.arg_types, strict=True):
+            if t not in state.obj(n).types:
+                raise ValueError(f"{action}: {n} is not a {t}")
+        if not c.params.contains(action.params):
+            raise ValueError(f"{action}: parameters outside {c.params}")
+        return c
+
+    def given_atoms(self, state: State) -> set[GoalAtom]:
+        return ground_atoms(state, self.given_predicates, self.classifiers())
+
+    def goal_reached(self, state: State, goal: Iterable[GoalAtom]) -> bool:
+        cls = self.classifiers()
+        for g in goal:
+            if not cls[g[0]](state, tuple(state.obj(n) for n in g[1:])):
+                return False
+        return True
+
+    def rollout(self, state: State, actions: Iterable[Action]) -> list[State]:
+        states = [state]
+        for a in actions:
+            states.append(self.step(states[-1], a))
+        return states
+
+    def trajectory(
+        self, task: EnvTask, actions: Iterable[Action], meta: Mapping[str, Any] | None = None
+    ) -> Trajectory:
+        """Observed trajectory of ``actions`` from the task's initial state."""
+        actions = list(actions)
+        states = [self.observe(s) for s in self.rollout(task.init, actions)]
+        return Trajectory(task.objects, tuple(states), tuple(actions), task.goal, dict(meta or {}))
+
+    def empty_dataset(self, **meta: Any) -> Dataset:
+        return Dataset(self.name, self.types, [], self.controllers, dict(meta))

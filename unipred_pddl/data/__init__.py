@@ -1,0 +1,22 @@
+"""Demonstration data: object-centric states, ground controllers, trajectories, datasets on disk.
+
+Importing this package needs only numpy (no torch, no pymunk).
+"""
+
+from .controllers import ControllerSpec, ParamSpace
+from .dataset import (
+    FORMAT_NAME,
+    FORMAT_VERSION,
+    Dataset,
+    DatasetFormatError,
+    load_dataset,
+    merge_datasets,
+    save_dataset,
+)
+from .state import Action, GoalAtom, GroundController, State, Trajectory
+
+__all__ = [
+    "FORMAT_NAME", "FORMAT_VERSION", "Action", "ControllerSpec", "Dataset", "DatasetFormatError",
+    "GoalAtom", "GroundController", "ParamSpace", "State", "Trajectory", "load_dataset",
+    "merge_datasets", "save_dataset",
+]
