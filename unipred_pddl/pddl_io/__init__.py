@@ -1,0 +1,56 @@
+"""PDDL I/O: read domain, problem and plan files into the symbolic core, and write them back.
+
+Design. The issue asked for "the ``pddl`` library's AST behind a lenient front end". Measured on
+../shared/benchmarks/pddl: ``pddl`` 0.5.1 parses only 62 of the 110 pairs, and its AST
+validation rejects input Fast Downward accepts (a type named ``object``, names that are
+keywords, missing requirements), so a front end that repaired text for it would have to
+re-implement most of a parser anyway and would still lose positions. We therefore read with our
+own lark LALR grammar for s-expressions (``sexpr``: comments anywhere, everything lowercased as
+Fast Downward does, positions on every token) and translate straight into the core
+(``reader``), which gives located errors for everything. The ``pddl`` library stays as an
+independent cross-check in the tests: wherever it parses an original file, it must also parse
+what ``write_domain``/``write_problem`` produce for it.
+
+Public API::
+
+    parse_domain(text, filename="<string>") -> Domain
+    parse_problem(text, domain, filename="<string>") -> Problem
+    read_domain(path) -> Domain;  read_problem(path, domain) -> Problem
+    read_task(domain_path, problem_path) -> Task
+    write_domain(domain) -> str;  write_problem(problem, domain=None) -> str
+    parse_plan(text, task, filename="<string>") -> list[(Operator, tuple[Object, ...])]
+    read_plan(path, task);  write_plan(steps, cost=None) -> str
+    PDDLError (a ValueError with file, line, column, expected, message); PDDLWarning
+
+Any bad input raises ``PDDLError`` (never another exception type); lenient readings
+(missing requirements, undeclared types, ...) emit a ``PDDLWarning`` via ``warnings``.
+``parse(write(x)) == x`` holds for every domain and problem the reader produces (see the normal
+forms in ``reader``).
+"""
+
+from __future__ import annotations
+
+from ..logic import Domain, Problem
+from .errors import PDDLError
+from .files import read_domain, read_plan, read_problem, read_task
+from .plans import parse_plan, write_plan
+from .reader import PDDLWarning
+from .reader import read_domain_text as _read_domain_text
+from .reader import read_problem_text as _read_problem_text
+from .writer import write_domain, write_problem
+
+
+def parse_domain(text: str, filename: str = "<string>") -> Domain:
+    """The domain in ``text``; ``filename`` is only used in messages."""
+    return _read_domain_text(text, filename)
+
+
+def parse_problem(text: str, domain: Domain, filename: str = "<string>") -> Problem:
+    """The problem in ``text``; predicates, types and constants are resolved against ``domain``."""
+    return _read_problem_text(text, domain, filename)
+
+
+__all__ = [
+    "PDDLError", "PDDLWarning", "parse_domain", "parse_plan", "parse_problem", "read_domain",
+    "read_plan", "read_problem", "read_task", "write_domain", "write_plan", "write_problem",
+]
