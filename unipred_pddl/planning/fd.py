@@ -1,0 +1,175 @@
+"""Fast Downward through the driver script shipped inside the ``up-fast-downward`` wheel.
+
+We call FD's own driver on PDDL files rather than going through unified-planning, because
+unified-planning 1.3.0 has no derived predicates, while FD's translator handles axioms. The
+default search, ``lazy_greedy([ff()])``, accepts axioms; lmcut-based configurations reject them.
+"""
+
+from __future__ import annotations
+
+import importlib.util
+import os
+import re
+import subprocess
+import sys
+import tempfile
+import time
+from dataclasses import dataclass, field
+from pathlib import Path
+
+DEFAULT_SEARCH = "lazy_greedy([ff()], preferred=[ff()])"
+
+# Exit codes of FD's driver (driver/returncodes.py).
+_STATUS_BY_CODE = {
+    0: "solved",
+    1: "solved",  # plan found, then out of memory (anytime configurations)
+    2: "solved",  # plan found, then out of time
+    3: "solved",  # plan found, then out of time and memory
+    10: "unsolvable",  # translator proved it
+    11: "unsolvable",  # search proved it
+    12: "unsolved",  # search incomplete: no plan found
+    20: "out-of-memory",
+    21: "timeout",
+    22: "out-of-memory",
+    23: "timeout",
+    24: "out-of-memory",
+    30: "error",  # translate critical error
+    31: "error",  # translate input error
+    32: "error",  # search critical error
+    33: "error",  # search input error
+    34: "unsupported",
+    35: "error",
+    36: "out-of-memory",
+    37: "out-of-memory",
+}
+
+
+class FastDownwardNotFound(RuntimeError):
+    pass
+
+
+@dataclass(frozen=True)
+class ExternalPlanResult:
+    """What an external planner returned: plan steps by name, and timing."""
+
+    status: str  # solved | unsolvable | unsolved | timeout | out-of-memory | unsupported | error
+    plan: tuple[tuple[str, tuple[str, ...]], ...] = ()
+    cost: float | None = None
+    seconds: float = 0.0
+    planner: str = "fd"
+    message: str = ""
+    stats: dict[str, float] = field(default_factory=dict)
+
+    @property
+    def solved(self) -> bool:
+        return self.status == "solved"
+
+
+def driver_path() -> Path:
+    spec = importlib.util.find_spec("up_fast_downward")
+    if spec is None or not spec.submodule_search_locations:
+        raise FastDownwardNotFound("Fast Downward not found: install the 'up-fast-downward' package")
+    path = Path(next(iter(spec.submodule_search_locations))) / "downward" / "fast-downward.py"
+    if not path.exists():
+        raise FastDownwardNotFound(f"Fast Downward driver missing at {path}")
+    return path
+
+
+_STEP = re.compile(r"^\s*\(([^()]*)\)\s*$")
+
+
+def parse_plan_names(text: str) -> tuple[tuple[tuple[str, tuple[str, ...]], ...], float | None]:
+    """Plan steps and the cost comment (``; cost = 8 (unit cost)``) of an IPC plan file."""
+    steps: list[tuple[str, tuple[str, ...]]] = []
+    cost: float | None = None
+    for line in text.splitlines():
+        if line.lstrip().startswith(";"):
+            m = re.search(r"cost\s*=\s*([0-9.]+)", line)
+            if m:
+                cost = float(m.group(1))
+            continue
+        m = _STEP.match(line)
+        if m:
+            words = m.group(1).lower().split()
+            if words:
+                steps.append((words[0], tuple(words[1:])))
+    return tuple(steps), cost
+
+
+def solve_files(
+    domain_file: str | os.PathLike[str],
+    problem_file: str | os.PathLike[str],
+    *,
+    search: str | None = DEFAULT_SEARCH,
+    alias: str | None = None,
+    timeout: float | None = 60.0,
+    keep_dir: str | os.PathLike[str] | None = None,
+) -> ExternalPlanResult:
+    """Run FD's driver on two PDDL files; ``alias`` (e.g. ``lama-first``) overrides ``search``."""
+    driver = driver_path()
+    start = time.perf_counter()
+    with tempfile.TemporaryDirectory(prefix="unipred-fd-") as tmp:
+        work = Path(keep_dir) if keep_dir is not None else Path(tmp)
+        work.mkdir(parents=True, exist_ok=True)
+        plan_file = work / "plan.txt"
+        cmd = [sys.executable, str(driver)]
+        if timeout is not None:
+            cmd += ["--overall-time-limit", str(max(1, int(timeout + 0.999)))]
+        cmd += ["--plan-file", str(plan_file), "--sas-file", str(work / "output.sas")]
+        if alias:
+            cmd += ["--alias", alias]
+        cmd += [str(Path(domain_file).resolve()), str(Path(problem_file).resolve())]
+        if not alias:
+            cmd += ["--search", search or DEFAULT_SEARCH]
+        try:
+            proc = subprocess.run(
+                cmd, cwd=work, capture_output=True, text=True,
+                timeout=None if timeout is None else timeout + 10,
+            )
+        except subprocess.TimeoutExpired:
+            return ExternalPlanResult("timeout", seconds=time.perf_counter() - start,
+                                      message="Fast Downward did not stop at its time limit")
+        seconds = time.perf_counter() - start
+        status = _STATUS_BY_CODE.get(proc.returncode, "error")
+        log = proc.stdout + proc.stderr
+        stats = _stats_from_log(log)
+        if status == "solved" and plan_file.exists():
+            steps, cost = parse_plan_names(plan_file.read_text())
+            return ExternalPlanResult("solved", steps, cost if cost is not None else float(len(steps)),
+                                      seconds, stats=stats)
+        return ExternalPlanResult(status, seconds=seconds, message=_last_error(log), stats=stats)
+
+
+def _stats_from_log(log: str) -> dict[str, float]:
+    stats: dict[str, float] = {}
+    for key, pattern in (
+        ("expanded", r"Expanded (\d+) state"),
+        ("generated", r"Generated (\d+) state"),
+        ("evaluated", r"Evaluated (\d+) state"),
+        ("search_seconds", r"Search time: ([0-9.]+)s"),
+        ("translate_seconds", r"Done! \[([0-9.]+)s CPU"),
+    ):
+        found = re.findall(pattern, log)
+        if found:
+            stats[key] = float(found[-1])
+    return stats
+
+
+def _last_error(log: str) -> str:
+    lines = [ln for ln in log.splitlines() if ln.strip()]
+    for ln in reversed(lines):
+        if any(w in ln.lower() for w in ("error", "not stratifiable", "unsupported", "unsolvable")):
+            return ln.strip()
+    return lines[-1].strip() if lines else ""
+
+
+def solve_task(task: object, *, timeout: float | None = 60.0, search: str | None = DEFAULT_SEARCH,
+               alias: str | None = None) -> ExternalPlanResult:
+    """Write a core ``Task`` as PDDL and run FD on it."""
+    from ..pddl_io import write_domain, write_problem
+
+    with tempfile.TemporaryDirectory(prefix="unipred-fd-task-") as tmp:
+        d, p = Path(tmp) / "domain.pddl", Path(tmp) / "problem.pddl"
+        d.write_text(write_domain(task.domain))  # type: ignore[attr-defined]
+        p.write_text(write_problem(task.problem, task.domain))  # type: ignore[attr-defined]
+        return solve_files(d, p, timeout=timeout, search=search, alias=alias)

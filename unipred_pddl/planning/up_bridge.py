@@ -1,0 +1,262 @@
+"""unified-planning bridge: a core ``Task`` as a UP ``Problem``, solved by any installed engine.
+
+unified-planning 1.3.0 has no derived predicates, so derived atoms are inlined into
+preconditions, effect conditions and goals (``logic.inline``); recursive axioms cannot be
+inlined and raise a clear error. UP is imported only when this module is used (its import
+alone costs about a second).
+"""
+
+from __future__ import annotations
+
+import time
+from typing import Any
+
+from ..logic import (
+    OBJECT_TYPE,
+    And,
+    Atom,
+    Equals,
+    Exists,
+    Forall,
+    Formula,
+    FunctionTerm,
+    GroundAtom,
+    Imply,
+    IsOfType,
+    Not,
+    Or,
+    PredicateKind,
+    Task,
+    Variable,
+)
+from ..logic.inline import inline_derived
+from .fd import ExternalPlanResult
+
+
+class UnsupportedForUP(ValueError):
+    """The task uses something unified-planning cannot represent."""
+
+
+class UPTranslation:
+    """Builds the UP problem and keeps the maps back to our names."""
+
+    def __init__(self, task: Task) -> None:
+        import unified_planning.model as upm
+        from unified_planning.shortcuts import BoolType, IntType, RealType, UserType
+
+        self.task = task
+        self.upm = upm
+        domain = task.domain
+        self.problem = upm.Problem(task.problem.name)
+        used_types = self._used_type_names()
+        self.types: dict[str, Any] = {}
+        for t in domain.types:
+            if len(t.parents) > 1:
+                raise UnsupportedForUP(f"type {t.name} has several parents (either); UP types have one")
+        order = self._types_topological()
+        for name in order:
+            if name == OBJECT_TYPE:
+                continue
+            t = domain.hierarchy.types[name]
+            parent = t.parents[0] if t.parents else OBJECT_TYPE
+            father = self.types.get(parent) if parent != OBJECT_TYPE or OBJECT_TYPE in used_types else None
+            if parent == OBJECT_TYPE and OBJECT_TYPE in used_types:
+                father = self._root()
+            self.types[name] = UserType(name, father)
+        self.fluents: dict[str, Any] = {}
+        for p in domain.predicates:
+            if p.kind is PredicateKind.DERIVED:
+                continue
+            self.fluents[p.name] = upm.Fluent(
+                p.name, BoolType(), self._params(p.parameters)
+            )
+            self.problem.add_fluent(self.fluents[p.name], default_initial_value=False)
+        numeric_type = RealType() if any(not float(v).is_integer() for _, v in task.problem.numeric_init) \
+            else IntType()
+        for fn in domain.functions:
+            if fn.name == "total-cost":
+                continue
+            self.fluents[fn.name] = upm.Fluent(
+                fn.name, numeric_type, self._params(fn.parameters)
+            )
+            self.problem.add_fluent(self.fluents[fn.name], default_initial_value=0)
+        self.objects: dict[str, Any] = {}
+        for o in task.objects:
+            self.objects[o.name] = upm.Object(o.name, self._type1(o.types))
+            self.problem.add_object(self.objects[o.name])
+        self.actions: dict[str, Any] = {}
+        costs: dict[Any, Any] = {}
+        for op in domain.operators:
+            act = upm.InstantaneousAction(op.name, **{p.name: p.type for p in self._params(op.parameters)})
+            scope = {v: act.parameter(self._pname(v)) for v in op.parameters}
+            pre = self._inlined(op.precondition)
+            if pre != And(()):
+                act.add_precondition(self._expr(pre, scope))
+            for eff in op.effects:
+                evars = {v: upm.Variable(self._pname(v) + "_e", self._type1(v.types)) for v in eff.variables}
+                escope = {**scope, **evars}
+                cond = self._expr(self._inlined(eff.condition), escope) if eff.condition != And(()) else True
+                for a in eff.delete:
+                    if a not in eff.add:
+                        act.add_effect(self._atom(a, escope), False, cond, forall=list(evars.values()))
+                for a in eff.add:
+                    act.add_effect(self._atom(a, escope), True, cond, forall=list(evars.values()))
+            self.problem.add_action(act)
+            self.actions[op.name] = act
+            if op.cost is not None:
+                costs[act] = self._cost(op.cost, scope)
+        for atom in task.problem.init:
+            if atom.predicate.name in self.fluents:
+                self.problem.set_initial_value(self._atom(atom, {}), True)
+        for ft, value in task.problem.numeric_init:
+            if ft.name in self.fluents:
+                self.problem.set_initial_value(self._function(ft, {}), value)
+        self.problem.add_goal(self._expr(self._inlined(task.problem.goal), {}))
+        if costs:
+            from unified_planning.shortcuts import Int
+
+            for a in self.problem.actions:
+                costs.setdefault(a, Int(0))
+            self.problem.add_quality_metric(upm.metrics.MinimizeActionCosts(costs))
+
+    # --- helpers -------------------------------------------------------------------------
+    def _root(self) -> Any:
+        from unified_planning.shortcuts import UserType
+
+        if OBJECT_TYPE not in self.types:
+            self.types[OBJECT_TYPE] = UserType("object")
+        return self.types[OBJECT_TYPE]
+
+    def _used_type_names(self) -> set[str]:
+        d = self.task.domain
+        names: set[str] = set()
+        for p in d.predicates:
+            for v in p.parameters:
+                names.update(v.types)
+        for op in d.operators:
+            for v in op.parameters:
+                names.update(v.types)
+        for o in self.task.objects:
+            names.update(o.types)
+        return names
+
+    def _types_topological(self) -> list[str]:
+        h = self.task.domain.hierarchy
+        return sorted(h.types, key=lambda n: (len(h.ancestors(n)), n))
+
+    def _type1(self, types: tuple[str, ...]) -> Any:
+        if len(types) != 1:
+            raise UnsupportedForUP(f"(either {' '.join(types)}) has no UP equivalent")
+        name = types[0]
+        if name == OBJECT_TYPE:
+            return self._root()
+        if name not in self.types:
+            from unified_planning.shortcuts import UserType
+
+            self.types[name] = UserType(name)
+        return self.types[name]
+
+    def _params(self, variables: tuple[Variable, ...]) -> list[Any]:
+        return [self.upm.Parameter(self._pname(v), self._type1(v.types)) for v in variables]
+
+    @staticmethod
+    def _pname(v: Variable) -> str:
+        return v.name.lstrip("?").replace("-", "_")
+
+    def _inlined(self, f: Formula) -> Formula:
+        return inline_derived(f, self.task.domain.axioms) if self.task.domain.axioms else f
+
+    def _term(self, t: Any, scope: dict[Variable, Any]) -> Any:
+        if isinstance(t, Variable):
+            return scope[t]
+        return self.objects[t.name]
+
+    def _atom(self, a: Atom | GroundAtom, scope: dict[Variable, Any]) -> Any:
+        terms = a.terms if isinstance(a, Atom) else a.objects
+        fl = self.fluents[a.predicate.name]
+        return fl(*(self._term(t, scope) for t in terms)) if terms else fl()
+
+    def _function(self, ft: FunctionTerm, scope: dict[Variable, Any]) -> Any:
+        fl = self.fluents[ft.name]
+        return fl(*(self._term(t, scope) for t in ft.terms)) if ft.terms else fl()
+
+    def _cost(self, cost: Any, scope: dict[Variable, Any]) -> Any:
+        from unified_planning.shortcuts import Int, Real
+
+        if isinstance(cost, FunctionTerm):
+            return self._function(cost, scope)
+        return Int(int(cost)) if float(cost).is_integer() else Real(cost)
+
+    def _expr(self, f: Formula, scope: dict[Variable, Any]) -> Any:
+        from unified_planning import shortcuts as s
+
+        if isinstance(f, (Atom, GroundAtom)):
+            return self._atom(f, scope)
+        if isinstance(f, Equals):
+            return s.Equals(self._term(f.left, scope), self._term(f.right, scope))
+        if isinstance(f, IsOfType):
+            raise UnsupportedForUP(f"type test ({f.type_name} ...) has no UP equivalent")
+        if isinstance(f, Not):
+            return s.Not(self._expr(f.body, scope))
+        if isinstance(f, And):
+            return s.And(*(self._expr(p, scope) for p in f.parts)) if f.parts else s.TRUE()
+        if isinstance(f, Or):
+            return s.Or(*(self._expr(p, scope) for p in f.parts)) if f.parts else s.FALSE()
+        if isinstance(f, Imply):
+            return s.Implies(self._expr(f.antecedent, scope), self._expr(f.consequent, scope))
+        if isinstance(f, (Forall, Exists)):
+            new = {v: self.upm.Variable(self._pname(v) + f"_q{len(scope)}", self._type1(v.types))
+                   for v in f.variables}
+            body = self._expr(f.body, {**scope, **new})
+            q = s.Forall if isinstance(f, Forall) else s.Exists
+            return q(body, *new.values())
+        raise TypeError(f"not a formula: {f!r}")
+
+    def plan_back(self, up_plan: Any) -> tuple[tuple[str, tuple[str, ...]], ...]:
+        names = {id(a): name for name, a in self.actions.items()}
+        steps = []
+        for ai in up_plan.actions:
+            steps.append((names.get(id(ai.action), ai.action.name),
+                          tuple(p.object().name for p in ai.actual_parameters)))
+        return tuple(steps)
+
+
+def to_up_problem(task: Task) -> Any:
+    return UPTranslation(task).problem
+
+
+def installed_engines() -> list[str]:
+    from unified_planning.shortcuts import get_environment
+
+    return list(get_environment().factory.engines)
+
+
+def solve_with_up(
+    task: Task, engine: str = "fast-downward", *, timeout: float | None = 60.0
+) -> ExternalPlanResult:
+    """Translate and solve with the named UP one-shot planner engine."""
+    start = time.perf_counter()
+    from unified_planning.engines import PlanGenerationResultStatus as S
+    from unified_planning.shortcuts import OneshotPlanner, get_environment
+
+    get_environment().credits_stream = None
+    tr = UPTranslation(task)
+    with OneshotPlanner(name=engine) as planner:
+        result = planner.solve(tr.problem, timeout=timeout)
+    seconds = time.perf_counter() - start
+    status_map = {
+        S.SOLVED_SATISFICING: "solved",
+        S.SOLVED_OPTIMALLY: "solved",
+        S.UNSOLVABLE_PROVEN: "unsolvable",
+        S.UNSOLVABLE_INCOMPLETELY: "unsolved",
+        S.TIMEOUT: "timeout",
+        S.MEMOUT: "out-of-memory",
+        S.UNSUPPORTED_PROBLEM: "unsupported",
+    }
+    status = status_map.get(result.status, "error")
+    if status == "solved" and result.plan is not None:
+        steps = tr.plan_back(result.plan)
+        return ExternalPlanResult("solved", steps, float(len(steps)), seconds, planner=f"up:{engine}")
+    msg = "; ".join(str(m) for m in getattr(result, "log_messages", []) or [])[:500]
+    return ExternalPlanResult(status, seconds=seconds, planner=f"up:{engine}", message=msg)
+
