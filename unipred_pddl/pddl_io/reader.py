@@ -68,7 +68,15 @@ MAX_DEPTH = 200  # formula nesting; deeper input is rejected with a located erro
 
 
 class PDDLWarning(UserWarning):
-    """Input that Fast Downward accepts but that is not strictly valid PDDL."""
+    """Input that Fast Downward accepts but that is not strictly valid PDDL (located, like
+    ``PDDLError``; shown by ``warnings`` at the PDDL file and line)."""
+
+    def __init__(self, message: str, file: str = "<string>", line: int = 1, column: int = 1) -> None:
+        self.message, self.file, self.line, self.column = message, file, line, column
+        super().__init__(message, file, line, column)
+
+    def __str__(self) -> str:
+        return f"{self.file}:{self.line}:{self.column}: warning: {self.message}"
 
 
 _NUMBER = re.compile(r"[+-]?(\d+\.?\d*|\.\d+)([eE][+-]?\d+)?")
@@ -124,7 +132,8 @@ class _Reader:
             return
         self._warned.add(message)
         line, col = _pos(at)
-        warnings.warn(PDDLWarning(f"{self.filename}:{line}:{col}: warning: {message}"), stacklevel=4)
+        warnings.warn_explicit(PDDLWarning(message, self.filename, line, col), PDDLWarning, self.filename,
+                               line, module="unipred_pddl.pddl_io")
 
     # -- small readers -------------------------------------------------------------------
     def slist(self, x: Expr | None, what: str, within: SList) -> SList:

@@ -121,7 +121,16 @@ def _cost_sx(cost: Cost) -> SExpr:
 
 
 def effect_sx(op: Operator) -> SExpr:
-    parts = [_clause_sx(e) for e in op.effects if e.add or e.delete]
+    parts: list[SExpr] = []
+    for e in op.effects:
+        if not (e.add or e.delete):
+            continue
+        body = _clause_sx(e)
+        # plain literals go straight into the top-level 'and' (they read back as this clause)
+        if e.is_unconditional and isinstance(body, list) and body[0] == "and":
+            parts.extend(body[1:])
+        else:
+            parts.append(body)
     if op.cost is not None:
         parts.append(_cost_sx(op.cost))
     return parts[0] if len(parts) == 1 else ["and", *parts]
@@ -152,55 +161,60 @@ def layout(x: SExpr, indent: int = 0, width: int = WIDTH) -> str:
     return "\n".join(lines) + ")"
 
 
-def _section(key: str, items: list[SExpr], indent: int = 2) -> str:
-    pad = " " * indent
-    one = _flat([key, *items])
-    if indent + len(one) <= WIDTH:
-        return pad + one
-    lines = [pad + "(" + key]
-    for it in items:
-        lines.append(pad + "  " + layout(it, indent + 2))
+def _fill(key: str, chunks: list[str], one_per_line: bool = False) -> str:
+    """``(key chunk chunk ...)`` on one line, or wrapped like a paragraph under the key."""
+    one = "  (" + " ".join([key, *chunks]) + ")"
+    if len(one) <= WIDTH:
+        return one
+    lines = ["  (" + key]
+    cur = ""
+    for c in chunks:
+        if cur and (one_per_line or 4 + len(cur) + 1 + len(c) > WIDTH):
+            lines.append("    " + cur)
+            cur = c
+        else:
+            cur = f"{cur} {c}" if cur else c
+    if cur:
+        lines.append("    " + cur)
     return "\n".join(lines) + ")"
 
 
-def _typed_section(key: str, items: Sequence[tuple[str, tuple[str, ...]]]) -> str:
-    """A typed-list section; when it does not fit one line, one run of same-typed names per line."""
-    one = _flat([key, *typed_list(items)])
-    if 2 + len(one) <= WIDTH:
-        return "  " + one
-    lines = ["  (" + key]
+def _typed_chunks(items: Sequence[tuple[str, tuple[str, ...]]], runs: bool = False) -> list[str]:
+    """Names for ``_fill``; the last of each run of same-typed names carries ``- type`` (a final
+    run of ``object`` stays untyped). With ``runs``, one chunk per run (one run per line)."""
+    chunks: list[str] = []
     i = 0
     while i < len(items):
         types = items[i][1]
         j = i
         while j < len(items) and items[j][1] == types:
             j += 1
-        final_untyped = j == len(items) and types == (OBJECT_TYPE,)
-        for k in range(i, j, 10):
-            names = [name for name, _ in items[k:min(j, k + 10)]]
-            tail = "" if final_untyped else " - " + _flat(_types_sx(types))
-            lines.append("    " + " ".join(names) + tail)
+        names = [name for name, _ in items[i:j]]
+        if not (j == len(items) and types == (OBJECT_TYPE,)):
+            names[-1] += " - " + _flat(_types_sx(types))
+        chunks.extend([" ".join(names)] if runs else names)
         i = j
-    return "\n".join(lines) + ")"
+    return chunks
 
 
 def write_domain(domain: Domain) -> str:
     """The domain as PDDL text (ends with a newline)."""
     reqs = sorted(set(domain.requirements) | domain_needs(domain))
     out = [f"(define (domain {domain.name})"]
-    out.append(_section(":requirements", list(reqs)))
+    out.append(_fill(":requirements", reqs))
     if domain.types:
-        out.append(_typed_section(":types", [(t.name, t.parents or (OBJECT_TYPE,)) for t in domain.types]))
+        types = [(t.name, t.parents or (OBJECT_TYPE,)) for t in domain.types]
+        out.append(_fill(":types", _typed_chunks(types, runs=True), one_per_line=True))
     if domain.constants:
-        out.append(_typed_section(":constants", [(c.name, c.types) for c in domain.constants]))
+        out.append(_fill(":constants", _typed_chunks([(c.name, c.types) for c in domain.constants])))
     if domain.predicates:
         preds: list[SExpr] = [[p.name, *_vars(p.parameters)] for p in domain.predicates]
         out.append("  (:predicates\n" + "\n".join("    " + layout(p, 4) for p in preds) + ")")
     if domain.functions:
-        fns: list[SExpr] = []
+        fns: list[str] = []
         for f in domain.functions:
-            fns += [[f.name, *_vars(f.parameters)], "-", "number"]
-        out.append(_section(":functions", fns))
+            fns.append(_flat([f.name, *_vars(f.parameters)]) + " - number")
+        out.append(_fill(":functions", fns))
     for ax in domain.axioms:
         head = [ax.predicate.name, *_vars(ax.head_variables)]
         body = layout(formula_sx(ax.body), 4)
@@ -221,9 +235,9 @@ def write_problem(problem: Problem, domain: Domain | None = None) -> str:
         raise ValueError(f"problem {problem.name} is for domain {problem.domain_name}, not {domain.name}")
     out = [f"(define (problem {problem.name})", f"  (:domain {problem.domain_name})"]
     if problem.requirements:
-        out.append(_section(":requirements", list(problem.requirements)))
+        out.append(_fill(":requirements", list(problem.requirements)))
     if problem.objects:
-        out.append(_typed_section(":objects", [(o.name, o.types) for o in problem.objects]))
+        out.append(_fill(":objects", _typed_chunks([(o.name, o.types) for o in problem.objects])))
     init: list[SExpr] = [formula_sx(a) for a in sort_atoms(problem.init)]
     init += [["=", _fterm(ft), _fmt_number(v)] for ft, v in problem.numeric_init]
     if init:
