@@ -1,0 +1,162 @@
+"""``unipred plan`` and ``unipred validate``: plan PDDL tasks with any of our planners.
+
+Exit codes: 0 solved (or plan valid), 1 not solved / timeout (or plan invalid), 2 bad input.
+Nothing here imports torch, numpy or unified-planning unless the chosen planner needs it.
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+from typing import Annotated, Any
+
+import typer
+
+EXIT_SOLVED, EXIT_UNSOLVED, EXIT_BAD_INPUT = 0, 1, 2
+
+
+def _fail_input(message: str, as_json: bool) -> typer.Exit:
+    if as_json:
+        print(json.dumps({"status": "bad-input", "error": message}))
+    else:
+        print(message, file=sys.stderr)
+    return typer.Exit(EXIT_BAD_INPUT)
+
+
+def _read(domain: Path, problem: Path, as_json: bool) -> Any:
+    import warnings
+
+    from ..logic import UnstratifiableAxiomsError
+    from ..pddl_io import PDDLError, PDDLWarning, read_task
+
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", PDDLWarning)
+        try:
+            task = read_task(domain, problem)
+        except PDDLError as e:
+            raise _fail_input(str(e), as_json) from None
+        except (OSError, UnstratifiableAxiomsError) as e:
+            raise _fail_input(f"error: {e}", as_json) from None
+    if not as_json:
+        for w in caught:
+            print(str(w.message), file=sys.stderr)
+    return task
+
+
+def _run_planner(task: Any, domain: Path, problem: Path, planner: str, heuristic: str,
+                 timeout: float) -> dict[str, Any]:
+    """One result shape for every planner: status, plan (list of steps), cost, stats."""
+    if planner in ("gbfs", "astar"):
+        from ..planning.search import plan
+
+        res = plan(task, search=planner, heuristic=heuristic, time_limit=timeout)  # type: ignore[arg-type]
+        steps = [(s.operator, tuple(s.objects)) for s in (res.plan or ())]
+        return {"status": res.status, "planner": planner, "heuristic": heuristic, "plan": steps,
+                "cost": res.cost, "stats": res.stats.as_dict(), "message": res.reason}
+    if planner == "fd":
+        from ..planning.fd import solve_files
+
+        ext = solve_files(domain, problem, timeout=timeout)
+    elif planner.startswith("up:"):
+        from ..planning.up_bridge import UnsupportedForUP, solve_with_up
+
+        try:
+            ext = solve_with_up(task, planner[3:], timeout=timeout)
+        except (UnsupportedForUP, ValueError) as e:
+            return {"status": "unsupported", "planner": planner, "plan": [], "cost": None,
+                    "stats": {}, "message": str(e)}
+    else:
+        raise typer.BadParameter(f"unknown planner {planner!r}: use gbfs, astar, fd or up:<engine>")
+    return {"status": ext.status, "planner": ext.planner, "plan": list(ext.plan), "cost": ext.cost,
+            "stats": {**ext.stats, "total_seconds": ext.seconds}, "message": ext.message}
+
+
+def _fmt_step(step: tuple[str, tuple[str, ...]]) -> str:
+    return "(" + " ".join((step[0], *step[1])) + ")"
+
+
+DomainArg = Annotated[Path, typer.Argument(help="PDDL domain file")]
+ProblemArg = Annotated[Path, typer.Argument(help="PDDL problem file")]
+JsonOpt = Annotated[bool, typer.Option("--json", help="print one JSON object")]
+
+
+def plan_cmd(
+    domain: DomainArg,
+    problem: ProblemArg,
+    planner: Annotated[str, typer.Option(help="gbfs | astar | fd | up:<engine> (e.g. up:fast-downward)")] = "gbfs",
+    heuristic: Annotated[str, typer.Option(help="hff | hadd | goalcount (built-in planners)")] = "hff",
+    timeout: Annotated[float, typer.Option(help="time limit in seconds")] = 60.0,
+    validate: Annotated[bool, typer.Option("--validate", help="check the plan with our validator")] = False,
+    as_json: JsonOpt = False,
+) -> None:
+    """Plan a PDDL task and print the plan and statistics."""
+    task = _read(domain, problem, as_json)
+    try:
+        out = _run_planner(task, domain, problem, planner, heuristic, timeout)
+    except ValueError as e:  # e.g. unstratifiable axioms found while grounding
+        raise _fail_input(f"error: {e}", as_json) from None
+    if validate and out["status"] == "solved":
+        from ..planning.validate import validate_plan
+
+        report = validate_plan(task, out["plan"])
+        out["validation"] = {"valid": report.valid, "message": str(report)}
+    if as_json:
+        out = {**out, "plan": [_fmt_step(s) for s in out["plan"]], "length": len(out["plan"])}
+        print(json.dumps(out, default=float))
+    else:
+        _print_human(out)
+    solved = out["status"] == "solved" and out.get("validation", {}).get("valid", True)
+    raise typer.Exit(EXIT_SOLVED if solved else EXIT_UNSOLVED)
+
+
+def _print_human(out: dict[str, Any]) -> None:
+    for s in out["plan"]:
+        print(_fmt_step(s))
+    stats = out["stats"]
+    keys = ("expanded", "generated", "evaluated", "ground_seconds", "search_seconds", "total_seconds")
+    shown = ", ".join(f"{k}={_num(stats[k])}" for k in keys if k in stats)
+    cost = out["cost"]
+    print(f"; {out['planner']}: {out['status']}"
+          + (f", length {len(out['plan'])}, cost {_num(cost)}" if out["status"] == "solved" else "")
+          + (f"; {shown}" if shown else ""))
+    if out.get("message") and out["status"] != "solved":
+        print(f"; {out['message']}")
+    if "validation" in out:
+        print(f"; validation: {out['validation']['message']}")
+
+
+def _num(x: Any) -> str:
+    if isinstance(x, float):
+        return f"{x:.4g}" if not x.is_integer() else str(int(x))
+    return str(x)
+
+
+def validate_cmd(
+    domain: DomainArg,
+    problem: ProblemArg,
+    plan_file: Annotated[Path, typer.Argument(metavar="PLAN", help="plan file: one (action args...) per line")],
+    as_json: JsonOpt = False,
+) -> None:
+    """Check a plan: simulate it with the derived closure; report the first failing step."""
+    from ..pddl_io import PDDLError, read_plan
+    from ..planning.validate import validate_plan
+
+    task = _read(domain, problem, as_json)
+    try:
+        steps = read_plan(plan_file, task)
+    except PDDLError as e:
+        raise _fail_input(str(e), as_json) from None
+    except OSError as e:
+        raise _fail_input(f"error: {e}", as_json) from None
+    report = validate_plan(task, [(op.name, tuple(o.name for o in objs)) for op, objs in steps])
+    if as_json:
+        print(json.dumps({"valid": report.valid, "message": str(report)}))
+    else:
+        print(str(report))
+    raise typer.Exit(EXIT_SOLVED if report.valid else EXIT_UNSOLVED)
+
+
+def register(app: typer.Typer) -> None:
+    app.command("plan")(plan_cmd)
+    app.command("validate")(validate_cmd)
