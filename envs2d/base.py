@@ -39,7 +39,7 @@ PDDL_ROOT = Path(__file__).resolve().parents[1] / "domains_pddl"
 
 __all__ = [
     "PDDL_ROOT", "SPLITS", "Action", "Classifier", "ControllerSpec", "Env", "EnvTask", "Oracle",
-    "ParamSpace", "Sampler", "State", "ground_atoms", "predicate",
+    "ParamSpace", "Sampler", "State", "feature_dicts", "ground_atoms", "predicate", "state_from_dicts",
 ]
 
 
@@ -84,6 +84,22 @@ def ground_atoms(
             if fn(state, combo):
                 out.add((p.name, *(o.name for o in combo)))
     return out
+
+
+def feature_dicts(state: State) -> dict[str, dict[str, float]]:
+    """Mutable ``{object: {feature: value}}`` copy of a state's features, for writing transitions."""
+    fn = state.feature_names
+    return {o.name: dict(zip(fn[o.type], state.features[o.name].tolist(), strict=True))
+            for o in state.objects}
+
+
+def state_from_dicts(
+    objects: tuple[Object, ...], values: Mapping[str, Mapping[str, float]],
+    feature_names: Mapping[str, tuple[str, ...]], hidden: Mapping[str, Any] | None = None,
+) -> State:
+    feats = {o.name: np.array([values[o.name][f] for f in feature_names[o.type]], np.float32)
+             for o in objects}
+    return State(objects, feats, feature_names, hidden=hidden or {})
 
 
 class Env(ABC):

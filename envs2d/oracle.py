@@ -1,0 +1,211 @@
+"""The oracle bilevel planner: demonstrations and the "Oracle" row of the results, never learning.
+
+Oracle PDDL + oracle classifiers give the abstract state; the built-in planner finds a skeleton;
+each step is refined by sampling its parameters with the oracle sampler, simulating, and checking
+that the next abstract state is the one the skeleton expects (on the basic predicates). A step
+whose samples all fail sends the search back to resample the step before it; a refinement that
+fails altogether is retried from the state reached by replanning.
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from functools import cached_property
+
+import numpy as np
+
+from unipred_pddl.data import Action, Dataset, State, Trajectory
+from unipred_pddl.logic import And, Domain, GroundAtom, Object, PredicateKind, Problem, Task
+
+from .base import Env, EnvTask, GoalAtom, ground_atoms
+
+
+@dataclass(frozen=True)
+class OracleConfig:
+    samples_per_step: int = 12
+    max_samples: int = 400  # per refinement of one skeleton
+    max_replans: int = 3
+    search: str = "gbfs"
+    heuristic: str = "hff"
+    planner_time_limit: float = 20.0
+
+
+@dataclass
+class OracleResult:
+    solved: bool
+    actions: list[Action] = field(default_factory=list)
+    states: list[State] = field(default_factory=list)  # simulator states, len(actions) + 1
+    skeleton: tuple[tuple[str, tuple[str, ...]], ...] = ()
+    samples: int = 0
+    replans: int = 0
+    seconds: float = 0.0
+    reason: str = ""
+
+
+class OracleSolver:
+    """Oracle bilevel planning for one env."""
+
+    def __init__(self, env: Env, config: OracleConfig | None = None) -> None:
+        self.env = env
+        self.config = config or OracleConfig()
+        self.oracle = env.oracle()
+
+    @cached_property
+    def domain(self) -> Domain:
+        from unipred_pddl.pddl_io import read_domain
+
+        return read_domain(self.oracle.domain_path)
+
+    @cached_property
+    def _state_predicates(self) -> tuple:
+        """Predicates the oracle classifiers ground (all but the derived ones)."""
+        preds = tuple(p for p in self.domain.predicates if p.kind is not PredicateKind.DERIVED)
+        missing = [p.name for p in preds if p.name not in self.oracle.classifiers]
+        if missing:
+            raise ValueError(f"{self.env.name}: no oracle classifier for {', '.join(missing)}")
+        return preds
+
+    # -- abstraction ------------------------------------------------------------------------------
+    def abstract(self, state: State) -> set[GoalAtom]:
+        return ground_atoms(state, self._state_predicates, self.oracle.classifiers)
+
+    def problem(self, objects: tuple[Object, ...], atoms: set[GoalAtom], goal: tuple[GoalAtom, ...],
+                name: str = "task") -> Problem:
+        by_name = {o.name: o for o in objects}
+        dom = self.domain
+
+        def ga(key: GoalAtom) -> GroundAtom:
+            return GroundAtom(dom.predicate(key[0]), tuple(by_name[n] for n in key[1:]))
+
+        return Problem(name, dom.name, tuple(objects), frozenset(ga(a) for a in sorted(atoms)),
+                       And(tuple(ga(g) for g in goal)))
+
+    def task(self, env_task: EnvTask, state: State | None = None) -> Task:
+        s = env_task.init if state is None else state
+        return Task(self.domain, self.problem(env_task.objects, self.abstract(s), env_task.goal,
+                                              _pddl_name(env_task.name or "task")))
+
+    # -- solving --------------------------------------------------------------------------------------
+    def solve(self, env_task: EnvTask, rng: np.random.Generator) -> OracleResult:
+        t0 = time.perf_counter()
+        cfg = self.config
+        state = env_task.init
+        actions: list[Action] = []
+        states: list[State] = [state]
+        total = 0
+        skeleton: tuple = ()
+        for attempt in range(cfg.max_replans + 1):
+            if self.env.goal_reached(state, env_task.goal):
+                return OracleResult(True, actions, states, skeleton, total, attempt, time.perf_counter() - t0)
+            plan = self._skeleton(env_task, state)
+            if plan is None:
+                return OracleResult(False, actions, states, skeleton, total, attempt, time.perf_counter() - t0,
+                                    "no abstract plan from the current state")
+            gt, steps, expected = plan
+            skeleton = tuple((s.operator, s.objects) for s in steps)
+            ok, acts, sts, used = self._refine(state, steps, expected, gt, rng)
+            total += used
+            actions += acts
+            states += sts[1:]
+            state = states[-1]
+            if ok and self.env.goal_reached(state, env_task.goal):
+                return OracleResult(True, actions, states, skeleton, total, attempt, time.perf_counter() - t0)
+        return OracleResult(False, actions, states, skeleton, total, cfg.max_replans, time.perf_counter() - t0,
+                            "refinement failed")
+
+    def _skeleton(self, env_task: EnvTask, state: State):  # type: ignore[no-untyped-def]
+        from unipred_pddl.planning import SearchConfig, ground, search_ground
+
+        gt = ground(self.task(env_task, state))
+        res = search_ground(gt, SearchConfig(self.config.search, self.config.heuristic,  # type: ignore[arg-type]
+                                             self.config.planner_time_limit))
+        if not res.solved:
+            return None
+        basic = [(key, i) for key, i in gt.atom_index.items() if (gt.basic_mask >> i) & 1]
+        s = gt.init
+        expected = [self._keys(s, basic)]
+        for step in res.plan:
+            op = gt.operators[gt.operator_index[(step.operator, step.objects)]]
+            s = gt.successor(s, op)
+            expected.append(self._keys(s, basic))
+        return gt, res.plan, (expected, {k for k, _ in basic})
+
+    @staticmethod
+    def _keys(s: int, basic: list[tuple[tuple[str, ...], int]]) -> frozenset[tuple[str, ...]]:
+        return frozenset(k for k, i in basic if (s >> i) & 1)
+
+    def _refine(self, state: State, steps, expected, gt, rng: np.random.Generator):  # type: ignore[no-untyped-def]
+        """Depth-first sampling with backtracking; returns the longest refined prefix on failure."""
+        exp_states, universe = expected
+        cfg = self.config
+        n = len(steps)
+        stack_states = [state]
+        stack_actions: list[Action] = []
+        tries = [0] * (n + 1)
+        used = 0
+        best: tuple[list[Action], list[State]] = ([], [state])
+        while True:
+            i = len(stack_actions)
+            if i == n:
+                return True, stack_actions, stack_states, used
+            if used >= cfg.max_samples:
+                return False, best[0], best[1], used
+            if tries[i] >= cfg.samples_per_step:
+                if i == 0:
+                    return False, best[0], best[1], used
+                tries[i] = 0
+                stack_actions.pop()
+                stack_states.pop()
+                continue
+            tries[i] += 1
+            used += 1
+            step = steps[i]
+            s = stack_states[-1]
+            objs = tuple(s.obj(o) for o in step.objects)
+            params = self.env.controller(step.operator).params.clip(
+                self.oracle.samplers[step.operator](s, objs, rng))
+            a = Action.make(step.operator, step.objects, params)
+            s2 = self.env.step(s, a)
+            if (self.abstract(s2) & universe) == exp_states[i + 1]:
+                stack_actions.append(a)
+                stack_states.append(s2)
+                tries[i + 1] = 0
+                if len(stack_actions) > len(best[0]):
+                    best = (list(stack_actions), list(stack_states))
+
+
+def _pddl_name(s: str) -> str:
+    out = "".join(c if c.isalnum() or c in "-_" else "-" for c in s)
+    return out if out and out[0].isalpha() else "t" + out
+
+
+def collect_demos(env: Env, split: str, n: int, seed: int, config: OracleConfig | None = None,
+                  progress=None) -> tuple[Dataset, dict]:  # type: ignore[no-untyped-def]
+    """``n`` solved oracle demonstrations of ``split`` tasks; task ``k`` is seeded ``(seed, k)``.
+
+    Unsolved tasks are skipped and counted (the oracle should solve all of them).
+    """
+    solver = OracleSolver(env, config)
+    ds = env.empty_dataset(split=split, seed=seed, source="oracle")
+    failed = 0
+    k = 0
+    t0 = time.perf_counter()
+    while len(ds.trajectories) < n:
+        rng = np.random.default_rng([seed, k])
+        task = env.sample_task(split, rng)
+        res = solver.solve(task, rng)
+        if res.solved:
+            states = [env.observe(s) for s in res.states]
+            ds.trajectories.append(Trajectory(task.objects, tuple(states), tuple(res.actions), task.goal,
+                                              {"task_seed": [seed, k], "split": split, "task": task.name,
+                                               "samples": res.samples}))
+            if progress is not None:
+                progress()
+        else:
+            failed += 1
+        k += 1
+        if failed > max(10, n):
+            raise RuntimeError(f"the {env.name} oracle failed on {failed} of {k} tasks")
+    stats = {"tasks": k, "failed": failed, "seconds": time.perf_counter() - t0}
+    return ds, stats
