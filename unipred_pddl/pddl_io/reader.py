@@ -245,7 +245,8 @@ def _single_top(reader: _Reader, exprs: list[Expr], kind: str, text: str) -> SLi
         raise reader.expected(at, (), top if isinstance(top, SList) else None,
                               what=f"'(define ({kind} NAME) ...)'")
     if len(exprs) > 1:
-        raise reader.error(exprs[1], f"unexpected {_show(exprs[1])} after the end of the {kind} definition")
+        end = f" at {top.end_line}:{top.end_column} (is that ')' one too many?)" if isinstance(top, SList) else ""
+        raise reader.error(exprs[1], f"unexpected {_show(exprs[1])} after the end of the {kind} definition{end}")
     return top
 
 

@@ -66,18 +66,61 @@ _PARSER = Lark(_GRAMMAR, parser="lalr", lexer="basic", transformer=_Build(), pro
 _PAREN_OR_COMMENT = re.compile(r"[()]|;[^\n]*")
 
 
-def _unclosed_paren(text: str) -> tuple[int, int]:
-    """Line and column of the innermost ``(`` that is never closed (error path only)."""
-    stack: list[int] = []
+def _line_col(text: str, pos: int) -> tuple[int, int]:
+    return text.count("\n", 0, pos) + 1, pos - (text.rfind("\n", 0, pos) + 1) + 1
+
+
+def _first_on_line(text: str, pos: int) -> bool:
+    return not text[text.rfind("\n", 0, pos) + 1:pos].strip()
+
+
+def _unclosed_paren(text: str) -> tuple[int, int, int | None]:
+    """Where a ``)`` is most likely missing (error path only): line, column of the ``(`` to
+    blame and the line before which it should have been closed, if indentation tells.
+
+    The ``(`` still open at the end of the file is often the outermost one, which says little;
+    so we also look for the first ``(`` that starts a line no deeper indented than an open
+    line-starting ancestor (``(:action b`` inside action ``a``), and blame the innermost list
+    open at that point.
+    """
+    stack: list[tuple[int, int, bool]] = []  # (pos, visual column, starts its line)
+    suspect: tuple[int, int] | None = None  # (pos of the innermost open '(', pos of the hint)
     for m in _PAREN_OR_COMMENT.finditer(text):
         c = m.group()
         if c == "(":
-            stack.append(m.start())
+            pos = m.start()
+            first = _first_on_line(text, pos)
+            col = len(text[text.rfind("\n", 0, pos) + 1:pos].expandtabs(8))  # visual indentation
+            if suspect is None and first and stack and any(f and acol >= col for _, acol, f in stack):
+                suspect = (stack[-1][0], pos)
+            stack.append((pos, col, first))
         elif c == ")" and stack:
             stack.pop()
-    pos = stack[-1] if stack else len(text)
-    line = text.count("\n", 0, pos) + 1
-    return line, pos - (text.rfind("\n", 0, pos) + 1) + 1
+    if suspect is not None:
+        line, col = _line_col(text, suspect[0])
+        return line, col, _line_col(text, suspect[1])[0]
+    pos = stack[-1][0] if stack else len(text)
+    line, col = _line_col(text, pos)
+    return line, col, None
+
+
+def _premature_end(text: str) -> tuple[int, int] | None:
+    """The ``)`` that closes the first top-level list when more lists follow it (error path)."""
+    depth = 0
+    close: int | None = None
+    for m in _PAREN_OR_COMMENT.finditer(text):
+        c = m.group()
+        if c == "(":
+            if depth == 0 and close is not None:
+                return _line_col(text, close)
+            depth += 1
+        elif c == ")":
+            depth -= 1
+            if depth == 0 and close is None:
+                close = m.start()
+            if depth < 0:
+                return None
+    return None
 
 
 def parse_sexprs(text: str, filename: str = "<string>") -> list[Expr]:
@@ -90,12 +133,17 @@ def parse_sexprs(text: str, filename: str = "<string>") -> list[Expr]:
     except (UnexpectedEOF, UnexpectedToken) as e:
         tok = getattr(e, "token", None)
         if tok is not None and tok.type == "RPAR":
+            early = _premature_end(text)
+            if early is not None:
+                raise PDDLError("unbalanced parentheses: the first top-level list ends at this ')' but "
+                                "more follows (is this ')' one too many?)", filename, *early) from None
             raise PDDLError(
                 "unbalanced parentheses: this ')' has no matching '('", filename, tok.line, tok.column
             ) from None
-        line, col = _unclosed_paren(text)
+        line, col, before = _unclosed_paren(text)
+        hint = f"a ')' is probably missing before line {before}" if before else "the file ends first"
         raise PDDLError(
-            "unbalanced parentheses: this '(' is never closed (the file ends first)",
+            f"unbalanced parentheses: this '(' is never closed ({hint})",
             filename, line, col, expected=(")",),
         ) from None
     except UnexpectedCharacters as e:  # cannot happen with this grammar, kept for safety
