@@ -1,0 +1,139 @@
+"""Contract tests every envs2d domain of this suite must pass (oracle, determinism, partial PDDL)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from envs2d import make_env
+from envs2d.base import Env
+from envs2d.oracle import OracleSolver
+from unipred_pddl.data import Action
+from unipred_pddl.logic import PredicateKind
+from unipred_pddl.pddl_io import read_domain
+
+DOMAINS = ["table_clean", "blocks", "satellites"]
+QUICK_SEEDS = range(4)
+
+
+def _env(name: str) -> Env:
+    return make_env(name)
+
+
+@pytest.mark.parametrize("split", ["train", "test"])
+@pytest.mark.parametrize("domain", DOMAINS)
+def test_oracle_solves_sampled_tasks(domain: str, split: str) -> None:
+    env = _env(domain)
+    solver = OracleSolver(env)
+    for k in QUICK_SEEDS:
+        rng = np.random.default_rng([11, k])
+        task = env.sample_task(split, rng)
+        assert not env.goal_reached(task.init, task.goal)
+        res = solver.solve(task, rng)
+        assert res.solved, f"{domain}/{split} task {k}: {res.reason}"
+        # the returned actions really reach the goal when replayed from the initial state
+        final = env.rollout(task.init, res.actions)[-1]
+        assert env.goal_reached(final, task.goal)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("split", ["train", "test"])
+@pytest.mark.parametrize("domain", DOMAINS)
+def test_oracle_solves_fifty_tasks(domain: str, split: str) -> None:
+    env = _env(domain)
+    solver = OracleSolver(env)
+    solved = sum(solver.solve(env.sample_task(split, np.random.default_rng([0, k])),
+                              np.random.default_rng([0, k])).solved for k in range(50))
+    assert solved == 50
+
+
+@pytest.mark.parametrize("domain", DOMAINS)
+def test_simulation_is_deterministic(domain: str) -> None:
+    env = _env(domain)
+    a = env.sample_task("test", np.random.default_rng(5))
+    b = env.sample_task("test", np.random.default_rng(5))
+    assert a.init.equal(b.init) and a.goal == b.goal
+    res = OracleSolver(env).solve(a, np.random.default_rng(1))
+    assert res.solved
+    again = env.rollout(a.init, res.actions)
+    assert len(again) == len(res.states)
+    for s1, s2 in zip(again, res.states, strict=True):
+        assert s1.equal(s2)
+    # random parameters too: the same state and action give bit-identical next states
+    rng = np.random.default_rng(2)
+    for s, act in zip(res.states, res.actions, strict=False):
+        c = env.controller(act.controller)
+        rand = Action.make(act.controller, act.objects, c.params.sample(rng))
+        assert env.step(s, rand).equal(env.step(s, rand))
+
+
+@pytest.mark.parametrize("domain", DOMAINS)
+def test_partial_pddl_is_what_the_method_is_given(domain: str) -> None:
+    env = _env(domain)
+    partial = read_domain(env.partial_pddl_path)
+    oracle = read_domain(env.oracle_pddl_path)
+    dynamic = {p.name for p in oracle.predicates if p.kind in (PredicateKind.BASIC, PredicateKind.DERIVED)}
+    given = {p.name for p in env.given_predicates}
+    assert {p.name for p in partial.predicates} == given
+    assert not partial.axioms
+    for p in env.given_predicates:
+        assert p.kind in (PredicateKind.GOAL, PredicateKind.STATIC)
+        if p.kind is PredicateKind.STATIC:
+            assert p.name not in dynamic
+    # every controller is an action with its typed parameters and nothing else
+    assert {o.name for o in partial.operators} == {c.name for c in env.controllers}
+    for c in env.controllers:
+        op = partial.operator(c.name)
+        assert tuple(v.type for v in op.parameters) == c.arg_types
+        assert op.precondition == op.precondition.__class__(()) and not op.effects
+        assert tuple(v.type for v in oracle.operator(c.name).parameters) == c.arg_types
+    assert {t.name for t in env.types} == {t.name for t in partial.types} - {"object"}
+
+
+@pytest.mark.parametrize("domain", DOMAINS)
+def test_test_tasks_differ_from_train_tasks(domain: str) -> None:
+    env = _env(domain)
+    solver = OracleSolver(env)
+    train = [env.sample_task("train", np.random.default_rng([3, k])) for k in range(20)]
+    test = [env.sample_task("test", np.random.default_rng([3, k])) for k in range(20)]
+    train_sizes = {len(t.objects) for t in train}
+    assert min(len(t.objects) for t in test) > max(train_sizes)
+    if domain == "table_clean":
+        # initial abstract states of test tasks never occur in training (lifted over toy names)
+        def shape(atoms: set) -> frozenset:  # type: ignore[type-arg]
+            return frozenset((a[0], *(("toy" if n.startswith("toy") else n) for n in a[1:])) for a in atoms)
+        seen = {shape(solver.abstract(t.init)) for t in train}
+        assert len(seen) == 1
+        assert all(shape(solver.abstract(t.init)) not in seen for t in test)
+
+
+@pytest.mark.parametrize("domain", DOMAINS)
+def test_observation_has_no_simulator_secrets_and_features_match_types(domain: str) -> None:
+    env = _env(domain)
+    task = env.sample_task("train", np.random.default_rng(0))
+    obs = env.observe(task.init)
+    assert not obs.hidden
+    for o in obs.objects:
+        assert len(obs.vector(o)) == len(env.feature_names[o.type])
+    assert env.render(task.init).size[0] > 50
+
+
+@pytest.mark.parametrize("domain", DOMAINS)
+def test_random_parameters_often_fail(domain: str) -> None:
+    """Parameters matter: uniformly random samples miss the oracle's effect for some controller."""
+    env = _env(domain)
+    solver = OracleSolver(env)
+    task = env.sample_task("train", np.random.default_rng(4))
+    res = solver.solve(task, np.random.default_rng(4))
+    rng = np.random.default_rng(0)
+    rates = []
+    for i, act in enumerate(res.actions):
+        c = env.controller(act.controller)
+        if c.params.dim == 0:
+            continue
+        want = solver.abstract(res.states[i + 1])
+        ok = sum(solver.abstract(env.step(res.states[i], Action.make(act.controller, act.objects,
+                                                                     c.params.sample(rng)))) == want
+                 for _ in range(40))
+        rates.append(ok / 40)
+    assert rates and min(rates) < 0.5
