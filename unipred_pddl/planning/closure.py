@@ -1,0 +1,178 @@
+"""Compiled derived closure: ground axiom rules evaluated stratum by stratum on bitset states.
+
+A ground rule is ``head <- pos & ~neg`` over atom bits (disjunctions and quantifiers were split
+into several rules and auxiliary atoms when grounding). Within a stratum, negative conditions
+only mention lower strata, so they are fixed once the stratum starts. Each stratum is evaluated
+in one of two ways, chosen when grounding:
+
+- *ordered*: the positive dependencies among the stratum's atoms are acyclic, so one pass over
+  the rules in topological order of their heads reaches the fixpoint;
+- *counting* (recursive axioms, e.g. psr's ``upstream``): semi-naive propagation. Rules whose
+  lower-stratum conditions hold get a counter of unsatisfied same-stratum atoms; each newly
+  derived atom decrements the counters of the rules that wait for it, a rule fires at zero.
+
+The closure always starts from the basic atoms only (all derived bits cleared), so a derived
+atom whose support disappeared after an action is gone in the successor state.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+
+@dataclass
+class Stratum:
+    rules: list[tuple[int, int, int]] = field(default_factory=list)  # (head index, pos mask, neg mask)
+    atoms: set[int] = field(default_factory=set)
+    # filled by finalize()
+    ordered: list[tuple[int, int, int]] | None = None  # (head bit, pos, neg)
+    heads: list[int] = field(default_factory=list)
+    ext_pos: list[int] = field(default_factory=list)
+    negs: list[int] = field(default_factory=list)
+    n_internal: list[int] = field(default_factory=list)
+    watchers: dict[int, list[int]] = field(default_factory=dict)
+    cyclic_atoms: set[int] = field(default_factory=set)
+
+    def finalize(self) -> None:
+        """Choose ordered or counting evaluation; find atoms on positive cycles."""
+        atoms = self.atoms
+        internal: list[list[int]] = []
+        succ: dict[int, list[int]] = {a: [] for a in atoms}
+        for h, pos, _ in self.rules:
+            ins = [a for a in _bits(pos) if a in atoms]
+            internal.append(ins)
+            for a in ins:
+                succ[a].append(h)
+        sccs = _tarjan(atoms, succ)
+        topo = list(reversed(sccs))
+        cyclic: set[int] = set()
+        for comp in sccs:
+            if len(comp) > 1 or comp[0] in succ[comp[0]]:
+                cyclic.update(comp)
+        self.cyclic_atoms = cyclic
+        if not cyclic:
+            rank = {a: i for i, comp in enumerate(topo) for a in comp}
+            order = sorted(range(len(self.rules)), key=lambda r: rank[self.rules[r][0]])
+            self.ordered = [(1 << self.rules[r][0], self.rules[r][1], self.rules[r][2]) for r in order]
+            return
+        self.ordered = None
+        for ri, ((h, pos, neg), ins) in enumerate(zip(self.rules, internal, strict=True)):
+            ext = pos
+            for a in ins:
+                ext &= ~(1 << a)
+            self.heads.append(h)
+            self.ext_pos.append(ext)
+            self.negs.append(neg)
+            self.n_internal.append(len(ins))
+            for a in ins:
+                self.watchers.setdefault(a, []).append(ri)
+
+    def close(self, s: int) -> int:
+        if self.ordered is not None:
+            for hb, pos, neg in self.ordered:
+                if s & pos == pos and not s & neg:
+                    s |= hb
+            return s
+        heads, ext_pos, negs = self.heads, self.ext_pos, self.negs
+        n_int, watchers = self.n_internal, self.watchers
+        count: dict[int, int] = {}
+        queue: list[int] = []
+        for ri in range(len(heads)):
+            ext = ext_pos[ri]
+            if s & ext == ext and not s & negs[ri]:
+                n = n_int[ri]
+                if n:
+                    count[ri] = n
+                else:
+                    h = heads[ri]
+                    if not (s >> h) & 1:
+                        s |= 1 << h
+                        queue.append(h)
+        while queue:
+            a = queue.pop()
+            for ri in watchers.get(a, ()):
+                c = count.get(ri)
+                if c is None:
+                    continue
+                c -= 1
+                count[ri] = c
+                if c == 0:
+                    h = heads[ri]
+                    if not (s >> h) & 1:
+                        s |= 1 << h
+                        queue.append(h)
+        return s
+
+
+def _bits(x: int) -> list[int]:
+    out = []
+    while x:
+        low = x & -x
+        out.append(low.bit_length() - 1)
+        x ^= low
+    return out
+
+
+def _tarjan(nodes: set[int], succ: dict[int, list[int]]) -> list[list[int]]:
+    """Strongly connected components (iterative Tarjan), in reverse topological order."""
+    index: dict[int, int] = {}
+    low: dict[int, int] = {}
+    on_stack: set[int] = set()
+    stack: list[int] = []
+    out: list[list[int]] = []
+    counter = 0
+    for root in sorted(nodes):
+        if root in index:
+            continue
+        work = [(root, 0)]
+        index[root] = low[root] = counter
+        counter += 1
+        stack.append(root)
+        on_stack.add(root)
+        while work:
+            v, i = work[-1]
+            nbrs = succ.get(v, [])
+            if i < len(nbrs):
+                work[-1] = (v, i + 1)
+                w = nbrs[i]
+                if w not in index:
+                    index[w] = low[w] = counter
+                    counter += 1
+                    stack.append(w)
+                    on_stack.add(w)
+                    work.append((w, 0))
+                elif w in on_stack:
+                    low[v] = min(low[v], index[w])
+            else:
+                work.pop()
+                if work:
+                    u = work[-1][0]
+                    low[u] = min(low[u], low[v])
+                if low[v] == index[v]:
+                    comp = []
+                    while True:
+                        w = stack.pop()
+                        on_stack.discard(w)
+                        comp.append(w)
+                        if w == v:
+                            break
+                    out.append(comp)
+    return out
+
+
+class DerivedClosure:
+    """All strata of a ground task; ``close`` maps a state to its closed state."""
+
+    def __init__(self, strata: list[Stratum], basic_mask: int) -> None:
+        self.strata = strata
+        self.basic_mask = basic_mask
+        self.trivial = not any(st.rules for st in strata)
+
+    def close(self, s: int) -> int:
+        s &= self.basic_mask
+        if self.trivial:
+            return s
+        for st in self.strata:
+            if st.rules:
+                s = st.close(s)
+        return s

@@ -1,0 +1,382 @@
+"""Relaxed reachability: a lifted Datalog fixpoint over the positive parts of conditions.
+
+This is the grounding front end (the same idea as Fast Downward's translator): instead of
+enumerating every typed parameter tuple of an operator, we compute which atoms and operator
+instances are reachable when delete effects and negative conditions are ignored. Every
+condition is put into negation normal form and split into its disjunctive normal form (capped);
+each disjunct becomes a rule whose positive atoms are joined against the facts derived so far.
+Negative literals over static predicates prune; other negative literals, ``forall`` parts and
+over-large disjunctions are ignored (they only make the rule fire more often, so the result is
+an over-approximation of every reachable state, which is what makes pruning with it sound).
+
+Rules are evaluated one new fact at a time: a new fact is unified with every body atom of its
+predicate and the rest of the body is joined against all facts known so far (hash indexes on
+the bound argument positions). A derivation is found at the latest when its last body fact is
+processed, so the fixpoint is complete.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Hashable, Iterable
+from dataclasses import dataclass, field
+from itertools import product
+
+from ..logic import (
+    And,
+    Atom,
+    Equals,
+    Exists,
+    Forall,
+    Formula,
+    GroundAtom,
+    Imply,
+    IsOfType,
+    Not,
+    Or,
+    Universe,
+    Variable,
+    substitute,
+)
+
+# A term in a rule: an int is a rule-variable index, a str is a constant (object name).
+Spec = int | str
+RelKey = Hashable
+
+DNF_CAP = 64
+
+
+@dataclass
+class Rule:
+    head_rel: RelKey
+    head: tuple[Spec, ...]
+    variables: tuple[Variable, ...]
+    domains: list[frozenset[str]]
+    atoms: list[tuple[RelKey, tuple[Spec, ...]]]
+    eqs: list[tuple[Spec, Spec]] = field(default_factory=list)
+    neqs: list[tuple[Spec, Spec]] = field(default_factory=list)
+    neg_static: list[tuple[RelKey, tuple[Spec, ...]]] = field(default_factory=list)
+    literals: tuple[Formula, ...] = ()  # the disjunct, for instantiation of recorded bindings
+    record: bool = False
+    tag: Hashable = None
+    plans: list[list[tuple[int, tuple[int, ...], tuple[tuple[int, int], ...]]]] = field(default_factory=list)
+    unbound: list[int] = field(default_factory=list)
+
+
+# --------------------------------------------------------------------------- DNF of conditions
+
+Literal = Formula  # Atom | Not(Atom) | Equals | Not(Equals) | IsOfType | Not(IsOfType) | opaque
+
+
+class _Fresh:
+    def __init__(self) -> None:
+        self.n = 0
+
+    def var(self, v: Variable) -> Variable:
+        self.n += 1
+        return Variable(f"?_{v.name[1:]}_{self.n}", v.types)
+
+
+def dnf(f: Formula, fresh: _Fresh, negate: bool = False) -> list[tuple[list[Literal], list[Variable]]]:
+    """Disjuncts (literals, fresh existential variables) of ``f`` in NNF; capped at ``DNF_CAP``.
+
+    A ``forall`` (and an ``or`` whose expansion would exceed the cap) is kept as one opaque
+    literal: true for reachability, instantiated exactly later.
+    """
+    if isinstance(f, (Atom, GroundAtom, Equals, IsOfType)):
+        return [([Not(f) if negate else f], [])]
+    if isinstance(f, Not):
+        return dnf(f.body, fresh, not negate)
+    if isinstance(f, Imply):
+        return dnf(Or((Not(f.antecedent), f.consequent)), fresh, negate)
+    conj = isinstance(f, And) != negate
+    if isinstance(f, (And, Or)):
+        if conj:
+            out: list[tuple[list[Literal], list[Variable]]] = [([], [])]
+            for p in f.parts:
+                sub = dnf(p, fresh, negate)
+                if len(out) * len(sub) > DNF_CAP:
+                    out = [([*lits, _opaque(p, negate)], vs) for lits, vs in out]
+                    continue
+                out = [(a + b, va + vb) for a, va in out for b, vb in sub]
+            return out
+        out = []
+        for p in f.parts:
+            out.extend(dnf(p, fresh, negate))
+        if len(out) > DNF_CAP:
+            return [([_opaque(f, negate)], [])]
+        return out
+    if isinstance(f, (Forall, Exists)):
+        existential = isinstance(f, Exists) != negate
+        if not existential:
+            return [([_opaque(f, negate)], [])]
+        new = [fresh.var(v) for v in f.variables]
+        body = substitute(f.body, dict(zip(f.variables, new, strict=True)))
+        return [(lits, new + vs) for lits, vs in dnf(body, fresh, negate)]
+    raise TypeError(f"not a formula: {f!r}")
+
+
+def _opaque(f: Formula, negate: bool) -> Literal:
+    return Not(f) if negate else f
+
+
+def is_opaque(lit: Literal) -> bool:
+    g = lit.body if isinstance(lit, Not) else lit
+    return not isinstance(g, (Atom, GroundAtom, Equals, IsOfType))
+
+
+# --------------------------------------------------------------------------- rule building
+
+
+class RuleBuilder:
+    """Turns conditions into rules; knows which predicates are static."""
+
+    def __init__(self, universe: Universe, static_preds: frozenset[str]) -> None:
+        self.universe = universe
+        self.static = static_preds
+        self.fresh = _Fresh()
+        self._type_objs: dict[tuple[str, ...], frozenset[str]] = {}
+
+    def objs_of(self, types: tuple[str, ...]) -> frozenset[str]:
+        got = self._type_objs.get(types)
+        if got is None:
+            got = frozenset(o.name for o in self.universe.of_types(types))
+            self._type_objs[types] = got
+        return got
+
+    def rules(
+        self,
+        head_rel: RelKey,
+        head_terms: tuple[Variable | object, ...],
+        variables: Iterable[Variable],
+        condition: Formula,
+        extra_atoms: Iterable[tuple[RelKey, tuple[Variable, ...]]] = (),
+        record: bool = False,
+        tag: Hashable = None,
+    ) -> list[Rule]:
+        variables = list(dict.fromkeys(variables))
+        extra = list(extra_atoms)
+        out = []
+        for lits, evars in dnf(condition, self.fresh):
+            vs = variables + [v for v in evars if v not in variables]
+            idx = {v: i for i, v in enumerate(vs)}
+            domains = [self.objs_of(v.types) for v in vs]
+
+            def spec(t: object, idx: dict[Variable, int] = idx) -> Spec:
+                if isinstance(t, Variable):
+                    if t not in idx:
+                        raise ValueError(f"free variable {t.name} in a condition")
+                    return idx[t]
+                return t.name  # type: ignore[attr-defined]
+
+            rule = Rule(head_rel, tuple(spec(t) for t in head_terms), tuple(vs), domains,
+                        [(rel, tuple(spec(t) for t in ts)) for rel, ts in extra],
+                        literals=tuple(lits), record=record, tag=tag)
+            ok = True
+            for lit in lits:
+                neg = isinstance(lit, Not)
+                g = lit.body if neg else lit
+                if isinstance(g, (Atom, GroundAtom)):
+                    terms = g.terms if isinstance(g, Atom) else g.objects
+                    a = (g.predicate.name, tuple(spec(t) for t in terms))
+                    if not neg:
+                        rule.atoms.append(a)
+                    elif g.predicate.name in self.static:
+                        rule.neg_static.append(a)
+                elif isinstance(g, Equals):
+                    (rule.neqs if neg else rule.eqs).append((spec(g.left), spec(g.right)))
+                elif isinstance(g, IsOfType) and not neg:
+                    s = spec(g.term)
+                    allowed = self.objs_of((g.type_name,))
+                    if isinstance(s, int):
+                        rule.domains[s] = rule.domains[s] & allowed
+                    elif s not in allowed:
+                        ok = False
+            if ok:
+                _plan(rule)
+                out.append(rule)
+        return out
+
+
+def _plan(rule: Rule) -> None:
+    """Join orders: for each seed atom, the others greedily by number of bound variables."""
+    n = len(rule.atoms)
+    for seed in range(n):
+        bound = {s for s in rule.atoms[seed][1] if isinstance(s, int)}
+        rest = [i for i in range(n) if i != seed]
+        order = []
+        while rest:
+            best = max(rest, key=lambda i: (sum(1 for s in rule.atoms[i][1]
+                                                if not isinstance(s, int) or s in bound), -i))
+            rest.remove(best)
+            specs = rule.atoms[best][1]
+            bpos = tuple(p for p, s in enumerate(specs) if not isinstance(s, int) or s in bound)
+            free: list[tuple[int, int]] = []
+            seen_here: set[int] = set()
+            for p, s in enumerate(specs):
+                if isinstance(s, int) and s not in bound and s not in seen_here:
+                    free.append((p, s))
+                    seen_here.add(s)
+            # repeated free variable inside one atom: check equality after binding
+            order.append((best, bpos, tuple(free)))
+            bound |= {s for s in specs if isinstance(s, int)}
+        rule.plans.append(order)
+    bound_all = {s for _, specs in rule.atoms for s in specs if isinstance(s, int)}
+    rule.unbound = [i for i in range(len(rule.variables)) if i not in bound_all]
+
+
+# --------------------------------------------------------------------------- fixpoint
+
+
+class Fixpoint:
+    """Facts per relation, hash indexes, and the worklist evaluation of rules."""
+
+    def __init__(self, rules: list[Rule]) -> None:
+        self.rules = rules
+        self.facts: dict[RelKey, set[tuple[str, ...]]] = {}
+        self.indexes: dict[RelKey, list[tuple[tuple[int, ...], dict[tuple[str, ...], list]]]] = {}
+        self.index_by: dict[tuple[RelKey, tuple[int, ...]], dict[tuple[str, ...], list]] = {}
+        self.watch: dict[RelKey, list[tuple[Rule, int]]] = {}
+        self.recorded: dict[Hashable, list[tuple[Rule, tuple[str, ...]]]] = {}
+        self.queue: list[tuple[RelKey, tuple[str, ...]]] = []
+        for r in rules:
+            for i, (rel, _) in enumerate(r.atoms):
+                self.watch.setdefault(rel, []).append((r, i))
+
+    def add(self, rel: RelKey, tup: tuple[str, ...]) -> None:
+        s = self.facts.get(rel)
+        if s is None:
+            s = self.facts[rel] = set()
+        if tup in s:
+            return
+        s.add(tup)
+        for bpos, d in self.indexes.get(rel, ()):
+            key = tuple(tup[p] for p in bpos)
+            lst = d.get(key)
+            if lst is None:
+                d[key] = [tup]
+            else:
+                lst.append(tup)
+        self.queue.append((rel, tup))
+
+    def _index(self, rel: RelKey, bpos: tuple[int, ...]) -> dict[tuple[str, ...], list]:
+        got = self.index_by.get((rel, bpos))
+        if got is None:
+            got = {}
+            for tup in self.facts.get(rel, ()):
+                got.setdefault(tuple(tup[p] for p in bpos), []).append(tup)
+            self.index_by[(rel, bpos)] = got
+            self.indexes.setdefault(rel, []).append((bpos, got))
+        return got
+
+    def run(self, initial: Iterable[tuple[RelKey, tuple[str, ...]]]) -> None:
+        for rel, tup in initial:
+            self.add(rel, tup)
+        for r in self.rules:
+            if not r.atoms:
+                self._finish(r, [None] * len(r.variables))
+        q = self.queue
+        while q:
+            rel, tup = q.pop()
+            for rule, pos in self.watch.get(rel, ()):
+                b: list[str | None] = [None] * len(rule.variables)
+                if self._unify(rule, rule.atoms[pos][1], tup, b):
+                    self._join(rule, rule.plans[pos], 0, b)
+
+    @staticmethod
+    def _unify(rule: Rule, specs: tuple[Spec, ...], tup: tuple[str, ...], b: list[str | None]) -> bool:
+        for s, o in zip(specs, tup, strict=True):
+            if isinstance(s, int):
+                cur = b[s]
+                if cur is None:
+                    if o not in rule.domains[s]:
+                        return False
+                    b[s] = o
+                elif cur != o:
+                    return False
+            elif s != o:
+                return False
+        return True
+
+    def _join(self, rule: Rule, order: list, k: int, b: list[str | None]) -> None:
+        if k == len(order):
+            self._finish(rule, b)
+            return
+        ai, bpos, free = order[k]
+        rel, specs = rule.atoms[ai]
+        key = tuple(s if isinstance(s, str) else b[s] for s in (specs[p] for p in bpos))
+        if not free:
+            if key in self.facts.get(rel, ()):
+                self._join(rule, order, k + 1, b)
+            return
+        cands = self._index(rel, bpos).get(key)
+        if not cands:
+            return
+        domains = rule.domains
+        for tup in cands:
+            ok = True
+            for p, v in free:
+                o = tup[p]
+                if o not in domains[v]:
+                    ok = False
+                    break
+                b[v] = o
+            if ok and len(free) < len(specs) - len(bpos):
+                # a variable repeated within this atom: every occurrence must agree
+                ok = all(tup[p] == b[s] for p, s in enumerate(specs) if isinstance(s, int))
+            if ok:
+                self._join(rule, order, k + 1, b)
+            for _, v in free:
+                b[v] = None
+
+    def _finish(self, rule: Rule, b: list[str | None]) -> None:
+        b = list(b)
+        # equalities may bind variables
+        pending = list(rule.eqs)
+        changed = True
+        while changed and pending:
+            changed = False
+            rest = []
+            for x, y in pending:
+                vx = x if isinstance(x, str) else b[x]
+                vy = y if isinstance(y, str) else b[y]
+                if vx is not None and vy is not None:
+                    if vx != vy:
+                        return
+                elif vx is not None:
+                    if vx not in rule.domains[y]:  # type: ignore[index]
+                        return
+                    b[y] = vx  # type: ignore[index]
+                    changed = True
+                elif vy is not None:
+                    if vy not in rule.domains[x]:  # type: ignore[index]
+                        return
+                    b[x] = vy  # type: ignore[index]
+                    changed = True
+                else:
+                    rest.append((x, y))
+            pending = rest
+        free = [i for i in range(len(b)) if b[i] is None]
+        if free:
+            for combo in product(*(sorted(rule.domains[i]) for i in free)):
+                for i, o in zip(free, combo, strict=True):
+                    b[i] = o
+                self._emit(rule, b, pending)
+        else:
+            self._emit(rule, b, pending)
+
+    def _emit(self, rule: Rule, b: list, eqs: list[tuple[Spec, Spec]]) -> None:
+        def val(s: Spec) -> str:
+            return s if isinstance(s, str) else b[s]
+
+        for x, y in eqs:
+            if val(x) != val(y):
+                return
+        for x, y in rule.neqs:
+            if val(x) == val(y):
+                return
+        for rel, specs in rule.neg_static:
+            if tuple(val(s) for s in specs) in self.facts.get(rel, ()):
+                return
+        if rule.record:
+            self.recorded.setdefault(rule.tag, []).append((rule, tuple(b)))
+        self.add(rule.head_rel, tuple(val(s) for s in rule.head))
