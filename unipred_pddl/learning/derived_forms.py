@@ -1,0 +1,102 @@
+"""Derived forms of a basic predicate: the candidates Algorithm 1 adds once the basic one is selected.
+
+For a basic ``P(x0, ..., xn-1)`` the forms are (paper, "Derived-aware Predicate Selection"):
+
+- ``P-not(x...)``            := ¬P(x...)
+- ``P-forall{i}(x≠i)``       := ∀xi. P(x...)
+- ``P-forall{i}-not(x≠i)``   := ∀xi. ¬P(x...)
+- ``P-exists{i}(x≠i)``       := ∃xi. P(x...)
+- ``P-exists{i}-not(x≠i)``   := ∃xi. ¬P(x...)
+
+one quantifier over one argument at a time (the Table Clean "no toy on the table" concept is
+``on-table-forall0-not(?tab)``). Quantifiers range over every object of the argument's type, as
+PDDL does, so the atoms computed here agree with the planners' closure of the exported axioms.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable, Sequence
+from dataclasses import dataclass
+
+from unipred_pddl.logic import (
+    Atom,
+    Axiom,
+    Exists,
+    Forall,
+    Formula,
+    GroundAtom,
+    Not,
+    Predicate,
+    PredicateKind,
+    Universe,
+    derived_closure,
+)
+
+FORMS = ("not", "forall", "forall-not", "exists", "exists-not")
+
+
+@dataclass(frozen=True, slots=True)
+class DerivedForm:
+    """A derived candidate: its predicate (kind ``DERIVED``), defining axiom and where it came from."""
+
+    predicate: Predicate
+    axiom: Axiom
+    base: Predicate
+    form: str  # one of FORMS
+    argument: int | None = None  # the quantified argument (None for "not")
+
+    @property
+    def name(self) -> str:
+        return self.predicate.name
+
+    def atoms(self, base_atoms: Iterable[GroundAtom], universe: Universe) -> frozenset[GroundAtom]:
+        """The form's true atoms in a state whose atoms of ``base`` are ``base_atoms``."""
+        mine = [a for a in base_atoms if a.predicate.name == self.base.name]
+        closed = derived_closure(mine, [self.axiom], universe)
+        return frozenset(a for a in closed if a.predicate.name == self.predicate.name)
+
+    def to_json(self) -> dict:
+        return {"name": self.name, "base": self.base.name, "form": self.form, "argument": self.argument}
+
+
+def form_name(base: str, form: str, argument: int | None) -> str:
+    if form == "not":
+        return f"{base}-not"
+    quant, _, neg = form.partition("-")
+    return f"{base}-{quant}{argument}" + ("-not" if neg else "")
+
+
+def derived_form(base: Predicate, form: str, argument: int | None = None) -> DerivedForm:
+    """One derived form of ``base`` (``argument`` is required for the quantified forms)."""
+    if form not in FORMS:
+        raise ValueError(f"unknown derived form {form!r}; expected one of {', '.join(FORMS)}")
+    params = base.parameters
+    body_atom = Atom(base, params)
+    if form == "not":
+        pred = Predicate(form_name(base.name, form, None), params, PredicateKind.DERIVED)
+        return DerivedForm(pred, Axiom(Atom(pred, params), Not(body_atom)), base, form, None)
+    if argument is None or not 0 <= argument < base.arity:
+        raise ValueError(f"{base.name}: form {form} needs an argument position in 0..{base.arity - 1}")
+    quant, _, neg = form.partition("-")
+    bound = params[argument]
+    head_vars = tuple(v for i, v in enumerate(params) if i != argument)
+    inner: Formula = Not(body_atom) if neg else body_atom
+    body: Formula = Forall((bound,), inner) if quant == "forall" else Exists((bound,), inner)
+    pred = Predicate(form_name(base.name, form, argument), head_vars, PredicateKind.DERIVED)
+    return DerivedForm(pred, Axiom(Atom(pred, head_vars), body), base, form, argument)
+
+
+def derived_forms(base: Predicate) -> tuple[DerivedForm, ...]:
+    """Every derived form of ``base``: its negation, then ∀/∃ (without and with inner ¬) per argument."""
+    out = [derived_form(base, "not")]
+    for i in range(base.arity):
+        for form in ("forall", "forall-not", "exists", "exists-not"):
+            out.append(derived_form(base, form, i))
+    return tuple(out)
+
+
+def form_from_json(d: dict, bases: Sequence[Predicate]) -> DerivedForm:
+    by_name = {p.name: p for p in bases}
+    if d["base"] not in by_name:
+        raise ValueError(f"derived form {d['name']}: unknown base predicate {d['base']!r}")
+    return derived_form(by_name[d["base"]], d["form"], d.get("argument"))

@@ -1,0 +1,212 @@
+"""Abstract demonstrations and operators by the intersection rule.
+
+``AbstractDemos`` grounds every demonstration state once per predicate (classifiers for basic
+and given predicates, the defining formula for derived candidates), so selection can form the
+abstract state of any predicate set by a union instead of re-running classifiers.
+
+``learn_operators`` builds one operator per controller (paper, "Operator, Sampler, and Skill
+Learning"): parameters are the controller's typed arguments; the precondition is the intersection,
+over every demonstrated execution of the controller, of the atoms that held before it, lifted over
+the controller's arguments (atoms over other objects are dropped, as in Chitnis et al. 2021);
+effects of a basic predicate come from its effect hypothesis (Δ^ψ with the argument mapping).
+Predicates without a hypothesis (the given goal predicates; derived candidates in the
+``derived_aware=False`` ablation, which treats them like basic ones) get the STRIPS effects that
+hold in *every* execution: the intersection of the lifted add and delete sets. Derived predicates
+in the derived-aware mode never get effects: the planners recompute them by closure.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable, Iterable, Mapping, Sequence
+from dataclasses import dataclass
+from itertools import product
+
+from unipred_pddl.data import ControllerSpec, Dataset, State
+from unipred_pddl.logic import (
+    Atom,
+    EffectClause,
+    GroundAtom,
+    Object,
+    Operator,
+    Predicate,
+    TypeHierarchy,
+    Universe,
+    Variable,
+    conjunction,
+)
+
+from .derived_forms import DerivedForm
+from .effects import EffectHypothesis, EffectKind
+
+StateGrounder = Callable[[Sequence[State]], list[frozenset[GroundAtom]]]
+"""Ground one predicate in a batch of states: the true atoms per state."""
+
+
+def classifier_grounder(pred: Predicate, holds: Callable[[State, tuple[Object, ...]], bool]) -> StateGrounder:
+    """A ``StateGrounder`` from a per-tuple classifier (e.g. an env's given classifiers): every typed
+    tuple of distinct objects, as ``envs2d.base.ground_atoms`` does."""
+
+    def run(states: Sequence[State]) -> list[frozenset[GroundAtom]]:
+        out = []
+        for s in states:
+            pools = [[o for o in s.objects if any(t in o.types for t in v.types)] for v in pred.parameters]
+            got = []
+            for combo in product(*pools):
+                if len(set(combo)) == len(combo) and holds(s, combo):
+                    got.append(GroundAtom(pred, combo))
+            out.append(frozenset(got))
+        return out
+
+    return run
+
+
+@dataclass(frozen=True)
+class DemoTask:
+    """One demonstration as a planning task: objects, ground controller steps, goal atoms."""
+
+    objects: tuple[Object, ...]
+    steps: tuple[tuple[str, tuple[str, ...]], ...]
+    goal: tuple[GroundAtom, ...]
+
+
+class AbstractDemos:
+    """Per predicate, the true atoms of every demonstration state (``atoms[name][traj][t]``)."""
+
+    def __init__(self, dataset: Dataset, hierarchy: TypeHierarchy, goal_predicates: Sequence[Predicate]) -> None:
+        self.dataset = dataset
+        self.hierarchy = hierarchy
+        self.predicates: dict[str, Predicate] = {}
+        self.atoms: dict[str, list[list[frozenset[GroundAtom]]]] = {}
+        by_name = {p.name: p for p in goal_predicates}
+        self.tasks: list[DemoTask] = []
+        self.universes: list[Universe] = []
+        for i, tr in enumerate(dataset.trajectories):
+            objs = {o.name: o for o in tr.objects}
+            goal = []
+            for g in tr.goal:
+                if g[0] not in by_name:
+                    raise ValueError(f"trajectory {i}: goal atom {g} uses {g[0]!r}, which is not a given "
+                                     f"goal predicate ({', '.join(sorted(by_name)) or 'none'})")
+                goal.append(GroundAtom(by_name[g[0]], tuple(objs[n] for n in g[1:])))
+            self.tasks.append(DemoTask(tr.objects, tuple((a.controller, a.objects) for a in tr.actions),
+                                       tuple(goal)))
+            self.universes.append(Universe(tr.objects, hierarchy))
+
+    def __len__(self) -> int:
+        return len(self.tasks)
+
+    def has(self, name: str) -> bool:
+        return name in self.atoms
+
+    def add_grounded(self, pred: Predicate, grounder: StateGrounder) -> None:
+        if pred.name in self.atoms:
+            return
+        self.predicates[pred.name] = pred
+        self.atoms[pred.name] = [grounder(list(tr.states)) for tr in self.dataset.trajectories]
+
+    def add_atoms(self, pred: Predicate, atoms: list[list[frozenset[GroundAtom]]]) -> None:
+        """Atoms computed elsewhere (e.g. batched classifier outputs), one list per trajectory."""
+        if len(atoms) != len(self.tasks) or any(
+                len(a) != len(tr.states) for a, tr in zip(atoms, self.dataset.trajectories, strict=True)):
+            raise ValueError(f"{pred.name}: atoms must have one entry per demonstration state")
+        self.predicates[pred.name] = pred
+        self.atoms[pred.name] = atoms
+
+    def add_derived(self, form: DerivedForm) -> None:
+        if form.name in self.atoms:
+            return
+        if form.base.name not in self.atoms:
+            raise KeyError(f"derived form {form.name}: its base {form.base.name} is not grounded")
+        base = self.atoms[form.base.name]
+        self.predicates[form.name] = form.predicate
+        self.atoms[form.name] = [[form.atoms(s, u) for s in traj]
+                                 for traj, u in zip(base, self.universes, strict=True)]
+
+    def state(self, traj: int, t: int, names: Iterable[str]) -> frozenset[GroundAtom]:
+        out: set[GroundAtom] = set()
+        for n in names:
+            out |= self.atoms[n][traj][t]
+        return frozenset(out)
+
+
+def controller_variables(c: ControllerSpec) -> tuple[Variable, ...]:
+    """The operator parameters of a controller: its argument names (made unique) and types."""
+    out: list[Variable] = []
+    seen: set[str] = set()
+    for i, (n, t) in enumerate(zip(c.arg_names, c.arg_types, strict=True)):
+        name = n if n.startswith("?") else "?" + n
+        if name in seen:
+            name = f"{name}{i}"
+        seen.add(name)
+        out.append(Variable(name, (t,)))
+    return tuple(out)
+
+
+def _lift(atoms: Iterable[GroundAtom], binding: Mapping[str, Variable]) -> frozenset[Atom]:
+    out = []
+    for a in atoms:
+        if all(o.name in binding for o in a.objects):
+            out.append(Atom(a.predicate, tuple(binding[o.name] for o in a.objects)))
+    return frozenset(out)
+
+
+def _atom_key(a: Atom) -> tuple[str, ...]:
+    return (a.predicate.name, *(t.name for t in a.terms))
+
+
+def learn_operators(
+    controllers: Sequence[ControllerSpec],
+    demos: AbstractDemos,
+    predicates: Sequence[str],
+    hypotheses: Mapping[str, EffectHypothesis],
+    data_effects: Sequence[str] = (),
+) -> tuple[Operator, ...]:
+    """One operator per demonstrated controller over ``predicates`` (names grounded in ``demos``).
+
+    ``hypotheses`` gives the effects of the basic predicates; ``data_effects`` names the predicates
+    whose effects are read off the data (consistent lifted adds/deletes). Every other predicate
+    (derived ones, static ones) only appears in preconditions.
+    """
+    names = sorted(set(predicates))
+    data_names = sorted(set(data_effects) & set(names))
+    pre: dict[str, frozenset[Atom] | None] = {c.name: None for c in controllers}
+    adds: dict[str, frozenset[Atom] | None] = {c.name: None for c in controllers}
+    dels: dict[str, frozenset[Atom] | None] = {c.name: None for c in controllers}
+    params = {c.name: controller_variables(c) for c in controllers}
+    for i, task in enumerate(demos.tasks):
+        for t, (cname, objs) in enumerate(task.steps):
+            if cname not in params or len(set(objs)) != len(objs):
+                continue
+            binding = dict(zip(objs, params[cname], strict=True))
+            before = demos.state(i, t, names)
+            lifted = _lift(before, binding)
+            pre[cname] = lifted if pre[cname] is None else pre[cname] & lifted  # type: ignore[operator]
+            if data_names:
+                b = demos.state(i, t, data_names)
+                a = demos.state(i, t + 1, data_names)
+                # a change on an atom outside the controller's arguments cannot be an effect: it
+                # makes the lifted set smaller, so the intersection drops it
+                la, ld = _lift(a - b, binding), _lift(b - a, binding)
+                adds[cname] = la if adds[cname] is None else adds[cname] & la  # type: ignore[operator]
+                dels[cname] = ld if dels[cname] is None else dels[cname] & ld  # type: ignore[operator]
+    ops = []
+    for c in controllers:
+        if pre[c.name] is None:
+            continue  # never demonstrated: nothing to learn it from
+        vs = params[c.name]
+        add: set[Atom] = set(adds[c.name] or ())
+        delete: set[Atom] = set(dels[c.name] or ())
+        for pname in names:
+            h = hypotheses.get(pname)
+            if h is None:
+                continue
+            e = h.effect_of(c.name)
+            if e is None:
+                continue
+            pred = demos.predicates[pname]
+            atom = Atom(pred, tuple(vs[j] for j in e.arg_map))
+            (add if e.kind is EffectKind.ADD else delete).add(atom)
+        precondition = conjunction(sorted(pre[c.name], key=_atom_key))  # type: ignore[arg-type]
+        effect = EffectClause(tuple(sorted(add, key=_atom_key)), tuple(sorted(delete, key=_atom_key)))
+        ops.append(Operator(c.name, vs, precondition, (effect,) if (add or delete) else ()))
+    return tuple(ops)

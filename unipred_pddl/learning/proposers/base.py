@@ -1,0 +1,225 @@
+"""The proposer interface: what a proposer is given, what it returns, and the history it reads.
+
+``Proposer.propose(context, history) -> list[EffectHypothesis]``. The context holds only what the
+method is given — types with feature names, controllers with typed signatures, the given goal and
+static predicates — plus statistics computed from the demonstrations. It never holds oracle
+predicates. The history holds every hypothesis tried so far with its validation loss and score, in
+the order they were trained. A proposer should be a pure function of (context, history) where it
+can, so that a resumed run (history loaded from a checkpoint) continues exactly where it stopped;
+an empty list means "nothing more to propose".
+
+Importing this module needs only numpy.
+"""
+
+from __future__ import annotations
+
+import itertools
+from collections.abc import Iterator, Mapping, Sequence
+from dataclasses import dataclass, field
+from typing import Any, Protocol, runtime_checkable
+
+import numpy as np
+
+from unipred_pddl.data import ControllerSpec, Dataset
+from unipred_pddl.logic import Predicate, Type, TypeHierarchy
+
+from ..effects import EffectHypothesis
+
+
+@dataclass(frozen=True)
+class ControllerStats:
+    """How the demonstrations use one controller.
+
+    ``change_fraction[positions]`` is the fraction of this controller's transitions in which at least
+    one of the objects at argument ``positions`` (a sorted tuple) changed its observation (features,
+    point set or crop); every non-empty subset of argument positions has an entry.
+    ``others_change_fraction[type]`` is the fraction of transitions in which some object of that type
+    that is *not* an argument changed.
+    """
+
+    name: str
+    transitions: int
+    change_fraction: Mapping[tuple[int, ...], float]
+    others_change_fraction: Mapping[str, float] = field(default_factory=dict)
+
+    def changes(self, positions: Sequence[int], min_fraction: float = 0.0) -> bool:
+        """Whether the objects at ``positions`` change in more than ``min_fraction`` of transitions."""
+        key = tuple(sorted(set(positions)))
+        return self.change_fraction.get(key, 0.0) > min_fraction
+
+
+@dataclass(frozen=True)
+class DatasetStats:
+    """Data statistics a proposer may use (computed from demonstrations only)."""
+
+    trajectories: int
+    transitions: int
+    controllers: Mapping[str, ControllerStats]
+    objects_per_type: Mapping[str, float]  # mean count per trajectory
+
+    def to_json(self) -> dict[str, Any]:
+        return {"trajectories": self.trajectories, "transitions": self.transitions,
+                "objects_per_type": dict(self.objects_per_type),
+                "controllers": {n: {"transitions": c.transitions,
+                                    "change_fraction": {",".join(map(str, k)): v
+                                                        for k, v in c.change_fraction.items()},
+                                    "others_change_fraction": dict(c.others_change_fraction)}
+                                for n, c in self.controllers.items()}}
+
+
+@dataclass(frozen=True)
+class ProposerContext:
+    """Everything a proposer may look at."""
+
+    types: tuple[Type, ...]
+    controllers: tuple[ControllerSpec, ...]
+    given_predicates: tuple[Predicate, ...]
+    stats: DatasetStats
+    domain: str = ""
+
+    @property
+    def hierarchy(self) -> TypeHierarchy:
+        return TypeHierarchy(self.types)
+
+    @property
+    def controller_names(self) -> tuple[str, ...]:
+        return tuple(c.name for c in self.controllers)
+
+    def controller(self, name: str) -> ControllerSpec:
+        for c in self.controllers:
+            if c.name == name:
+                return c
+        raise KeyError(f"no controller {name}")
+
+
+def _observation_changed(s0: Any, s1: Any, name: str, atol: float) -> bool:
+    if not np.allclose(s0.features[name], s1.features[name], atol=atol):
+        return True
+    for kind in ("points", "crops"):
+        a, b = getattr(s0, kind).get(name), getattr(s1, kind).get(name)
+        if (a is None) != (b is None):
+            return True
+        if a is not None and (a.shape != b.shape or not np.allclose(a, b, atol=atol)):
+            return True
+    return False
+
+
+def dataset_stats(dataset: Dataset, atol: float = 1e-6) -> DatasetStats:
+    """Per controller: how often which of its arguments (and which other objects) change."""
+    per: dict[str, list[np.ndarray]] = {c.name: [] for c in dataset.controllers}
+    others: dict[str, dict[str, int]] = {c.name: {} for c in dataset.controllers}
+    counts: dict[str, list[int]] = {}
+    for tr in dataset.trajectories:
+        for t in {o.type for o in tr.objects}:
+            counts.setdefault(t, [])
+        by_type: dict[str, int] = {}
+        for o in tr.objects:
+            by_type[o.type] = by_type.get(o.type, 0) + 1
+        for t in counts:
+            counts[t].append(by_type.get(t, 0))
+        for s0, a, s1 in tr.transitions():
+            per.setdefault(a.controller, [])
+            others.setdefault(a.controller, {})
+            per[a.controller].append(np.array([_observation_changed(s0, s1, n, atol) for n in a.objects]))
+            seen: set[str] = set()
+            for o in tr.objects:
+                if o.name not in a.objects and o.type not in seen and _observation_changed(s0, s1, o.name, atol):
+                    seen.add(o.type)
+            for t in seen:
+                others[a.controller][t] = others[a.controller].get(t, 0) + 1
+    ctrl: dict[str, ControllerStats] = {}
+    for name, rows in per.items():
+        n = len(rows)
+        k = len(rows[0]) if rows else len(dataset.controller(name).arg_types)
+        mat = np.stack(rows) if rows else np.zeros((0, k), bool)
+        frac: dict[tuple[int, ...], float] = {}
+        for r in range(1, k + 1):
+            for sub in itertools.combinations(range(k), r):
+                frac[sub] = float(mat[:, list(sub)].any(axis=1).mean()) if n else 0.0
+        ctrl[name] = ControllerStats(name, n, frac, {t: c / n for t, c in sorted(others[name].items())}
+                                     if n else {})
+    return DatasetStats(len(dataset.trajectories), dataset.num_transitions, ctrl,
+                        {t: float(np.mean(v)) for t, v in sorted(counts.items())})
+
+
+def build_context(dataset: Dataset, given_predicates: Sequence[Predicate] = ()) -> ProposerContext:
+    """The proposer context of a dataset (types, controllers, statistics) and the given predicates."""
+    return ProposerContext(tuple(dataset.types), tuple(dataset.controllers), tuple(given_predicates),
+                           dataset_stats(dataset), dataset.domain)
+
+
+# -- history --------------------------------------------------------------------------------------
+
+@dataclass(frozen=True)
+class HistoryEntry:
+    """One trained hypothesis: its validation loss, score in [0, 100], whether it was accepted."""
+
+    hypothesis: EffectHypothesis
+    val_loss: float
+    score: float
+    accepted: bool = False
+    train_loss: float = float("nan")
+    iteration: int = 0
+    name: str = ""  # the predicate name when accepted
+
+    def to_json(self) -> dict[str, Any]:
+        return {"hypothesis": self.hypothesis.to_json(), "origin": self.hypothesis.origin,
+                "val_loss": self.val_loss, "score": self.score, "accepted": self.accepted,
+                "train_loss": self.train_loss, "iteration": self.iteration, "name": self.name}
+
+    @staticmethod
+    def from_json(d: Mapping[str, Any]) -> HistoryEntry:
+        return HistoryEntry(EffectHypothesis.from_json(d["hypothesis"], d.get("origin", "")),
+                            float(d["val_loss"]), float(d["score"]), bool(d.get("accepted", False)),
+                            float(d.get("train_loss", float("nan"))), int(d.get("iteration", 0)),
+                            str(d.get("name", "")))
+
+
+class History:
+    """Every tried hypothesis in training order, indexed by its key for look-ups."""
+
+    def __init__(self, entries: Sequence[HistoryEntry] = ()) -> None:
+        self._entries: list[HistoryEntry] = []
+        self._by_key: dict[str, HistoryEntry] = {}
+        for e in entries:
+            self.add(e)
+
+    def add(self, entry: HistoryEntry) -> None:
+        self._entries.append(entry)
+        self._by_key[entry.hypothesis.key] = entry
+
+    def __len__(self) -> int:
+        return len(self._entries)
+
+    def __iter__(self) -> Iterator[HistoryEntry]:
+        return iter(self._entries)
+
+    def __contains__(self, h: EffectHypothesis) -> bool:
+        return h.key in self._by_key
+
+    def get(self, h: EffectHypothesis) -> HistoryEntry | None:
+        return self._by_key.get(h.key)
+
+    @property
+    def entries(self) -> tuple[HistoryEntry, ...]:
+        return tuple(self._entries)
+
+    @property
+    def accepted(self) -> tuple[HistoryEntry, ...]:
+        return tuple(e for e in self._entries if e.accepted)
+
+    def to_json(self) -> list[dict[str, Any]]:
+        return [e.to_json() for e in self._entries]
+
+    @staticmethod
+    def from_json(rows: Sequence[Mapping[str, Any]]) -> History:
+        return History([HistoryEntry.from_json(r) for r in rows])
+
+
+@runtime_checkable
+class Proposer(Protocol):
+    """Proposes effect hypotheses to train next (an empty list: nothing more to try)."""
+
+    name: str
+
+    def propose(self, context: ProposerContext, history: History) -> list[EffectHypothesis]: ...
