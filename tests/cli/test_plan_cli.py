@@ -1,0 +1,80 @@
+"""``unipred plan`` / ``unipred validate``: output, exit codes, located errors, light start-up."""
+
+from __future__ import annotations
+
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+from typer.testing import CliRunner
+
+from unipred_pddl.cli import app
+
+REPO = Path(__file__).resolve().parents[2]
+TC = REPO / "domains_pddl" / "table_clean"
+DOMAIN, TRAIN = str(TC / "oracle.pddl"), str(TC / "problems" / "train-2toys.pddl")
+AXIOMS = REPO.parent / "shared" / "benchmarks" / "pddl" / "validation" / "inval-axioms"
+runner = CliRunner()
+
+
+@pytest.mark.parametrize("planner", ["gbfs", "astar", "fd"])
+def test_plan_json_is_solved_and_validated(planner: str) -> None:
+    res = runner.invoke(app, ["plan", DOMAIN, TRAIN, "--planner", planner, "--validate", "--json"])
+    assert res.exit_code == 0, res.output
+    out = json.loads(res.output)
+    assert out["status"] == "solved" and out["validation"]["valid"]
+    assert out["length"] == len(out["plan"]) == 8  # 2 toys, pull, pick towel, push, wipe: optimal is 8
+    assert out["plan"][-1] == "(wipe-table robby towel1 table1)"
+
+
+def test_plan_human_output_lists_steps_and_stats() -> None:
+    res = runner.invoke(app, ["plan", DOMAIN, TRAIN, "--heuristic", "hadd"])
+    assert res.exit_code == 0
+    lines = res.output.strip().splitlines()
+    assert lines[0].startswith("(") and "expanded=" in lines[-1] and "solved" in lines[-1]
+
+
+def test_unsolvable_task_exits_1() -> None:
+    res = runner.invoke(app, ["plan", str(AXIOMS / "disjunction.pddl"), str(AXIOMS / "disjunction1.pddl"), "--json"])
+    assert res.exit_code == 1
+    assert json.loads(res.output)["status"] == "unsolvable"
+
+
+def test_bad_pddl_exits_2_with_file_line_column(tmp_path: Path) -> None:
+    bad = tmp_path / "bad.pddl"
+    bad.write_text("(define (domain d)\n  (:predicates (p ?x))\n  (:action a :parameters (?x) :effekt (p ?x)))\n")
+    res = runner.invoke(app, ["plan", str(bad), TRAIN])
+    assert res.exit_code == 2
+    assert f"{bad}:3:" in res.output and "error" in res.output
+    assert "Traceback" not in res.output
+
+
+def test_missing_file_exits_2(tmp_path: Path) -> None:
+    res = runner.invoke(app, ["plan", str(tmp_path / "nope.pddl"), TRAIN])
+    assert res.exit_code == 2
+
+
+def test_validate_reports_first_failing_step(tmp_path: Path) -> None:
+    plan = tmp_path / "plan.txt"
+    plan.write_text("(pick-toy-from-table robby toy1 table1)\n(wipe-table robby towel1 table1)\n")
+    res = runner.invoke(app, ["validate", DOMAIN, TRAIN, str(plan)])
+    assert res.exit_code == 1
+    assert "step 2" in res.output and "wipe-table" in res.output
+    good = runner.invoke(app, ["plan", DOMAIN, TRAIN])
+    plan.write_text("\n".join(ln for ln in good.output.splitlines() if ln.startswith("(")))
+    res = runner.invoke(app, ["validate", DOMAIN, TRAIN, str(plan)])
+    assert res.exit_code == 0 and "valid plan: 8 steps" in res.output
+
+
+def test_plan_process_does_not_import_torch() -> None:
+    code = (
+        "import sys\nfrom unipred_pddl.cli import app\n"
+        f"sys.argv=['unipred','plan',{DOMAIN!r},{TRAIN!r}]\n"
+        "try:\n    app()\nexcept SystemExit as e:\n    assert e.code == 0, e.code\n"
+        "heavy = [m for m in ('torch', 'pymunk', 'matplotlib', 'unified_planning') if m in sys.modules]\n"
+        "print('HEAVY', heavy)\n"
+    )
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
+    assert "HEAVY []" in out
