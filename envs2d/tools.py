@@ -1,0 +1,475 @@
+"""Tools: fasten bolts, screws and nails onto contraptions with the matching tool (point-set states).
+
+Every object carries a 2D point set of its outline in world coordinates (48 points) besides its
+pose features; shapes are unions of axis-aligned rectangles whose exact sizes live only in
+``State.hidden`` (the simulator's copy) and in the point sets (what learning sees).
+
+Rules the physics enforces (an infeasible action leaves the state unchanged):
+
+- one object in the hand at a time; a pick grasps at ``pose + (dx, dy)`` and fails unless that
+  point lies on the object (on a tool: on its *handle*, the first rectangle). Items seated on a
+  contraption cannot be picked; fastened items never move again;
+- placing an item on a contraption puts it at ``centre + (px, py)``: every rectangle of the item
+  must lie inside the board and clear of the items already there (pymunk BB queries);
+- putting a tool down at ``(x, y)`` needs free table space (not on a board, not on anything);
+- fastening needs the matching tool in hand (wrench-bolt, hammer-nail; a screwdriver fits a
+  screw only when its tip width matches the screw head width, a fact visible in the point sets
+  and given to the method as the static predicate ``fits``), the item seated on that contraption,
+  and the tool tip within 0.1 of the item's pose: ``(dx, dy)`` is the tip offset.
+
+Train: 2 items, 2 contraptions. Test: 2-3 items, 3 contraptions. Tools: a wrench, a hammer and
+two screwdrivers of different tip widths (every screw fits one of them).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from dataclasses import replace
+from itertools import pairwise
+from typing import Any
+
+import numpy as np
+import pymunk
+from PIL import Image, ImageDraw
+
+from unipred_pddl.data import Action, ControllerSpec, ParamSpace, State
+from unipred_pddl.logic import Object, PredicateKind, Type
+
+from .base import Classifier, Env, EnvTask, Oracle, Sampler, predicate
+
+ITEMS = ("bolt", "screw", "nail")
+TOOLS = ("wrench", "screwdriver", "hammer")
+TOOL_FOR = {"bolt": "wrench", "screw": "screwdriver", "nail": "hammer"}
+ITEM_FOR = {v: k for k, v in TOOL_FOR.items()}
+
+TABLE_W, TABLE_H = 20.0, 12.0
+BOARD_W, BOARD_H, BOARD_Y = 3.6, 2.6, 9.9
+N_POINTS = 48
+TIP_WIDTHS = (0.24, 0.36, 0.48)  # screwdriver tip = screw head width classes
+FIT_TOL = 0.06
+FASTEN_TOL = 0.1
+GAP = 0.15  # clearance kept between resting objects
+
+Rect = tuple[float, float, float, float]  # centre x, centre y, width, height (object frame)
+
+TYPES: tuple[Type, ...] = (
+    Type("robot", feature_names=("x", "y", "hand_empty")),
+    *(Type(t, feature_names=("x", "y", "held", "fastened")) for t in ITEMS),
+    *(Type(t, feature_names=("x", "y", "held")) for t in TOOLS),
+    Type("contraption", feature_names=("x", "y")),
+)
+
+_GRASP = {"bolt": 0.6, "screw": 0.6, "nail": 0.6, "wrench": 1.0, "screwdriver": 1.0, "hammer": 1.0}
+CONTROLLERS: tuple[ControllerSpec, ...] = (
+    *(ControllerSpec(f"pick-{t}", ("robot", t), ParamSpace.of(dx=(-_GRASP[t], _GRASP[t]),
+                                                              dy=(-_GRASP[t], _GRASP[t])))
+      for t in (*ITEMS, *TOOLS)),
+    *(ControllerSpec(f"place-{t}", ("robot", t, "contraption"), ParamSpace.of(px=(-2.0, 2.0), py=(-1.5, 1.5)))
+      for t in ITEMS),
+    *(ControllerSpec(f"put-down-{t}", ("robot", t), ParamSpace.of(x=(0.0, TABLE_W), y=(0.0, TABLE_H)))
+      for t in TOOLS),
+    *(ControllerSpec(f"fasten-{i}", ("robot", TOOL_FOR[i], i, "contraption"),
+                     ParamSpace.of(dx=(-0.5, 0.5), dy=(-0.5, 0.5))) for i in ITEMS),
+)
+
+FITS = predicate("fits", "screwdriver", "screw", kind=PredicateKind.STATIC)
+GOALS = tuple(predicate(f"{i}-fastened", i, "contraption", kind=PredicateKind.GOAL) for i in ITEMS)
+
+
+# -- geometry ----------------------------------------------------------------------------------
+def shape_rects(kind: str, width: float = 0.0) -> tuple[Rect, ...]:
+    """Rectangles of an object in its own frame. For tools the first rectangle is the handle."""
+    if kind == "robot":
+        return ((0.0, 0.0, 0.3, 0.3),)
+    if kind == "bolt":
+        return ((0.0, 0.2, 0.56, 0.32), (0.0, -0.25, 0.22, 0.6))
+    if kind == "screw":  # head width = the tip width of the screwdriver that fits
+        return ((0.0, 0.3, width, 0.14), (0.0, -0.1, 0.12, 0.66))
+    if kind == "nail":
+        return ((0.0, 0.4, 0.3, 0.08), (0.0, -0.06, 0.06, 0.84))
+    if kind == "wrench":
+        return ((0.0, -0.3, 0.2, 1.4), (-0.26, 0.6, 0.16, 0.4), (0.26, 0.6, 0.16, 0.4),
+                (0.0, 0.46, 0.68, 0.14))
+    if kind == "screwdriver":  # handle on top, shaft of the tip width below
+        return ((0.0, 0.5, 0.6, 0.8), (0.0, -0.45, width, 1.1))
+    if kind == "hammer":
+        return ((0.0, -0.2, 0.18, 1.5), (0.0, 0.7, 0.9, 0.34))
+    if kind == "contraption":
+        return ((0.0, 0.0, BOARD_W, BOARD_H),)
+    raise ValueError(f"no shape for {kind}")
+
+
+def outline_points(rects: Sequence[Rect], n: int = N_POINTS) -> np.ndarray:
+    """``n`` points on the outline of a union of rectangles (object frame), deterministic."""
+    pts: list[np.ndarray] = []
+    for cx, cy, w, h in rects:
+        corners = np.array([[cx - w / 2, cy - h / 2], [cx + w / 2, cy - h / 2],
+                            [cx + w / 2, cy + h / 2], [cx - w / 2, cy + h / 2], [cx - w / 2, cy - h / 2]])
+        for a, b in pairwise(corners):
+            k = max(2, int(np.ceil(np.linalg.norm(b - a) / 0.02)))
+            t = np.linspace(0.0, 1.0, k, endpoint=False)[:, None]
+            pts.append(a + t * (b - a))
+    p = np.concatenate(pts)
+    inside = np.zeros(len(p), bool)
+    for cx, cy, w, h in rects:
+        inside |= (np.abs(p[:, 0] - cx) < w / 2 - 1e-6) & (np.abs(p[:, 1] - cy) < h / 2 - 1e-6)
+    p = p[~inside]
+    # outline corners always belong to the set (so extents such as a tip width are exact)
+    corners = np.array([[cx + sx * w / 2, cy + sy * h / 2] for cx, cy, w, h in rects
+                        for sx, sy in ((-1, -1), (1, -1), (1, 1), (-1, 1))])
+    keep = np.ones(len(corners), bool)
+    for cx, cy, w, h in rects:
+        keep &= ~((np.abs(corners[:, 0] - cx) < w / 2 - 1e-6) & (np.abs(corners[:, 1] - cy) < h / 2 - 1e-6))
+    corners = np.unique(corners[keep].round(6), axis=0)[: n // 2]
+    idx = np.linspace(0, len(p) - 1, n - len(corners)).round().astype(int)
+    return np.concatenate([corners, p[idx]])
+
+
+def _world_rects(rects: Sequence[Rect], x: float, y: float) -> list[Rect]:
+    return [(cx + x, cy + y, w, h) for cx, cy, w, h in rects]
+
+
+def _bb(r: Rect, grow: float = 0.0) -> pymunk.BB:
+    cx, cy, w, h = r
+    return pymunk.BB(cx - w / 2 - grow, cy - h / 2 - grow, cx + w / 2 + grow, cy + h / 2 + grow)
+
+
+def _space(rects_by_obj: Mapping[str, Sequence[Rect]]) -> pymunk.Space:
+    """A static pymunk space holding the given objects' rectangles (shape.obj = object name)."""
+    space = pymunk.Space()
+    for name, rects in rects_by_obj.items():
+        for r in rects:
+            bb = _bb(r)
+            shape = pymunk.Poly(space.static_body, [(bb.left, bb.bottom), (bb.right, bb.bottom),
+                                                    (bb.right, bb.top), (bb.left, bb.top)])
+            shape.obj = name  # type: ignore[attr-defined]
+            space.add(shape)
+    return space
+
+
+def _clear(space: pymunk.Space, rects: Sequence[Rect], grow: float = GAP / 2) -> bool:
+    return not any(space.bb_query(_bb(r, grow), pymunk.ShapeFilter()) for r in rects)
+
+
+def _point_in(rects: Sequence[Rect], px: float, py: float, margin: float = 0.02) -> bool:
+    return any(abs(px - cx) <= w / 2 - margin and abs(py - cy) <= h / 2 - margin for cx, cy, w, h in rects)
+
+
+# -- point-set readers (what the given classifiers use) -------------------------------------
+def head_width(points: np.ndarray) -> float:
+    """Widest extent of a screw's outline: its head."""
+    return float(points[:, 0].max() - points[:, 0].min())
+
+
+def tip_width(points: np.ndarray) -> float:
+    """Width of a screwdriver's outline near its lowest point: its tip."""
+    low = points[:, 1] <= points[:, 1].min() + 0.1
+    return float(points[low, 0].max() - points[low, 0].min())
+
+
+def _bbox(points: np.ndarray) -> tuple[float, float, float, float]:
+    return (float(points[:, 0].min()), float(points[:, 1].min()),
+            float(points[:, 0].max()), float(points[:, 1].max()))
+
+
+def _inside_board(state: State, item: Object, board: Object) -> bool:
+    ix0, iy0, ix1, iy1 = _bbox(state.points[item.name])
+    bx0, by0, bx1, by1 = _bbox(state.points[board.name])
+    return ix0 >= bx0 - 1e-4 and iy0 >= by0 - 1e-4 and ix1 <= bx1 + 1e-4 and iy1 <= by1 + 1e-4
+
+
+def _fits(state: State, objs: tuple[Object, ...]) -> bool:
+    sd, screw = objs
+    return abs(tip_width(state.points[sd.name]) - head_width(state.points[screw.name])) < FIT_TOL
+
+
+def _fastened(state: State, objs: tuple[Object, ...]) -> bool:
+    item, board = objs
+    return state.get(item, "fastened") > 0.5 and _inside_board(state, item, board)
+
+
+def _placed(state: State, objs: tuple[Object, ...]) -> bool:
+    item, board = objs
+    return state.get(item, "held") < 0.5 and _inside_board(state, item, board)
+
+
+def _holding(state: State, objs: tuple[Object, ...]) -> bool:
+    return state.get(objs[1], "held") > 0.5
+
+
+def _hand_empty(state: State, objs: tuple[Object, ...]) -> bool:
+    return state.get(objs[0], "hand_empty") > 0.5
+
+
+class ToolsEnv(Env):
+    name = "tools"
+
+    def __init__(self) -> None:
+        self.types = TYPES
+        self.controllers = CONTROLLERS
+        self.given_predicates = (FITS, *GOALS)
+
+    # -- method's view ------------------------------------------------------------------------
+    def classifiers(self) -> Mapping[str, Classifier]:
+        return {"fits": _fits, **{g.name: _fastened for g in GOALS}}
+
+    # -- tasks --------------------------------------------------------------------------------
+    def sample_task(self, split: str, rng: np.random.Generator) -> EnvTask:
+        if split == "train":
+            n_items, n_boards = 2, 2
+        elif split == "test":
+            n_items, n_boards = int(rng.integers(2, 4)), 3
+        else:
+            raise ValueError(f"tools has splits train and test, not {split!r}")
+        tips = rng.choice(len(TIP_WIDTHS), size=2, replace=False)
+        kinds = [str(k) for k in rng.choice(ITEMS, size=n_items)]
+        objects: list[Object] = [Object("robot", ("robot",))]
+        widths: dict[str, float] = {}
+        counts: dict[str, int] = {}
+        for k in kinds:
+            counts[k] = counts.get(k, 0) + 1
+            name = f"{k}{counts[k]}"
+            objects.append(Object(name, (k,)))
+            if k == "screw":
+                widths[name] = TIP_WIDTHS[int(tips[rng.integers(2)])]
+        tools = [("wrench1", "wrench"), ("screwdriver1", "screwdriver"), ("screwdriver2", "screwdriver"),
+                 ("hammer1", "hammer")]
+        widths["screwdriver1"], widths["screwdriver2"] = TIP_WIDTHS[int(tips[0])], TIP_WIDTHS[int(tips[1])]
+        objects += [Object(n, (t,)) for n, t in tools]
+        boards = [Object(f"board{i + 1}", ("contraption",)) for i in range(n_boards)]
+        objects += boards
+
+        rects = {o.name: shape_rects(o.type, widths.get(o.name, 0.0)) for o in objects}
+        poses: dict[str, tuple[float, float]] = {}
+        slot = TABLE_W / n_boards
+        for i, b in enumerate(boards):
+            poses[b.name] = (slot * (i + 0.5), BOARD_Y)
+        placed: dict[str, list[Rect]] = {}
+        for o in objects:
+            if o.type in (*ITEMS, *TOOLS):
+                poses[o.name] = self._free_spot(rects[o.name], placed, rng)
+                placed[o.name] = _world_rects(rects[o.name], *poses[o.name])
+        poses["robot"] = (TABLE_W / 2, 0.5)
+        feats: dict[str, list[float]] = {}
+        for o in objects:
+            x, y = poses[o.name]
+            feats[o.name] = {"robot": [x, y, 1.0], "contraption": [x, y]}.get(
+                o.type, [x, y, 0.0, 0.0] if o.type in ITEMS else [x, y, 0.0])
+        state = self._make_state(tuple(objects), feats, rects)
+        goal = tuple((f"{o.type}-fastened", o.name, boards[int(rng.integers(n_boards))].name)
+                     for o in objects if o.type in ITEMS)
+        return EnvTask(self.name, split, tuple(objects), state, goal,
+                       name=f"tools-{split}-{n_items}items-{n_boards}boards")
+
+    @staticmethod
+    def _free_spot(rects: Sequence[Rect], placed: Mapping[str, Sequence[Rect]],
+                   rng: np.random.Generator) -> tuple[float, float]:
+        space = _space(placed)
+        for _ in range(500):
+            x, y = float(rng.uniform(1.0, TABLE_W - 1.0)), float(rng.uniform(1.4, 7.2))
+            if _clear(space, _world_rects(rects, x, y), grow=0.3):
+                return x, y
+        raise RuntimeError("tools: could not find free table space for an object")
+
+    def _make_state(self, objects: tuple[Object, ...], feats: Mapping[str, Sequence[float]],
+                    rects: Mapping[str, tuple[Rect, ...]]) -> State:
+        names = {t.name: t.feature_names for t in self.types}
+        points = {}
+        for o in objects:
+            f = feats[o.name]
+            points[o.name] = outline_points(rects[o.name]) + np.array([f[0], f[1]])
+        return State(objects, {k: np.asarray(v) for k, v in feats.items()}, names, points,
+                     hidden={"rects": dict(rects)})
+
+    # -- physics ------------------------------------------------------------------------------
+    def step(self, state: State, action: Action) -> State:
+        self.check_action(state, action)
+        objs = tuple(state.obj(n) for n in action.objects)
+        kind = action.controller.rpartition("-")[0]
+        p = action.params
+        if kind == "pick":
+            return self._pick(state, objs[0], objs[1], p[0], p[1])
+        if kind == "place":
+            return self._place(state, objs[0], objs[1], objs[2], p[0], p[1])
+        if kind == "put-down":
+            return self._put_down(state, objs[0], objs[1], p[0], p[1])
+        if kind == "fasten":
+            return self._fasten(state, objs[0], objs[1], objs[2], objs[3], p[0], p[1])
+        raise ValueError(f"tools: unknown controller {action.controller}")
+
+    def _rects(self, state: State, name: str) -> tuple[Rect, ...]:
+        return state.hidden["rects"][name]
+
+    def _resting(self, state: State, exclude: str) -> dict[str, list[Rect]]:
+        """World rectangles of every object lying on the table or a board (not the robot/held)."""
+        out = {}
+        for o in state.objects:
+            if o.name == exclude or o.type == "robot":
+                continue
+            if o.type != "contraption" and state.get(o, "held") > 0.5:
+                continue
+            out[o.name] = _world_rects(self._rects(state, o.name), state.get(o, "x"), state.get(o, "y"))
+        return out
+
+    def _moved(self, state: State, updates: Mapping[str, Mapping[str, float]]) -> State:
+        """Apply feature updates and move point sets with their objects."""
+        new = state.with_features(updates)
+        points = dict(state.points)
+        for name in updates:
+            dx = new.get(name, "x") - state.get(name, "x")
+            dy = new.get(name, "y") - state.get(name, "y")
+            if dx or dy:
+                points[name] = state.points[name] + np.array([dx, dy], np.float32)
+        return replace(new, points=points)
+
+    def _held(self, state: State) -> Object | None:
+        for o in state.objects:
+            if o.type in (*ITEMS, *TOOLS) and state.get(o, "held") > 0.5:
+                return o
+        return None
+
+    def _pick(self, state: State, robot: Object, obj: Object, dx: float, dy: float) -> State:
+        if state.get(robot, "hand_empty") < 0.5:
+            return state
+        if obj.type in ITEMS and (state.get(obj, "fastened") > 0.5 or any(
+                _inside_board(state, obj, b) for b in state.objects_of_type("contraption"))):
+            return state
+        rects = self._rects(state, obj.name)
+        if not _point_in(rects[:1] if obj.type in TOOLS else rects, dx, dy):
+            return state
+        gx, gy = state.get(obj, "x") + dx, state.get(obj, "y") + dy
+        return self._moved(state, {robot.name: {"x": gx, "y": gy, "hand_empty": 0.0},
+                                   obj.name: {"held": 1.0}})
+
+    def _release(self, state: State, robot: Object, obj: Object, x: float, y: float,
+                 inside: pymunk.BB | None) -> State:
+        """Put the held ``obj`` at pose (x, y) if it lies inside ``inside`` (or the table) and is clear."""
+        if state.get(obj, "held") < 0.5:
+            return state
+        rects = _world_rects(self._rects(state, obj.name), x, y)
+        area = inside or pymunk.BB(0.0, 0.0, TABLE_W, TABLE_H)
+        if not all(area.contains(_bb(r)) for r in rects):
+            return state
+        space = _space(self._resting(state, obj.name)) if inside is None else self._board_space(state, obj)
+        if not _clear(space, rects):
+            return state
+        rx = state.get(robot, "x") + x - state.get(obj, "x")
+        ry = state.get(robot, "y") + y - state.get(obj, "y")
+        return self._moved(state, {robot.name: {"x": rx, "y": ry, "hand_empty": 1.0},
+                                   obj.name: {"x": x, "y": y, "held": 0.0}})
+
+    def _board_space(self, state: State, obj: Object) -> pymunk.Space:
+        """Everything resting except the boards themselves (items may lie on boards)."""
+        rest = self._resting(state, obj.name)
+        return _space({k: v for k, v in rest.items() if state.obj(k).type != "contraption"})
+
+    def _place(self, state: State, robot: Object, item: Object, board: Object, px: float, py: float) -> State:
+        bx, by = state.get(board, "x"), state.get(board, "y")
+        board_bb = _bb(_world_rects(self._rects(state, board.name), bx, by)[0])
+        return self._release(state, robot, item, bx + px, by + py, board_bb)
+
+    def _put_down(self, state: State, robot: Object, tool: Object, x: float, y: float) -> State:
+        return self._release(state, robot, tool, x, y, None)
+
+    def _fasten(self, state: State, robot: Object, tool: Object, item: Object, board: Object,
+                dx: float, dy: float) -> State:
+        if state.get(tool, "held") < 0.5 or state.get(item, "fastened") > 0.5:
+            return state
+        if not _placed(state, (item, board)):
+            return state
+        if item.type == "screw" and not _fits(state, (tool, item)):
+            return state
+        if abs(dx) > FASTEN_TOL or abs(dy) > FASTEN_TOL:
+            return state
+        # the robot brings the tool tip (lowest point of the tool) to the item
+        tip_y = min(cy - h / 2 for _, cy, _, h in self._rects(state, tool.name))
+        tx, ty = state.get(item, "x") + dx, state.get(item, "y") + dy - tip_y
+        rx = state.get(robot, "x") + tx - state.get(tool, "x")
+        ry = state.get(robot, "y") + ty - state.get(tool, "y")
+        return self._moved(state, {robot.name: {"x": rx, "y": ry}, tool.name: {"x": tx, "y": ty},
+                                   item.name: {"fastened": 1.0}})
+
+    # -- pictures -----------------------------------------------------------------------------
+    def render(self, state: State, scale: int = 30) -> Image.Image:
+        img = Image.new("RGB", (int(TABLE_W * scale), int(TABLE_H * scale)), (235, 228, 214))
+        draw = ImageDraw.Draw(img)
+        colours = {"contraption": (150, 110, 70), "bolt": (90, 90, 200), "screw": (60, 150, 60),
+                   "nail": (120, 120, 120), "wrench": (200, 80, 60), "screwdriver": (220, 170, 40),
+                   "hammer": (110, 60, 140), "robot": (30, 30, 30)}
+        order = sorted(state.objects, key=lambda o: (o.type != "contraption", o.type == "robot",
+                                                     o.type in TOOLS and state.get(o, "held") > 0.5))
+        for o in order:
+            x, y = state.get(o, "x"), state.get(o, "y")
+            rects = state.hidden.get("rects", {}).get(o.name)
+            fill = colours[o.type]
+            if rects is None:  # an observed state: draw the point set
+                for px, py in state.points[o.name]:
+                    draw.ellipse([px * scale - 2, (TABLE_H - py) * scale - 2,
+                                  px * scale + 2, (TABLE_H - py) * scale + 2], fill=fill)
+                continue
+            for cx, cy, w, h in _world_rects(rects, x, y):
+                box = [(cx - w / 2) * scale, (TABLE_H - cy - h / 2) * scale,
+                       (cx + w / 2) * scale, (TABLE_H - cy + h / 2) * scale]
+                draw.rectangle(box, fill=fill, outline=(20, 20, 20) if o.type != "robot" else None)
+            if o.type in ITEMS and state.get(o, "fastened") > 0.5:
+                sx, sy = x * scale, (TABLE_H - y) * scale
+                draw.ellipse([sx - 4, sy - 4, sx + 4, sy + 4], fill=(250, 250, 250))
+            draw.text(((x + 0.3) * scale, (TABLE_H - y) * scale), o.name, fill=(0, 0, 0))
+        return img
+
+    # -- oracle -------------------------------------------------------------------------------
+    def oracle(self) -> Oracle:
+        cls: dict[str, Classifier] = dict(self.classifiers())
+        cls["hand-empty"] = _hand_empty
+        for t in (*ITEMS, *TOOLS):
+            cls[f"holding-{t}"] = _holding
+        for i in ITEMS:
+            cls[f"{i}-placed"] = _placed
+        samplers: dict[str, Sampler] = {}
+        for t in (*ITEMS, *TOOLS):
+            samplers[f"pick-{t}"] = self._sample_pick
+        for i in ITEMS:
+            samplers[f"place-{i}"] = self._sample_place
+            samplers[f"fasten-{i}"] = _sample_fasten
+        for t in TOOLS:
+            samplers[f"put-down-{t}"] = self._sample_put_down
+        return Oracle(self.oracle_pddl_path, cls, samplers)
+
+    def _sample_pick(self, state: State, objs: tuple[Object, ...], rng: np.random.Generator) -> np.ndarray:
+        obj = objs[1]
+        rects = self._rects(state, obj.name)
+        cx, cy, w, h = rects[0] if obj.type in TOOLS else rects[int(rng.integers(len(rects)))]
+        return np.array([cx + rng.uniform(-0.4, 0.4) * w, cy + rng.uniform(-0.4, 0.4) * h])
+
+    def _sample_place(self, state: State, objs: tuple[Object, ...], rng: np.random.Generator) -> np.ndarray:
+        item, board = objs[1], objs[2]
+        space = self._board_space(state, item)
+        bx, by = state.get(board, "x"), state.get(board, "y")
+        rects = self._rects(state, item.name)
+        x0 = max(w / 2 - cx for cx, _, w, _ in rects)
+        x1 = min(BOARD_W - w / 2 - cx for cx, _, w, _ in rects)
+        y0 = max(h / 2 - cy for _, cy, _, h in rects)
+        y1 = min(BOARD_H - h / 2 - cy for _, cy, _, h in rects)
+        px = py = 0.0
+        for _ in range(50):
+            px = float(rng.uniform(x0 + 0.02, x1 - 0.02)) - BOARD_W / 2
+            py = float(rng.uniform(y0 + 0.02, y1 - 0.02)) - BOARD_H / 2
+            if _clear(space, _world_rects(rects, bx + px, by + py)):
+                break
+        return np.array([px, py])
+
+    def _sample_put_down(self, state: State, objs: tuple[Object, ...],
+                         rng: np.random.Generator) -> np.ndarray:
+        rects = self._rects(state, objs[1].name)
+        try:
+            return np.array(self._free_spot(rects, self._resting(state, objs[1].name), rng))
+        except RuntimeError:
+            return np.array([TABLE_W / 2, 4.0])
+
+
+def _sample_fasten(state: State, objs: tuple[Object, ...], rng: np.random.Generator) -> np.ndarray:
+    return rng.uniform(-0.8 * FASTEN_TOL, 0.8 * FASTEN_TOL, size=2)
+
+
+def make_env(**kwargs: Any) -> ToolsEnv:
+    return ToolsEnv(**kwargs)
