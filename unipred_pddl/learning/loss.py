@@ -1,0 +1,158 @@
+"""The effect-supervised loss of the paper (after IVNTR), its validation form and the score.
+
+For one transition (x, C, x') and a predicate ψ with P ground atoms, let v̂, v̂' ∈ [0,1]^P be the
+classifier's probabilities in x and x', t = t^{ψ,C} ∈ {-1,0,1}^P the ground effect vector,
+m0 = [t = 0] (unaffected atoms, S⁰) and m1 = [|t| = 1] (affected atoms, S¹). Then
+
+    L(x, x') = L_zero + L_one
+    L_zero   = (1/|S⁰|) Σ_{p∈S⁰} JS(Bern(v̂_p) ‖ Bern(v̂'_p))          (0 when S⁰ is empty)
+    L_one    = (1/|S¹|) Σ_{p∈S¹} BCE([v̂_p, v̂'_p], [(1-t_p)/2, (1+t_p)/2])   (0 when S¹ is empty)
+
+How the paper's "JS(v̂⊙m0 ‖ v̂'⊙m0)" is made precise here: every atom is a Bernoulli variable; the
+JS divergence of two Bernoullis with means a, b is
+
+    JS(a, b) = ½ KL(a ‖ m) + ½ KL(b ‖ m),  m = (a + b)/2,
+    KL(a ‖ m) = a log(a/m) + (1-a) log((1-a)/(1-m)),
+
+in nats (so 0 ≤ JS ≤ log 2), and the atom-wise divergences are *averaged* over the unaffected atoms
+(``LossConfig(js_reduction="sum")`` sums them instead). Masked-out atoms would contribute JS(0, 0) = 0
+to a sum over all P, so summing over S⁰ is the literal reading of the masked vectors; averaging
+keeps the scale independent of the number of objects, like L_one. BCE of a pair is the mean of the
+two entries' binary cross-entropies (torch's default reduction): for an add (t = 1) the atom should
+be false before and true after, for a delete the reverse.
+
+The dataset loss sums, over controllers C, the mean of L over C's transitions:
+L^D = Σ_C E_{D_C}[L]; equivalently Σ_n w_n L_n with w_n = 1 / |D_{C(n)}|. The validation loss is the
+same quantity on held-out transitions. Everything is computed from logits for numerical stability.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+import torch
+import torch.nn.functional as F
+
+LOG2 = math.log(2.0)
+
+
+@dataclass(frozen=True)
+class LossConfig:
+    js_reduction: str = "mean"  # "mean" or "sum" over unaffected atoms
+
+    def __post_init__(self) -> None:
+        if self.js_reduction not in ("mean", "sum"):
+            raise ValueError(f"js_reduction must be 'mean' or 'sum', got {self.js_reduction!r}")
+
+
+def bernoulli_js(z0: torch.Tensor, z1: torch.Tensor) -> torch.Tensor:
+    """Element-wise JS divergence (nats) of Bernoulli(sigmoid(z0)) and Bernoulli(sigmoid(z1))."""
+    lp, lq = F.logsigmoid(z0), F.logsigmoid(z1)
+    lnp, lnq = F.logsigmoid(-z0), F.logsigmoid(-z1)
+    lm = torch.logaddexp(lp, lq) - LOG2
+    lnm = torch.logaddexp(lnp, lnq) - LOG2
+    p, q = lp.exp(), lq.exp()
+    kl_p = p * (lp - lm) + (1 - p) * (lnp - lnm)
+    kl_q = q * (lq - lm) + (1 - q) * (lnq - lnm)
+    return (0.5 * (kl_p + kl_q)).clamp_min(0.0)
+
+
+def pair_bce(z0: torch.Tensor, z1: torch.Tensor, t: torch.Tensor) -> torch.Tensor:
+    """Element-wise BCE([v̂, v̂'], [(1-t)/2, (1+t)/2]) (mean of the two entries)."""
+    tf = t.to(z0.dtype)
+    y0, y1 = (1 - tf) / 2, (1 + tf) / 2
+    return 0.5 * (F.binary_cross_entropy_with_logits(z0, y0, reduction="none")
+                  + F.binary_cross_entropy_with_logits(z1, y1, reduction="none"))
+
+
+def per_transition_loss(z0: torch.Tensor, z1: torch.Tensor, t: torch.Tensor, segment: torch.Tensor,
+                        num_segments: int, config: LossConfig = LossConfig()) -> torch.Tensor:
+    """L(x, x') per transition.
+
+    ``z0``, ``z1``: logits [..., R] of the atom rows before / after; ``t``: effect entries [..., R];
+    ``segment``: int64 [R], the transition (0..num_segments-1) of each row. Returns [..., num_segments].
+    """
+    m1 = (t != 0).to(z0.dtype)
+    m0 = 1.0 - m1
+    js = bernoulli_js(z0, z1) * m0
+    bce = pair_bce(z0, z1, t) * m1
+    lead = z0.shape[:-1]
+    shape = (*lead, num_segments)
+
+    def seg_sum(x: torch.Tensor) -> torch.Tensor:
+        out = torch.zeros(shape, dtype=x.dtype, device=x.device)
+        return out.index_add_(x.dim() - 1, segment, x)
+
+    s0, s1 = seg_sum(js), seg_sum(bce)
+    c0, c1 = seg_sum(m0), seg_sum(m1)
+    zero = s0 / c0.clamp_min(1.0) if config.js_reduction == "mean" else s0
+    return zero + s1 / c1.clamp_min(1.0)
+
+
+def effect_loss(v0: Sequence[np.ndarray], v1: Sequence[np.ndarray], t: Sequence[np.ndarray],
+                controllers: Sequence[str], config: LossConfig = LossConfig()) -> float:
+    """The dataset loss L^D from probabilities (a reference for tests and small checks).
+
+    ``v0[n]``, ``v1[n]``: probabilities of transition n's atoms before / after; ``t[n]`` its ground
+    effect vector; ``controllers[n]`` its controller name.
+    """
+    eps = 1e-7
+    per = []
+    for a, b, tt in zip(v0, v1, t, strict=True):
+        a = np.clip(np.asarray(a, np.float64), eps, 1 - eps)
+        b = np.clip(np.asarray(b, np.float64), eps, 1 - eps)
+        z0 = torch.as_tensor(np.log(a) - np.log1p(-a))
+        z1 = torch.as_tensor(np.log(b) - np.log1p(-b))
+        seg = torch.zeros(len(a), dtype=torch.int64)
+        per.append(float(per_transition_loss(z0, z1, torch.as_tensor(np.asarray(tt)), seg, 1, config)[0]))
+    total = 0.0
+    for c in sorted(set(controllers)):
+        vals = [p for p, cc in zip(per, controllers, strict=True) if cc == c]
+        total += float(np.mean(vals))
+    return total
+
+
+def transition_weights(ctrl: np.ndarray, include: np.ndarray) -> np.ndarray:
+    """w_n = 1/|D_{C(n)}| over the included transitions (0 elsewhere), so Σ_n w_n L_n = Σ_C E_C[L]."""
+    w = np.zeros(ctrl.shape[0], np.float64)
+    if include.any():
+        ids, counts = np.unique(ctrl[include], return_counts=True)
+        lut = dict(zip(ids.tolist(), counts.tolist(), strict=True))
+        sel = np.nonzero(include)[0]
+        w[sel] = [1.0 / lut[int(c)] for c in ctrl[sel]]
+    return w
+
+
+# -- scores -----------------------------------------------------------------------------------
+
+def score_from_loss(loss: float, best: float = 5e-4, worst: float = 1.0) -> float:
+    """Monotonic rescaling of a validation loss to a score in [0, 100].
+
+    Log-linear between ``best`` (score 100; default a tenth of the paper's acceptance threshold
+    0.005) and ``worst`` (score 0; log 2 ≈ 0.69 is what an uninformed classifier gets per term):
+    losses span orders of magnitude, so equal loss ratios give equal score steps. With the
+    defaults the acceptance threshold 0.005 scores ≈ 70.
+    """
+    if not math.isfinite(loss):
+        return 0.0
+    if loss <= best:
+        return 100.0
+    if loss >= worst:
+        return 0.0
+    return 100.0 * math.log(worst / loss) / math.log(worst / best)
+
+
+def group_scores(losses: Sequence[float]) -> list[float]:
+    """Linear normalisation across a candidate group (the paper's example): best 100, worst 0."""
+    arr = np.asarray([x if math.isfinite(x) else np.nan for x in losses], np.float64)
+    if arr.size == 0:
+        return []
+    lo, hi = np.nanmin(arr), np.nanmax(arr)
+    if not math.isfinite(lo):
+        return [0.0] * len(losses)
+    if hi - lo <= 1e-12:
+        return [100.0 if math.isfinite(x) else 0.0 for x in losses]
+    return [0.0 if not math.isfinite(x) else float(100.0 * (hi - x) / (hi - lo)) for x in losses]
