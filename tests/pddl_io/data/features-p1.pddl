@@ -1,0 +1,6 @@
+(define (problem p1) (:domain features)
+  (:objects depot p1 p2 - place t1 - truck a1 - amphibian)
+  (:INIT (at t1 p1) (road p1 p2) (road p2 depot) (= (dist p1 p2) 4) (= (total-cost) 0)
+         (not (moved)))
+  (:goal (and (at t1 depot) (not (busy a1))))
+  (:metric minimize (total-cost)))

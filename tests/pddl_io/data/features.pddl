@@ -1,0 +1,21 @@
+; comments anywhere
+(DEFINE (DOMAIN Features) ; even here
+  (:requirements :adl :derived-predicates :action-costs)
+  (:types vehicle place - object truck - vehicle amphibian - (either vehicle boat) boat)
+  (:constants depot - place)
+  (:predicates (at ?v - vehicle ?p - place) (road ?a ?b - place) (reachable ?a ?b - place)
+               (busy ?v - (either truck boat)) (moved))
+  (:functions (total-cost) - number (dist ?a ?b - place) - number)
+  (:derived (reachable ?a ?b - place) (road ?a ?b))
+  (:derived (reachable ?a ?b - place) (and (road ?a ?c) (reachable ?c ?b)))
+  (:action Drive
+    :parameters (?v - vehicle ?from ?to - place)
+    :precondition (and (at?v ?from) (reachable ?from ?to) (not (= ?from ?to)) (truck ?v)
+                       (imply (busy ?v) (moved))
+                       (or (road ?from ?to) (exists (?p - place) (road ?p ?to)))
+                       (forall (?w - vehicle) (not (at ?w ?to))))
+    :effect (and (not (at ?v ?from)) (at ?v ?to) (moved)
+                 (forall (?w - truck) (when (at ?w ?from) (busy ?w)))
+                 (when (road ?to depot) (when (moved) (busy ?v)))
+                 (increase (total-cost) (dist ?from ?to))))
+  (:action wait :parameters () :effect (and (increase (total-cost) 2) (increase (total-cost) 3))))
