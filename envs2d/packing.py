@@ -1,0 +1,393 @@
+"""Packing: put every item into a box; each box has a movable divider and two regions (image states).
+
+Seen from above. A box's interior is split by its divider into a left and a right region that hold
+at most one item each. Region widths are *not* features: a box shows only its pose and the x of its
+divider, and item sizes are not features either; both are visible in the rendered top-down image
+(``observe`` adds a 64x64 crop per box and item, 10 px per unit, centred on the object's pose, so
+sizes keep their scale). Sizes live in ``State.hidden`` for the simulator.
+
+A region is *wide* (at least 1.5 units: takes any item, items are 1.0-1.4 wide) or *narrow* (under
+0.95 units: takes none); a box of interior width 3.2-5.6 can always be made wide on both sides by
+moving its divider while it is empty. Physics (pymunk BB queries) decides every placement: the item
+must lie inside the interior, on the named side of the divider and clear of the divider and of
+other items; the divider must stay inside and clear of items. An infeasible action changes nothing.
+
+Train: 2 boxes, 2-3 items, all on the table. Test: 3 boxes, 4-6 items (as many as the boxes can
+take), and sometimes an item already packed, so plans are longer and more coupled.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from dataclasses import replace
+from typing import Any
+
+import numpy as np
+import pymunk
+from PIL import Image, ImageDraw
+
+from unipred_pddl.data import Action, ControllerSpec, ParamSpace, State
+from unipred_pddl.logic import Object, PredicateKind, Type
+
+from .base import Classifier, Env, EnvTask, Oracle, Sampler, predicate
+
+TABLE_W, TABLE_H = 24.0, 10.0
+BOX_Y = 7.3
+WALL = 0.1
+DIVIDER = 0.1
+WIDE = 1.5  # a region at least this wide takes any item
+NARROW = 0.95  # a region narrower than this takes none
+ITEM_W = (1.0, 1.4)
+ITEM_D = (0.6, 1.1)
+BOX_W = (3.2, 5.6)
+BOX_D = (1.3, 1.7)
+GAP = 0.02
+PX_PER_UNIT = 10
+CROP = 64
+
+TYPES: tuple[Type, ...] = (
+    Type("robot", feature_names=("x", "y", "hand_empty")),
+    Type("box", feature_names=("x", "y", "divider")),
+    Type("item", feature_names=("x", "y", "held")),
+)
+
+CONTROLLERS: tuple[ControllerSpec, ...] = (
+    ControllerSpec("pick", ("robot", "item"), ParamSpace.of(dx=(-0.8, 0.8), dy=(-0.8, 0.8))),
+    ControllerSpec("place-left", ("robot", "item", "box"), ParamSpace.of(dx=(0.0, 3.0), dy=(-0.8, 0.8))),
+    ControllerSpec("place-right", ("robot", "item", "box"), ParamSpace.of(dx=(0.0, 3.0), dy=(-0.8, 0.8))),
+    ControllerSpec("move-divider", ("robot", "box"), ParamSpace.of(offset=(-2.8, 2.8))),
+)
+
+PACKED = predicate("packed", "item", kind=PredicateKind.GOAL)
+
+_COLOURS = ((200, 60, 60), (60, 130, 200), (70, 170, 80), (220, 160, 40), (150, 80, 170), (40, 170, 170),
+            (230, 110, 160), (120, 100, 60))
+
+Rect = tuple[float, float, float, float]  # x0, y0, x1, y1 (world)
+
+
+def _bb(r: Rect, grow: float = 0.0) -> pymunk.BB:
+    return pymunk.BB(r[0] - grow, r[1] - grow, r[2] + grow, r[3] + grow)
+
+
+def _space(rects: Sequence[Rect]) -> pymunk.Space:
+    space = pymunk.Space()
+    for r in rects:
+        space.add(pymunk.Poly(space.static_body, [(r[0], r[1]), (r[2], r[1]), (r[2], r[3]), (r[0], r[3])]))
+    return space
+
+
+def _clear(space: pymunk.Space, r: Rect) -> bool:
+    return not space.bb_query(_bb(r, GAP / 2), pymunk.ShapeFilter())
+
+
+# -- given classifier (reads features only) -------------------------------------------------
+def _packed(state: State, objs: tuple[Object, ...]) -> bool:
+    """Not in the hand and resting in a box's footprint (boxes stand far apart in one row)."""
+    item = objs[0]
+    if state.get(item, "held") > 0.5:
+        return False
+    x, y = state.get(item, "x"), state.get(item, "y")
+    return any(abs(x - state.get(b, "x")) <= BOX_W[1] / 2 and abs(y - state.get(b, "y")) <= BOX_D[1] / 2
+               for b in state.objects_of_type("box"))
+
+
+class PackingEnv(Env):
+    name = "packing"
+
+    def __init__(self) -> None:
+        self.types = TYPES
+        self.controllers = CONTROLLERS
+        self.given_predicates = (PACKED,)
+
+    def classifiers(self) -> Mapping[str, Classifier]:
+        return {"packed": _packed}
+
+    # -- geometry from the simulator's copy ---------------------------------------------------
+    @staticmethod
+    def _size(state: State, name: str) -> tuple[float, float]:
+        w, d = state.hidden["size"][name]
+        return float(w), float(d)
+
+    def _interior(self, state: State, box: Object | str) -> Rect:
+        b = box if isinstance(box, str) else box.name
+        w, d = self._size(state, b)
+        x, y = state.get(b, "x"), state.get(b, "y")
+        return (x - w / 2, y - d / 2, x + w / 2, y + d / 2)
+
+    def _divider_rect(self, state: State, box: Object | str, dx: float | None = None) -> Rect:
+        _, y0, _, y1 = self._interior(state, box)
+        b = box if isinstance(box, str) else box.name
+        x = state.get(b, "divider") if dx is None else dx
+        return (x - DIVIDER / 2, y0, x + DIVIDER / 2, y1)
+
+    def _item_rect(self, state: State, item: Object | str, x: float | None = None,
+                   y: float | None = None) -> Rect:
+        n = item if isinstance(item, str) else item.name
+        w, d = self._size(state, n)
+        x = state.get(n, "x") if x is None else x
+        y = state.get(n, "y") if y is None else y
+        return (x - w / 2, y - d / 2, x + w / 2, y + d / 2)
+
+    def region_widths(self, state: State, box: Object | str) -> tuple[float, float]:
+        x0, _, x1, _ = self._interior(state, box)
+        b = box if isinstance(box, str) else box.name
+        div = state.get(b, "divider")
+        return div - DIVIDER / 2 - x0, x1 - div - DIVIDER / 2
+
+    def _items_in(self, state: State, box: Object | str) -> list[Object]:
+        x0, y0, x1, y1 = self._interior(state, box)
+        return [i for i in state.objects_of_type("item") if state.get(i, "held") < 0.5
+                and x0 <= state.get(i, "x") <= x1 and y0 <= state.get(i, "y") <= y1]
+
+    def _box_of(self, state: State, item: Object) -> Object | None:
+        for b in state.objects_of_type("box"):
+            if item in self._items_in(state, b):
+                return b
+        return None
+
+    # -- tasks --------------------------------------------------------------------------------
+    def sample_task(self, split: str, rng: np.random.Generator) -> EnvTask:
+        if split not in ("train", "test"):
+            raise ValueError(f"packing has splits train and test, not {split!r}")
+        for _ in range(1000):
+            task = self._try_task(split, rng)
+            if task is not None:
+                return task
+        raise RuntimeError("packing: could not sample a feasible task")
+
+    def _try_task(self, split: str, rng: np.random.Generator) -> EnvTask | None:
+        n_boxes = 2 if split == "train" else 3
+        n_items = int(rng.integers(2, 4)) if split == "train" else int(rng.integers(4, 7))
+        n_prepacked = int(rng.integers(0, 2)) if split == "test" else 0
+        boxes = [Object(f"box{i + 1}", ("box",)) for i in range(n_boxes)]
+        items = [Object(f"item{i + 1}", ("item",)) for i in range(n_items)]
+        robot = Object("robot", ("robot",))
+        size: dict[str, tuple[float, float]] = {}
+        feats: dict[str, list[float]] = {"robot": [TABLE_W / 2, 4.8, 1.0]}
+        slot = TABLE_W / n_boxes
+        capacity = 0
+        for i, b in enumerate(boxes):
+            w, d = float(rng.uniform(*BOX_W)), float(rng.uniform(*BOX_D))
+            size[b.name] = (w, d)
+            x = slot * (i + 0.5)
+            mode = int(rng.integers(3))  # 0 both wide, 1 left narrow, 2 right narrow
+            if mode == 0:
+                reach = w / 2 - DIVIDER / 2 - WIDE - 0.05
+                div = x + float(rng.uniform(-reach, reach))
+            else:
+                narrow = float(rng.uniform(0.5, 0.9))
+                off = w / 2 - DIVIDER / 2 - narrow
+                div = x - off if mode == 1 else x + off
+            feats[b.name] = [x, BOX_Y, div]
+        for it in items:
+            size[it.name] = (float(rng.uniform(*ITEM_W)), float(rng.uniform(*ITEM_D)))
+        # pre-packed items (test): into a wide region of a random box, against its outer wall
+        packed_into: dict[str, tuple[str, str]] = {}
+        for it in items[:n_prepacked]:
+            b = boxes[int(rng.integers(n_boxes))]
+            if any(v[0] == b.name for v in packed_into.values()):
+                return None
+            bx, by, div = feats[b.name]
+            w, d = size[b.name]
+            wide_sides = [s for s, width in zip(("left", "right"), _widths(bx, w, div), strict=True)
+                          if width >= WIDE]
+            side = wide_sides[int(rng.integers(len(wide_sides)))]
+            iw, _ = size[it.name]
+            ix = bx - w / 2 + iw / 2 + 0.05 if side == "left" else bx + w / 2 - iw / 2 - 0.05
+            feats[it.name] = [ix, by, 0.0]
+            packed_into[it.name] = (b.name, side)
+        for b in boxes:
+            bx, _, div = feats[b.name]
+            sides = [s for bn, s in packed_into.values() if bn == b.name]
+            wl, wr = _widths(bx, size[b.name][0], div)
+            if not sides:
+                capacity += 2
+            else:
+                capacity += int((wr if sides[0] == "left" else wl) >= WIDE)
+        if n_items - n_prepacked > capacity:
+            return None
+        # the rest lie on the table, in a row, apart from each other
+        loose = items[n_prepacked:]
+        xs = self._row_positions([size[i.name][0] for i in loose], rng)
+        if xs is None:
+            return None
+        for it, x in zip(loose, xs, strict=True):
+            feats[it.name] = [x, float(rng.uniform(1.3, 2.8)), 0.0]
+        objects = (robot, *boxes, *items)
+        colour = {it.name: _COLOURS[int(k) % len(_COLOURS)]
+                  for it, k in zip(items, rng.permutation(len(_COLOURS))[:n_items], strict=True)}
+        state = State(objects, {k: np.asarray(v) for k, v in feats.items()},
+                      {t.name: t.feature_names for t in self.types}, hidden={"size": size, "colour": colour})
+        goal = tuple(("packed", it.name) for it in items)
+        return EnvTask(self.name, split, objects, state, goal,
+                       name=f"packing-{split}-{n_boxes}boxes-{n_items}items",
+                       meta={"prepacked": n_prepacked})
+
+    @staticmethod
+    def _row_positions(widths: Sequence[float], rng: np.random.Generator) -> list[float] | None:
+        free = TABLE_W - 1.0 - sum(widths) - 0.4 * len(widths)
+        if free < 0:
+            return None
+        cuts = np.sort(rng.uniform(0, free, size=len(widths)))
+        xs, x = [], 0.5
+        prev = 0.0
+        for w, c in zip(widths, cuts, strict=True):
+            x += (c - prev) + 0.2
+            xs.append(x + w / 2)
+            x += w + 0.2
+            prev = c
+        return xs
+
+    # -- physics ------------------------------------------------------------------------------
+    def step(self, state: State, action: Action) -> State:
+        self.check_action(state, action)
+        objs = tuple(state.obj(n) for n in action.objects)
+        p = action.params
+        if action.controller == "pick":
+            return self._pick(state, objs[0], objs[1], p[0], p[1])
+        if action.controller in ("place-left", "place-right"):
+            left = action.controller == "place-left"
+            return self._place(state, objs[0], objs[1], objs[2], left, p[0], p[1])
+        if action.controller == "move-divider":
+            return self._move_divider(state, objs[0], objs[1], p[0])
+        raise ValueError(f"packing: unknown controller {action.controller}")
+
+    def _pick(self, state: State, robot: Object, item: Object, dx: float, dy: float) -> State:
+        if state.get(robot, "hand_empty") < 0.5 or self._box_of(state, item) is not None:
+            return state  # packed items stay where they are
+        w, d = self._size(state, item.name)
+        if abs(dx) > w / 2 - 0.05 or abs(dy) > d / 2 - 0.05:
+            return state
+        gx, gy = state.get(item, "x") + dx, state.get(item, "y") + dy
+        return state.with_features({robot.name: {"x": gx, "y": gy, "hand_empty": 0.0},
+                                    item.name: {"held": 1.0}})
+
+    def _place(self, state: State, robot: Object, item: Object, box: Object, left: bool,
+               dx: float, dy: float) -> State:
+        if state.get(item, "held") < 0.5:
+            return state
+        div = state.get(box, "divider")
+        x = div - dx if left else div + dx
+        y = state.get(box, "y") + dy
+        r = self._item_rect(state, item, x, y)
+        if not _bb(self._interior(state, box)).contains(_bb(r)):
+            return state
+        others = [self._item_rect(state, i) for i in self._items_in(state, box)]
+        if not _clear(_space([self._divider_rect(state, box), *others]), r):
+            return state
+        rx = state.get(robot, "x") + x - state.get(item, "x")
+        ry = state.get(robot, "y") + y - state.get(item, "y")
+        return state.with_features({robot.name: {"x": rx, "y": ry, "hand_empty": 1.0},
+                                    item.name: {"x": x, "y": y, "held": 0.0}})
+
+    def _move_divider(self, state: State, robot: Object, box: Object, offset: float) -> State:
+        if state.get(robot, "hand_empty") < 0.5:
+            return state
+        x = state.get(box, "x") + offset
+        r = self._divider_rect(state, box, x)
+        if not _bb(self._interior(state, box)).contains(_bb(r)):
+            return state
+        if not _clear(_space([self._item_rect(state, i) for i in self._items_in(state, box)]), r):
+            return state
+        return state.with_features({robot.name: {"x": x, "y": state.get(box, "y")}, box.name: {"divider": x}})
+
+    # -- observation and pictures -------------------------------------------------------------
+    def observe(self, state: State) -> State:
+        """No sizes; instead a fixed-scale crop around every box and item."""
+        pad = CROP // 2
+        scene = np.asarray(self.render(state, pad=pad))
+        crops = {}
+        for o in state.objects:
+            if o.type == "robot":
+                continue
+            cx = round(state.get(o, "x") * PX_PER_UNIT) + pad
+            cy = round((TABLE_H - state.get(o, "y")) * PX_PER_UNIT) + pad
+            crops[o.name] = scene[cy - pad:cy + pad, cx - pad:cx + pad]
+        return replace(state, hidden={}, crops=crops)
+
+    def render(self, state: State, pad: int = 0) -> Image.Image:
+        s = PX_PER_UNIT
+        img = Image.new("RGB", (int(TABLE_W * s) + 2 * pad, int(TABLE_H * s) + 2 * pad), (226, 220, 205))
+        draw = ImageDraw.Draw(img)
+
+        def box_px(r: Rect) -> list[float]:
+            return [r[0] * s + pad, (TABLE_H - r[3]) * s + pad,
+                    r[2] * s + pad - 1, (TABLE_H - r[1]) * s + pad - 1]
+
+        for b in state.objects_of_type("box"):
+            x0, y0, x1, y1 = self._interior(state, b)
+            draw.rectangle(box_px((x0 - WALL, y0 - WALL, x1 + WALL, y1 + WALL)), fill=(90, 60, 30))
+            draw.rectangle(box_px((x0, y0, x1, y1)), fill=(245, 240, 230))
+            draw.rectangle(box_px(self._divider_rect(state, b)), fill=(40, 40, 40))
+        items = sorted(state.objects_of_type("item"), key=lambda i: state.get(i, "held"))
+        for it in items:
+            colour = tuple(state.hidden.get("colour", {}).get(it.name, (200, 60, 60)))
+            draw.rectangle(box_px(self._item_rect(state, it)), fill=colour, outline=(20, 20, 20))
+        for r in state.objects_of_type("robot"):
+            x, y = state.get(r, "x"), state.get(r, "y")
+            draw.ellipse(box_px((x - 0.15, y - 0.15, x + 0.15, y + 0.15)), outline=(0, 0, 0), width=2)
+        return img
+
+    # -- oracle -------------------------------------------------------------------------------
+    def oracle(self) -> Oracle:
+        def hand_empty(state: State, objs: tuple[Object, ...]) -> bool:
+            return state.get(objs[0], "hand_empty") > 0.5
+
+        def holding(state: State, objs: tuple[Object, ...]) -> bool:
+            return state.get(objs[1], "held") > 0.5
+
+        def on_table(state: State, objs: tuple[Object, ...]) -> bool:
+            return state.get(objs[0], "held") < 0.5 and self._box_of(state, objs[0]) is None
+
+        def in_side(left: bool) -> Classifier:
+            def holds(state: State, objs: tuple[Object, ...]) -> bool:
+                item, box = objs
+                if objs[0] not in self._items_in(state, box):
+                    return False
+                return (state.get(item, "x") < state.get(box, "divider")) == left
+            return holds
+
+        def wide(left: bool) -> Classifier:
+            def holds(state: State, objs: tuple[Object, ...]) -> bool:
+                return self.region_widths(state, objs[0])[0 if left else 1] >= WIDE - 1e-6
+            return holds
+
+        cls: dict[str, Classifier] = {
+            **self.classifiers(), "hand-empty": hand_empty, "holding": holding, "on-table": on_table,
+            "in-left": in_side(True), "in-right": in_side(False), "left-wide": wide(True),
+            "right-wide": wide(False)}
+        samplers: dict[str, Sampler] = {"pick": self._sample_pick, "place-left": self._sample_place(True),
+                                        "place-right": self._sample_place(False),
+                                        "move-divider": self._sample_divider}
+        return Oracle(self.oracle_pddl_path, cls, samplers)
+
+    def _sample_pick(self, state: State, objs: tuple[Object, ...], rng: np.random.Generator) -> np.ndarray:
+        w, d = self._size(state, objs[1].name)
+        return np.array([rng.uniform(-0.3, 0.3) * w, rng.uniform(-0.3, 0.3) * d])
+
+    def _sample_place(self, left: bool) -> Sampler:
+        def sample(state: State, objs: tuple[Object, ...], rng: np.random.Generator) -> np.ndarray:
+            item, box = objs[1], objs[2]
+            w, d = self._size(state, item.name)
+            x0, y0, x1, y1 = self._interior(state, box)
+            div = state.get(box, "divider")
+            room = (div - DIVIDER / 2 - x0) if left else (x1 - div - DIVIDER / 2)
+            lo = DIVIDER / 2 + w / 2 + 0.03
+            hi = max(lo, DIVIDER / 2 + room - w / 2 - 0.03)
+            dy_max = max(0.0, (y1 - y0) / 2 - d / 2 - 0.03)
+            return np.array([rng.uniform(lo, hi), rng.uniform(-dy_max, dy_max)])
+        return sample
+
+    def _sample_divider(self, state: State, objs: tuple[Object, ...], rng: np.random.Generator) -> np.ndarray:
+        w, _ = self._size(state, objs[1].name)
+        reach = max(0.0, w / 2 - DIVIDER / 2 - WIDE - 0.03)
+        return np.array([rng.uniform(-reach, reach)])
+
+
+def _widths(box_x: float, box_w: float, divider: float) -> tuple[float, float]:
+    return divider - DIVIDER / 2 - (box_x - box_w / 2), box_x + box_w / 2 - divider - DIVIDER / 2
+
+
+def make_env(**kwargs: Any) -> PackingEnv:
+    return PackingEnv(**kwargs)

@@ -1,0 +1,183 @@
+"""Packing: oracle solves train/test, fit checks in pymunk, region widths only in the image, PDDL."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from envs2d import make_env
+from envs2d.oracle import OracleSolver, collect_demos
+from envs2d.packing import CROP, NARROW, PX_PER_UNIT, WIDE, PackingEnv
+from unipred_pddl.data import Action, State
+from unipred_pddl.logic import TRUE, PredicateKind
+from unipred_pddl.pddl_io import read_domain
+
+ENV = PackingEnv()
+
+
+def _task(split: str, k: int, seed: int = 3):
+    rng = np.random.default_rng([seed, k])
+    return ENV.sample_task(split, rng), rng
+
+
+@pytest.mark.parametrize("split", ["train", "test"])
+def test_oracle_solves_sampled_tasks(split: str) -> None:
+    solver = OracleSolver(ENV)
+    for k in range(4):
+        task, rng = _task(split, k)
+        assert not ENV.goal_reached(task.init, task.goal)
+        res = solver.solve(task, rng)
+        assert res.solved, f"{split} task {k}: {res.reason}"
+        final = ENV.rollout(task.init, res.actions)[-1]
+        assert ENV.goal_reached(final, task.goal)
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize("split", ["train", "test"])
+def test_oracle_solves_fifty_tasks(split: str) -> None:
+    solver = OracleSolver(ENV)
+    for k in range(50):
+        task, rng = _task(split, k, seed=0)
+        assert solver.solve(task, rng).solved, f"{split} task {k}"
+
+
+def test_registered_by_name() -> None:
+    assert isinstance(make_env("packing"), PackingEnv)
+
+
+def test_splits_differ_as_described() -> None:
+    train = [_task("train", k)[0] for k in range(30)]
+    test = [_task("test", k)[0] for k in range(30)]
+
+    def sizes(tasks: list) -> set[tuple[int, int]]:
+        return {(len(t.init.objects_of_type("box")), len(t.init.objects_of_type("item"))) for t in tasks}
+
+    assert sizes(train) <= {(2, 2), (2, 3)}
+    assert sizes(test) <= {(3, 4), (3, 5), (3, 6)} and len(sizes(test)) >= 2
+    packed = ENV.classifiers()["packed"]
+    n_prepacked = [sum(packed(t.init, (i,)) for i in t.init.objects_of_type("item")) for t in test]
+    assert all(not any(packed(t.init, (i,)) for i in t.init.objects_of_type("item")) for t in train)
+    assert 0 in n_prepacked and 1 in n_prepacked
+    # test plans are longer
+    solver = OracleSolver(ENV)
+    lens = {s: np.mean([len(solver.solve(*_task(s, k)).actions) for k in range(6)]) for s in ("train", "test")}
+    assert lens["test"] > lens["train"] + 2
+
+
+def test_simulation_is_deterministic() -> None:
+    task, rng = _task("test", 1)
+    again, _ = _task("test", 1)
+    assert task.init.equal(again.init) and task.goal == again.goal
+    res = OracleSolver(ENV).solve(task, rng)
+    a = [ENV.observe(s) for s in ENV.rollout(task.init, res.actions)]
+    b = [ENV.observe(s) for s in ENV.rollout(again.init, res.actions)]
+    assert all(x.equal(y) for x, y in zip(a, b, strict=True))
+
+
+def test_region_capacity_is_in_the_image_not_the_features() -> None:
+    assert "width" not in " ".join(n for t in ENV.types for n in t.feature_names)
+    for k in range(10):
+        task, _ = _task("test", k)
+        obs = ENV.observe(task.init)
+        assert obs.hidden == {} and obs.image is None
+        for o in obs.objects:
+            if o.type != "robot":
+                assert obs.crops[o.name].shape == (CROP, CROP, 3)
+        for b in obs.objects_of_type("box"):
+            # the light interior pixels along the box's middle row measure both region widths
+            row = obs.crops[b.name][CROP // 2].astype(int)
+            light = (row.sum(axis=1) > 3 * 225).astype(int)
+            runs = np.diff(np.flatnonzero(np.diff(np.r_[0, light, 0])))[::2] / PX_PER_UNIT
+            left, right = ENV.region_widths(task.init, b)
+            if not ENV._items_in(task.init, b):
+                assert len(runs) == 2
+                assert abs(runs[0] - left) <= 0.15 and abs(runs[1] - right) <= 0.15
+            for w in (left, right):
+                assert w >= WIDE or w < NARROW
+
+
+def _holding(split: str = "train", k: int = 0) -> tuple[State, str]:
+    task, _ = _task(split, k)
+    s = task.init
+    item = next(i.name for i in s.objects_of_type("item") if ENV.oracle().classifiers["on-table"](s, (i,)))
+    s2 = ENV.step(s, Action.make("pick", ("robot", item), (0.0, 0.0)))
+    assert s2.get(item, "held") == 1.0
+    return s2, item
+
+
+def test_fit_checks() -> None:
+    ocls = ENV.oracle().classifiers
+    for k in range(20):
+        s, item = _holding("train", k)
+        for b in s.objects_of_type("box"):
+            for side in ("left", "right"):
+                wide = ocls[f"{side}-wide"](s, (b,))
+                w, _ = s.hidden["size"][item]
+                # right against the divider in a narrow region never fits; centred in a wide one does
+                left_room, right_room = ENV.region_widths(s, b)
+                room = left_room if side == "left" else right_room
+                dx = 0.05 + room / 2 if wide else 0.05 + w / 2 + 0.01
+                s2 = ENV.step(s, Action.make(f"place-{side}", ("robot", item, b.name), (dx, 0.0)))
+                assert (s2.get(item, "held") == 0.0) == wide, (k, b.name, side, room, w)
+                if wide:
+                    assert ocls[f"in-{side}"](s2, (s2.obj(item), b)) and ENV.classifiers()["packed"](
+                        s2, (s2.obj(item),))
+                    # the occupied region takes no second item
+                    other = next((i.name for i in s2.objects_of_type("item")
+                                  if ocls["on-table"](s2, (i,))), None)
+                    if other is not None:
+                        s3 = ENV.step(s2, Action.make("pick", ("robot", other), (0.0, 0.0)))
+                        s4 = ENV.step(s3, Action.make(f"place-{side}", ("robot", other, b.name), (dx, 0.0)))
+                        assert s4.get(other, "held") == 1.0
+                        # and the divider cannot move through the packed item
+                        s5 = ENV.step(s2, Action.make("move-divider", ("robot", b.name),
+                                                      (s2.get(item, "x") - s2.get(b, "x"),)))
+                        assert s5.equal(s2)
+    # a grasp outside the item fails
+    task, _ = _task("train", 0)
+    item = task.init.objects_of_type("item")[0].name
+    assert ENV.step(task.init, Action.make("pick", ("robot", item), (0.79, 0.0))).equal(task.init)
+
+
+def test_divider_moves_make_both_regions_wide() -> None:
+    ocls = ENV.oracle().classifiers
+    rng = np.random.default_rng(0)
+    for k in range(10):
+        task, _ = _task("train", k)
+        s = task.init
+        for b in s.objects_of_type("box"):
+            p = ENV.oracle().samplers["move-divider"](s, (s.obj("robot"), b), rng)
+            s2 = ENV.step(s, Action.make("move-divider", ("robot", b.name), p))
+            assert ocls["left-wide"](s2, (b,)) and ocls["right-wide"](s2, (b,))
+            # pushing the divider out of the box fails
+            assert ENV.step(s, Action.make("move-divider", ("robot", b.name), (2.8,))).equal(s)
+
+
+def test_partial_pddl_is_what_the_method_is_given() -> None:
+    partial = read_domain(ENV.partial_pddl_path)
+    oracle = read_domain(ENV.oracle_pddl_path)
+    given = {p.name for p in ENV.given_predicates}
+    assert {p.name for p in partial.predicates} == given == {"packed"}
+    dynamic = {p.name for p in oracle.predicates} - given
+    assert dynamic and not dynamic & {p.name for p in partial.predicates}
+    assert [o.name for o in partial.operators] == [c.name for c in ENV.controllers]
+    for op, c in zip(partial.operators, ENV.controllers, strict=True):
+        assert op.precondition == TRUE and op.effects == ()
+        assert tuple(v.type for v in op.parameters) == c.arg_types
+    assert {p.name for p in oracle.predicates if p.kind is PredicateKind.DERIVED} == {"left-empty", "right-empty"}
+
+
+def test_demonstrations_carry_crops_and_use_every_controller() -> None:
+    ds, stats = collect_demos(ENV, "train", 12, 0)
+    assert stats["failed"] == 0 and len(ds) == 12
+    used = {a.controller for tr in ds for a in tr.actions}
+    assert used == {c.name for c in ENV.controllers}
+    s = ds.trajectories[0].states[0]
+    assert s.hidden == {} and set(s.crops) == {o.name for o in s.objects if o.type != "robot"}
+
+
+def test_render() -> None:
+    task, _ = _task("test", 2)
+    img = ENV.render(task.init)
+    assert img.size == (240, 100)
+    assert len({tuple(p) for p in np.asarray(img).reshape(-1, 3)}) > 5
