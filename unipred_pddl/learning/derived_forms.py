@@ -55,6 +55,13 @@ class DerivedForm:
         closed = derived_closure(mine, [self.axiom], universe)
         return frozenset(a for a in closed if a.predicate.name == self.predicate.name)
 
+    def as_basic(self) -> DerivedForm:
+        """The same definition under a ``BASIC``-kind predicate: the ablation treats a derived
+        candidate like a basic one (grounded from its definition, changed only by effects)."""
+        pred = self.predicate.with_kind(PredicateKind.BASIC)
+        return DerivedForm(pred, Axiom(Atom(pred, self.axiom.head.terms), self.axiom.body), self.base,
+                           self.form, self.argument)
+
     def to_json(self) -> dict:
         return {"name": self.name, "base": self.base.name, "form": self.form, "argument": self.argument}
 

@@ -113,7 +113,7 @@ class AbstractDemos:
         self.atoms[pred.name] = atoms
 
     def add_derived(self, form: DerivedForm) -> None:
-        if form.name in self.atoms:
+        if self.predicates.get(form.name) == form.predicate:
             return
         if form.base.name not in self.atoms:
             raise KeyError(f"derived form {form.name}: its base {form.base.name} is not grounded")

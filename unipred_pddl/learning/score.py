@@ -1,0 +1,193 @@
+"""The planning-driven selection score J(Ψ, D) (paper, Algorithm 1's EVALUATE).
+
+For a candidate predicate set we ground the demonstration states, learn operators (intersection
+rule), and for every demonstration task (abstract initial state from the classifiers, the
+demonstration's goal):
+
+1. **match**: the demonstrated skeleton must be a plan of the learned model — replayed from the
+   abstract initial state every step's precondition holds (derived atoms by closure after every
+   step) and the goal holds at the end. A model that does not admit the demonstration scores
+   ``fail_penalty`` on the task.
+2. **specificity**: ``log N`` where ``N`` counts the operator sequences of at most
+   ``ceil((1 + slack) * |demo|)`` steps that reach the goal in the model (stopping at the first goal
+   state). A uniformly chosen such plan is the demonstration with probability ``>= 1 / N``, so
+   ``log N`` is the demonstration's negative log-likelihood under "any plan of the model": the same
+   quantity predicators' expected-nodes score approximates by enumerating skeletons. Predicates
+   that forbid what the demonstrator never did (wiping while a toy is on the table) lower it.
+3. **node expansions**: A* on the task with the learned model, ``expansion_weight * log1p(expanded)``.
+
+J is the mean over tasks plus ``complexity_weight`` per selected dynamic predicate. Lower is
+better. Identical abstract tasks (same initial atoms, goal and skeleton) are scored once.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+
+from unipred_pddl.logic import (
+    And,
+    Axiom,
+    Domain,
+    GroundAtom,
+    Operator,
+    Predicate,
+    Problem,
+    Task,
+    Type,
+)
+
+from .operators import AbstractDemos, DemoTask
+
+REQUIREMENTS = (":strips", ":typing")
+
+
+@dataclass(frozen=True)
+class ScoreConfig:
+    fail_penalty: float = 50.0
+    slack: float = 0.5  # plans up to (1 + slack) * |demo| steps are counted
+    extra_steps: int = 2  # ... plus this many
+    count_state_budget: int = 30000  # abstract states visited by the counter per task
+    expansion_weight: float = 0.1
+    complexity_weight: float = 0.05
+    search: str = "astar"
+    heuristic: str = "hff"
+    node_limit: int = 5000
+    time_limit: float = 10.0
+    max_tasks: int = 30  # distinct abstract demonstration tasks scored (first ones)
+
+
+@dataclass(frozen=True)
+class TaskScore:
+    admitted: bool
+    log_plans: float = 0.0
+    expanded: int = 0
+    weight: int = 1
+    reason: str = ""
+
+    def value(self, cfg: ScoreConfig) -> float:
+        if not self.admitted:
+            return cfg.fail_penalty
+        return self.log_plans + cfg.expansion_weight * math.log1p(self.expanded)
+
+
+@dataclass
+class ScoreResult:
+    J: float
+    tasks: list[TaskScore] = field(default_factory=list)
+
+    @property
+    def admitted_fraction(self) -> float:
+        total = sum(t.weight for t in self.tasks)
+        return sum(t.weight for t in self.tasks if t.admitted) / total if total else 0.0
+
+
+def build_domain(name: str, types: Sequence[Type], predicates: Sequence[Predicate],
+                 operators: Sequence[Operator], axioms: Sequence[Axiom]) -> Domain:
+    preds = tuple(sorted({p.name: p for p in predicates}.values(), key=lambda p: p.name))
+    return Domain(name, REQUIREMENTS, types=tuple(types), predicates=preds, operators=tuple(operators),
+                  axioms=tuple(sorted(axioms, key=lambda a: a.predicate.name)))
+
+
+def demo_problem(domain: Domain, task: DemoTask, init: frozenset[GroundAtom], name: str) -> Problem:
+    return Problem(name, domain.name, task.objects, init, And(tuple(task.goal)))
+
+
+def score_model(
+    demos: AbstractDemos,
+    domain: Domain,
+    state_predicates: Sequence[str],
+    n_dynamic: int,
+    config: ScoreConfig = ScoreConfig(),
+) -> ScoreResult:
+    """J of a learned ``domain`` whose abstract states use ``state_predicates`` (grounded in
+    ``demos``; atoms of axiom-defined predicates are left to the planner's closure)."""
+    from unipred_pddl.planning import SearchConfig, ground, search_ground
+
+    derived = {ax.predicate.name for ax in domain.axioms}
+    init_names = [n for n in state_predicates if n not in derived]
+    seen: dict[tuple, int] = {}
+    order: list[tuple[tuple, int]] = []
+    for i, task in enumerate(demos.tasks):
+        init = demos.state(i, 0, init_names)
+        key = (tuple(sorted(a.key for a in init)), tuple(sorted(g.key for g in task.goal)), task.steps)
+        if key in seen:
+            seen[key] += 1
+            continue
+        if len(order) >= config.max_tasks:
+            continue
+        seen[key] = 1
+        order.append((key, i))
+    results: list[TaskScore] = []
+    for key, i in order:
+        task = demos.tasks[i]
+        init = demos.state(i, 0, init_names)
+        gt = ground(Task(domain, demo_problem(domain, task, init, f"demo{i}")))
+        admitted, why = _replay(gt, task)
+        if not admitted:
+            results.append(TaskScore(False, weight=seen[key], reason=why))
+            continue
+        horizon = math.ceil((1 + config.slack) * len(task.steps)) + config.extra_steps
+        log_n = _log_count_plans(gt, horizon, config.count_state_budget)
+        res = search_ground(gt, SearchConfig(config.search, config.heuristic,  # type: ignore[arg-type]
+                                             config.time_limit, config.node_limit))
+        expanded = res.stats.expanded if res.solved else config.node_limit
+        results.append(TaskScore(True, log_n, expanded, seen[key]))
+    total = sum(r.weight for r in results)
+    mean = sum(r.value(config) * r.weight for r in results) / total if total else config.fail_penalty
+    return ScoreResult(mean + config.complexity_weight * n_dynamic, results)
+
+
+def _replay(gt, task: DemoTask) -> tuple[bool, str]:  # type: ignore[no-untyped-def]
+    s = gt.init
+    for k, (name, objs) in enumerate(task.steps):
+        oi = gt.operator_index.get((name, tuple(objs)))
+        if oi is None:
+            return False, f"step {k} ({name} {' '.join(objs)}) is never applicable in the model"
+        op = gt.operators[oi]
+        if not op.applicable(s):
+            return False, f"step {k} ({name} {' '.join(objs)}): precondition false"
+        s = gt.successor(s, op)
+    if not gt.is_goal(s):
+        return False, "the demonstration does not reach the goal in the model"
+    return True, ""
+
+
+def _log_count_plans(gt, horizon: int, budget: int) -> float:  # type: ignore[no-untyped-def]
+    """log of the number of operator sequences of length <= horizon that reach the goal."""
+    succ: dict[int, list[int]] = {}
+    memo: dict[tuple[int, int], int] = {}
+
+    class _Budget(Exception):
+        pass
+
+    def successors(s: int) -> list[int]:
+        got = succ.get(s)
+        if got is None:
+            if len(succ) >= budget:
+                raise _Budget
+            got = [gt.successor(s, op) for op in gt.applicable(s)]
+            succ[s] = got
+        return got
+
+    def count(s: int, d: int) -> int:
+        if gt.is_goal(s):
+            return 1
+        if d == 0:
+            return 0
+        k = (s, d)
+        got = memo.get(k)
+        if got is None:
+            got = sum(count(t, d - 1) for t in successors(s))
+            memo[k] = got
+        return got
+
+    try:
+        n = count(gt.init, horizon)
+    except _Budget:
+        # too many abstract states to count: the model is very unconstrained; estimate with the
+        # mean branching factor seen so far (an upper-bound-like value, which is what J penalises)
+        b = sum(len(v) for v in succ.values()) / max(1, len(succ))
+        return horizon * math.log(max(b, 1.0))
+    return math.log(n) if n > 0 else 0.0

@@ -1,0 +1,200 @@
+"""Derived-aware predicate selection (paper, Algorithm 1): hill climbing on J over basic + derived.
+
+The search starts from the empty dynamic set with the basic pool as candidates and J* = ∞; each
+round scores every candidate added to the current set, keeps the best one, and stops when the best
+J is not below J* or is below ε (the paper's rule). Selecting a basic predicate adds its derived
+forms (negation, ∀/∃ per argument with and without inner ¬) to the candidates.
+
+``derived_aware=True`` (UniPred): derived candidates are axioms; operators are built from basic
+predicates only (effects from their effect hypotheses), derived atoms come from the stratified
+closure during search. ``derived_aware=False`` reproduces prior work for the ablation: a derived
+candidate is treated like a basic one — grounded from its definition in the demonstrations, but in
+the model a plain predicate that only operator effects change, with the effects the data supports
+consistently (the STRIPS assumption); quantified concepts such as "no toy on the table" then have
+no consistent effect and cannot be planned for.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+
+from unipred_pddl.data import ControllerSpec
+from unipred_pddl.logic import Axiom, Domain, Predicate, PredicateKind, Type
+
+from .derived_forms import DerivedForm, derived_forms
+from .effects import EffectHypothesis
+from .operators import AbstractDemos, learn_operators
+from .score import ScoreConfig, ScoreResult, build_domain, score_model
+
+
+@dataclass(frozen=True)
+class BasicCandidate:
+    """A basic predicate of the pool: the invented predicate and its accepted effect hypothesis."""
+
+    predicate: Predicate
+    hypothesis: EffectHypothesis
+    val_loss: float = math.nan
+
+    @property
+    def name(self) -> str:
+        return self.predicate.name
+
+
+@dataclass(frozen=True)
+class SelectionConfig:
+    derived_aware: bool = True
+    epsilon: float = 0.0  # stop once J_min < epsilon
+    max_selected: int = 16
+    score: ScoreConfig = field(default_factory=ScoreConfig)
+
+
+@dataclass
+class SelectionStep:
+    step: int
+    added: str
+    J: float
+    candidates: dict[str, float]
+    seconds: float
+
+    def to_json(self) -> dict:
+        return {"step": self.step, "added": self.added, "J": self.J, "candidates": self.candidates,
+                "seconds": self.seconds}
+
+
+@dataclass
+class SymbolicModel:
+    """What a selected set turns into: the planning domain and how to ground its states."""
+
+    domain: Domain
+    state_predicates: tuple[str, ...]  # grounded from classifiers or definitions (not closure)
+    basic: tuple[str, ...]
+    derived: tuple[DerivedForm, ...]  # axioms (derived-aware) or definitions grounded as basic
+    derived_aware: bool
+
+
+@dataclass
+class SelectionResult:
+    basic: list[str]
+    derived: list[DerivedForm]
+    J: float
+    empty_J: float
+    curve: list[SelectionStep]
+    derived_aware: bool
+    evaluations: int
+    stopped_because: str
+
+    @property
+    def selected(self) -> list[str]:
+        return [*self.basic, *(d.name for d in self.derived)]
+
+    def to_json(self) -> dict:
+        return {"basic": self.basic, "derived": [d.to_json() for d in self.derived], "J": self.J,
+                "empty_J": self.empty_J, "curve": [s.to_json() for s in self.curve],
+                "derived_aware": self.derived_aware, "evaluations": self.evaluations,
+                "stopped_because": self.stopped_because}
+
+
+def assemble(
+    name: str,
+    types: Sequence[Type],
+    controllers: Sequence[ControllerSpec],
+    demos: AbstractDemos,
+    given: Sequence[Predicate],
+    basics: Sequence[BasicCandidate],
+    derived: Sequence[DerivedForm],
+    derived_aware: bool = True,
+) -> SymbolicModel:
+    """Operators and domain of the given predicates, ``basics`` and ``derived`` (all grounded in ``demos``)."""
+    forms = tuple(d if derived_aware else d.as_basic() for d in derived)
+    for f in forms:
+        demos.add_derived(f)
+    state_preds = tuple([p.name for p in given] + [b.name for b in basics] + [f.name for f in forms])
+    hyps = {b.name: b.hypothesis for b in basics}
+    data = [p.name for p in given if p.kind is not PredicateKind.STATIC]
+    if not derived_aware:
+        data += [f.name for f in forms]
+    ops = learn_operators(controllers, demos, state_preds, hyps, data)
+    axioms: list[Axiom] = [f.axiom for f in forms] if derived_aware else []
+    preds = [*given, *(b.predicate for b in basics), *(f.predicate for f in forms)]
+    domain = build_domain(name, types, preds, ops, axioms)
+    return SymbolicModel(domain, state_preds, tuple(b.name for b in basics), forms, derived_aware)
+
+
+class Selector:
+    """Algorithm 1 over a pool of basic candidates grounded in ``demos``."""
+
+    def __init__(self, name: str, types: Sequence[Type], controllers: Sequence[ControllerSpec],
+                 demos: AbstractDemos, given: Sequence[Predicate], pool: Sequence[BasicCandidate],
+                 config: SelectionConfig = SelectionConfig()) -> None:
+        self.name = name
+        self.types = tuple(types)
+        self.controllers = tuple(controllers)
+        self.demos = demos
+        self.given = tuple(given)
+        self.pool = {b.name: b for b in pool}
+        self.config = config
+        for n in [*self.pool, *(p.name for p in self.given)]:
+            if not demos.has(n):
+                raise KeyError(f"predicate {n} is not grounded in the demonstrations")
+        self.evaluations = 0
+
+    def _split(self, names: Sequence[str], forms: dict[str, DerivedForm]) -> tuple[list[BasicCandidate],
+                                                                                list[DerivedForm]]:
+        return ([self.pool[n] for n in names if n in self.pool], [forms[n] for n in names if n in forms])
+
+    def model(self, names: Sequence[str], forms: dict[str, DerivedForm]) -> SymbolicModel:
+        basics, derived = self._split(names, forms)
+        return assemble(self.name, self.types, self.controllers, self.demos, self.given, basics, derived,
+                        self.config.derived_aware)
+
+    def evaluate(self, names: Sequence[str], forms: dict[str, DerivedForm]) -> ScoreResult:
+        self.evaluations += 1
+        m = self.model(names, forms)
+        return score_model(self.demos, m.domain, m.state_predicates, len(names), self.config.score)
+
+    def run(self, progress: Callable[[int, str, float], None] | None = None) -> SelectionResult:
+        cfg = self.config
+        selected: list[str] = []
+        forms: dict[str, DerivedForm] = {}
+        candidates: list[str] = sorted(self.pool)
+        best_j = math.inf
+        empty_j = self.evaluate([], forms).J
+        curve: list[SelectionStep] = []
+        why = "no candidates left"
+        step = 0
+        while candidates and len(selected) < cfg.max_selected:
+            t0 = time.perf_counter()
+            scores: dict[str, float] = {}
+            for c in candidates:
+                scores[c] = self.evaluate([*selected, c], forms).J
+                if progress is not None:
+                    progress(step, c, scores[c])
+            # ties broken by name for determinism
+            psi_best = min(candidates, key=lambda c: (scores[c], c))
+            j_min = scores[psi_best]
+            if j_min >= best_j:
+                why = f"no candidate lowers J below {best_j:.4g}"
+                break
+            selected.append(psi_best)
+            candidates.remove(psi_best)
+            best_j = j_min
+            step += 1
+            curve.append(SelectionStep(step, psi_best, j_min, scores, time.perf_counter() - t0))
+            if psi_best in self.pool:
+                for f in derived_forms(self.pool[psi_best].predicate):
+                    if f.name not in forms and f.name not in self.pool:
+                        forms[f.name] = f
+                        candidates.append(f.name)
+                candidates.sort()
+            if j_min < cfg.epsilon:
+                why = f"J {j_min:.4g} below epsilon {cfg.epsilon:g}"
+                break
+        else:
+            if len(selected) >= cfg.max_selected:
+                why = f"reached max_selected={cfg.max_selected}"
+        basics, derived = self._split(selected, forms)
+        return SelectionResult([b.name for b in basics], derived, best_j, empty_j, curve,
+                               cfg.derived_aware, self.evaluations, why)
