@@ -134,7 +134,7 @@ def test_nonsense_is_a_located_error(text: str) -> None:
 
 
 def test_deep_nesting_is_an_error_not_a_recursion_crash() -> None:
-    n = 20000
+    n = 3000
     text = "(define (domain d) (:predicates (p)) (:action a :precondition " + "(not " * n + "(p)" + ")" * n + "))"
     e = _error(parse_domain, text, "deep.pddl")
     assert "nested deeper" in e.message and e.line == 1

@@ -737,7 +737,13 @@ class _ProblemReader(_Reader):
             if not isinstance(key, Token) or key not in _PROBLEM_SECTIONS:
                 raise self.expected(key, _PROBLEM_SECTIONS, s)
             if key in sections:
-                raise self.error(key, f"{quote(key)} given twice")
+                if key not in (":objects", ":init", ":requirements"):
+                    raise self.error(key, f"{quote(key)} given twice")
+                merged = SList([*sections[str(key)], *s[1:]])  # repeated sections add up
+                first = sections[str(key)]
+                merged.line, merged.column, merged.end_line, merged.end_column = (
+                    first.line, first.column, s.end_line, s.end_column)
+                s = merged
             sections[str(key)] = s
         if ":domain" not in sections:
             raise self.error(top, "the problem has no '(:domain NAME)'", ("(:domain",))

@@ -1,0 +1,128 @@
+"""Property: a mutated benchmark file either reads (and then round-trips) or raises PDDLError.
+
+Mutations work on tokens (drop, duplicate, swap, replace) and parentheses (insert either),
+plus a little junk text; nothing may escape as another exception type.
+"""
+
+from __future__ import annotations
+
+import re
+import warnings
+from functools import cache
+from pathlib import Path
+
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+try:
+    from conftest import BENCH, PAIRS
+except ImportError:  # pragma: no cover - when tests/ is a package
+    from tests.conftest import BENCH, PAIRS
+
+from unipred_pddl.logic import Domain
+from unipred_pddl.pddl_io import PDDLError, parse_domain, parse_problem, read_domain, write_domain, write_problem
+
+TOKEN = re.compile(r";[^\n]*|\(|\)|[^\s()]+")
+DATA = Path(__file__).parent / "data"
+
+SMALL = [
+    ("strips/blocks", "domain.pddl", "probBLOCKS-4-0.pddl"),
+    ("strips/gripper", "domain.pddl", "prob01.pddl"),
+    ("strips/elevators-opt08-strips", "domain.pddl", "p01.pddl"),
+    ("adl/miconic-simpleadl", "domain.pddl", "s1-0.pddl"),
+    ("adl/assembly", "domain.pddl", "prob01.pddl"),
+    ("derived/philosophers", "domain.pddl", "p01-phil2.pddl"),
+    ("derived/psr-middle", "domain.pddl", "p01-s17-n2-l2-f30.pddl"),
+]
+
+
+@cache
+def _domain(path: Path) -> Domain | None:
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        try:
+            return read_domain(path)
+        except PDDLError:
+            return None
+
+
+def _sources(pairs: list[tuple[Path, Path]]) -> list[tuple[str, list[str], Path | None]]:
+    """(file name, tokens, domain path for problems)."""
+    out: list[tuple[str, list[str], Path | None]] = []
+    seen: set[Path] = set()
+    for dpath, ppath in pairs:
+        if dpath not in seen:
+            seen.add(dpath)
+            out.append((dpath.name, TOKEN.findall(dpath.read_text()), None))
+        if _domain(dpath) is not None:
+            out.append((ppath.name, TOKEN.findall(ppath.read_text()), dpath))
+    return out
+
+
+SMALL_SOURCES = _sources([(BENCH / d / a, BENCH / d / b) for d, a, b in SMALL]
+                         + [(DATA / "features.pddl", DATA / "features-p1.pddl")])
+
+MUTATION = st.tuples(st.sampled_from(["drop", "dup", "swap", "repl", "lpar", "rpar", "junk"]),
+                     st.integers(0, 1 << 20), st.integers(0, 1 << 20), st.text(max_size=4))
+
+
+def _mutate(tokens: list[str], mutations: list[tuple[str, int, int, str]]) -> str:
+    toks = list(tokens)
+    for op, i, j, junk in mutations:
+        if not toks:
+            toks = ["("]
+        i, j = i % len(toks), j % len(toks)
+        if op == "drop":
+            del toks[i]
+        elif op == "dup":
+            toks.insert(i, toks[i])
+        elif op == "swap":
+            toks[i], toks[j] = toks[j], toks[i]
+        elif op == "repl":
+            toks[i] = toks[j]
+        elif op == "lpar":
+            toks.insert(i, "(")
+        elif op == "rpar":
+            toks.insert(i, ")")
+        else:
+            toks.insert(i, junk)
+    return "\n".join(toks)
+
+
+def _check(name: str, text: str, domain_path: Path | None) -> None:
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        try:
+            if domain_path is None:
+                d = parse_domain(text, name)
+                assert parse_domain(write_domain(d)) == d
+            else:
+                dom = _domain(domain_path)
+                assert dom is not None
+                p = parse_problem(text, dom, name)
+                assert parse_problem(write_problem(p), dom) == p
+        except PDDLError as e:
+            assert e.file == name and e.message
+            assert 1 <= e.line <= text.count("\n") + 1 and e.column >= 1
+
+
+@settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(which=st.integers(0, len(SMALL_SOURCES) - 1), mutations=st.lists(MUTATION, min_size=1, max_size=5))
+def test_mutated_small_files_read_or_raise_pddl_error(which: int, mutations: list) -> None:  # type: ignore[type-arg]
+    name, tokens, domain_path = SMALL_SOURCES[which]
+    _check(name, _mutate(tokens, mutations), domain_path)
+
+
+@pytest.mark.slow
+@settings(max_examples=3000, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(data=st.data())
+def test_mutated_benchmark_files_read_or_raise_pddl_error(data: st.DataObject) -> None:
+    sources = _all_sources()
+    name, tokens, domain_path = sources[data.draw(st.integers(0, len(sources) - 1))]
+    _check(name, _mutate(tokens, data.draw(st.lists(MUTATION, min_size=1, max_size=8))), domain_path)
+
+
+@cache
+def _all_sources() -> list[tuple[str, list[str], Path | None]]:
+    return _sources([(p.domain_path, p.problem_path) for p in PAIRS])
