@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -10,7 +12,8 @@ from envs2d.oracle import OracleSolver
 from envs2d.tools import ITEMS, TIP_WIDTHS, TOOLS, ToolsEnv, head_width, tip_width
 from unipred_pddl.data import Action, State
 from unipred_pddl.logic import TRUE, PredicateKind
-from unipred_pddl.pddl_io import read_domain
+from unipred_pddl.pddl_io import read_domain, write_problem
+from unipred_pddl.planning import run_val, validate_plan
 
 ENV = ToolsEnv()
 
@@ -176,3 +179,22 @@ def test_render() -> None:
     assert img.size == (600, 360)
     assert len({tuple(p) for p in np.asarray(img).reshape(-1, 3)}) > 4
     assert ENV.render(ENV.observe(task.init)).size == (600, 360)
+
+
+@pytest.mark.parametrize("split", ["train", "test"])
+def test_oracle_plans_validate_with_val(split: str, tmp_path: Path) -> None:
+    """The executed controllers, read as PDDL actions from the initial abstract state, are a valid plan."""
+    solver = OracleSolver(ENV)
+    task, rng = _task(split, 7)
+    res = solver.solve(task, rng)
+    assert res.solved
+    pddl_task = solver.task(task)
+    steps = [(a.controller, a.objects) for a in res.actions]
+    assert validate_plan(pddl_task, steps).valid
+    (tmp_path / "p.pddl").write_text(write_problem(pddl_task.problem))
+    (tmp_path / "plan").write_text("".join(f"({' '.join((n, *o))})\n" for n, o in steps))
+    report = run_val(ENV.oracle_pddl_path, tmp_path / "p.pddl", tmp_path / "plan")
+    assert report.valid, report.output[-2000:]
+    # a broken plan (last step dropped) is rejected by VAL: the goal is no longer reached
+    (tmp_path / "bad").write_text("".join(f"({' '.join((n, *o))})\n" for n, o in steps[:-1]))
+    assert run_val(ENV.oracle_pddl_path, tmp_path / "p.pddl", tmp_path / "bad").valid is False
