@@ -2,7 +2,8 @@
 
 Oracle PDDL + oracle classifiers give the abstract state; the built-in planner finds a skeleton;
 each step is refined by sampling its parameters with the oracle sampler, simulating, and checking
-that the next abstract state is the one the skeleton expects (on the basic predicates). A step
+that the next abstract state is the one the skeleton expects (on the basic atoms that a later
+precondition or the goal reads, directly or through a derived predicate). A step
 whose samples all fail sends the search back to resample the step before it; a refinement that
 fails altogether is retried from the state reached by replanning.
 """
@@ -29,6 +30,7 @@ class OracleConfig:
     search: str = "gbfs"
     heuristic: str = "hff"
     planner_time_limit: float = 20.0
+    check: str = "full"  # "full": every basic atom as expected; "relevant": only those read later
 
 
 @dataclass
@@ -123,13 +125,59 @@ class OracleSolver:
         if not res.solved:
             return None
         basic = [(key, i) for key, i in gt.atom_index.items() if (gt.basic_mask >> i) & 1]
+        ops = [gt.operators[gt.operator_index[(st.operator, st.objects)]] for st in res.plan]
         s = gt.init
         expected = [self._keys(s, basic)]
-        for step in res.plan:
-            op = gt.operators[gt.operator_index[(step.operator, step.objects)]]
+        for op in ops:
             s = gt.successor(s, op)
             expected.append(self._keys(s, basic))
-        return gt, res.plan, (expected, {k for k, _ in basic})
+        # after step i only the atoms that a later precondition or the goal reads are checked
+        # (directly, or through a derived predicate): a satellite that no longer needs to see
+        # its target may lose sight of it without spoiling the refinement
+        relevant: list[frozenset[tuple[str, ...]]] = [frozenset()] * (len(ops) + 1)
+        need = self._relevant(gt.goal_pos | gt.goal_neg, gt, basic)
+        relevant[len(ops)] = need
+        for i in range(len(ops) - 1, -1, -1):
+            need = need | self._relevant(ops[i].pre_pos | ops[i].pre_neg, gt, basic)
+            relevant[i] = need
+        return gt, res.plan, (expected, relevant, frozenset(k for k, _ in basic))
+
+    @cached_property
+    def _derived_sources(self) -> dict[str, frozenset[str]]:
+        """For every derived predicate, the basic predicates it is computed from (transitively)."""
+        from unipred_pddl.logic import predicates_in
+
+        direct: dict[str, set[str]] = {}
+        for ax in self.domain.axioms:
+            direct.setdefault(ax.predicate.name, set()).update(p.name for p in predicates_in(ax.body))
+        out: dict[str, frozenset[str]] = {}
+        for name in direct:
+            seen, todo = set(), [name]
+            while todo:
+                for q in direct.get(todo.pop(), ()):
+                    if q not in seen:
+                        seen.add(q)
+                        todo.append(q)
+            out[name] = frozenset(q for q in seen if q not in direct)
+        return out
+
+    def _relevant(self, mask: int, gt, basic) -> frozenset[tuple[str, ...]]:  # type: ignore[no-untyped-def]
+        names = {i: key for key, i in gt.atom_index.items()}
+        keys: set[tuple[str, ...]] = set()
+        preds: set[str] = set()
+        i = 0
+        while mask:
+            if mask & 1:
+                key = names.get(i)
+                if key is None:  # an auxiliary atom: compare everything
+                    return frozenset(k for k, _ in basic)
+                if (gt.basic_mask >> i) & 1:
+                    keys.add(key)
+                else:
+                    preds |= self._derived_sources.get(key[0], frozenset())
+            mask >>= 1
+            i += 1
+        return frozenset(keys | {k for k, _ in basic if k[0] in preds})
 
     @staticmethod
     def _keys(s: int, basic: list[tuple[tuple[str, ...], int]]) -> frozenset[tuple[str, ...]]:
@@ -137,7 +185,7 @@ class OracleSolver:
 
     def _refine(self, state: State, steps, expected, gt, rng: np.random.Generator):  # type: ignore[no-untyped-def]
         """Depth-first sampling with backtracking; returns the longest refined prefix on failure."""
-        exp_states, universe = expected
+        exp_states, relevant, universe = expected
         cfg = self.config
         n = len(steps)
         stack_states = [state]
@@ -167,7 +215,8 @@ class OracleSolver:
                 self.oracle.samplers[step.operator](s, objs, rng))
             a = Action.make(step.operator, step.objects, params)
             s2 = self.env.step(s, a)
-            if (self.abstract(s2) & universe) == exp_states[i + 1]:
+            rel = relevant[i + 1] if cfg.check == "relevant" else universe
+            if (self.abstract(s2) & rel) == (exp_states[i + 1] & rel):
                 stack_actions.append(a)
                 stack_states.append(s2)
                 tries[i + 1] = 0
