@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -10,7 +12,8 @@ from envs2d.base import Env
 from envs2d.oracle import OracleSolver
 from unipred_pddl.data import Action
 from unipred_pddl.logic import PredicateKind
-from unipred_pddl.pddl_io import read_domain
+from unipred_pddl.pddl_io import read_domain, write_problem
+from unipred_pddl.planning import run_val, validate_plan
 
 DOMAINS = ["table_clean", "blocks", "satellites"]
 QUICK_SEEDS = range(4)
@@ -137,3 +140,25 @@ def test_random_parameters_often_fail(domain: str) -> None:
                  for _ in range(40))
         rates.append(ok / 40)
     assert rates and min(rates) < 0.5
+
+
+@pytest.mark.parametrize("split", ["train", "test"])
+@pytest.mark.parametrize("domain", DOMAINS)
+def test_oracle_plans_validate_with_val(domain: str, split: str, tmp_path: Path) -> None:
+    """The executed controllers, read as oracle-PDDL actions from the initial abstract state,
+    form a plan that the built-in validator and VAL accept; dropping the last step breaks it."""
+    env = _env(domain)
+    solver = OracleSolver(env)
+    rng = np.random.default_rng([21, 0])
+    task = env.sample_task(split, rng)
+    res = solver.solve(task, rng)
+    assert res.solved
+    pddl_task = solver.task(task)
+    steps = [(a.controller, a.objects) for a in res.actions]
+    assert validate_plan(pddl_task, steps).valid
+    (tmp_path / "p.pddl").write_text(write_problem(pddl_task.problem))
+    (tmp_path / "plan").write_text("".join(f"({' '.join((n, *o))})\n" for n, o in steps))
+    report = run_val(env.oracle_pddl_path, tmp_path / "p.pddl", tmp_path / "plan")
+    assert report.valid, report.output[-2000:]
+    (tmp_path / "bad").write_text("".join(f"({' '.join((n, *o))})\n" for n, o in steps[:-1]))
+    assert run_val(env.oracle_pddl_path, tmp_path / "p.pddl", tmp_path / "bad").valid is False
