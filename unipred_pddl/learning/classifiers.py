@@ -1,0 +1,429 @@
+"""Neural predicate classifiers trained with the effect loss, many hypotheses at once.
+
+Hypotheses that share a signature (parameter types) see the same inputs — the same atom rows of the
+same transitions — and differ only in their ground effect vectors and the transitions they speak
+about. ``train_hypotheses`` therefore trains them as one stacked model: the per-hypothesis networks'
+parameters are stacked (``torch.func.stack_module_state``) and evaluated with ``torch.func.vmap`` on
+each minibatch; the summed loss has per-hypothesis gradients, and Adam is element-wise, so this is
+numerically the same as training each network alone (``train_sequential``, the reference, checks it).
+
+Determinism: a hypothesis's initial weights depend only on (seed, hypothesis key) and the minibatch
+order only on (seed, signature), so a hypothesis trains to the same weights whether it is trained
+alone, in any group, or in a resumed run. ``torch.set_num_threads(config.threads)`` (default 1) is
+set before training: on small shared machines more threads collapse under contention.
+"""
+
+from __future__ import annotations
+
+import copy
+import hashlib
+import itertools
+import json
+import math
+import time
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+from torch import nn
+from torch.func import functional_call, stack_module_state, vmap
+
+from unipred_pddl.data import State
+from unipred_pddl.logic import Object
+
+from .effects import EffectHypothesis
+from .encoders import EncoderConfig, FeatureExtractor, build_extractor, empty_extractor, raw_inputs, to_tensors
+from .grounding_index import DatasetIndex, SignatureGroundings, _resample_points
+from .loss import LossConfig, per_transition_loss, transition_weights
+
+
+@dataclass(frozen=True)
+class TrainConfig:
+    """Classifier training; the defaults follow the paper (100 epochs) where it says."""
+
+    epochs: int = 100
+    batch_transitions: int = 64
+    lr: float = 1e-3
+    weight_decay: float = 0.0
+    hidden: tuple[int, ...] = (64, 64)
+    val_fraction: float = 0.2
+    seed: int = 0
+    encoders: Mapping[str, EncoderConfig] = field(default_factory=dict)  # per type; default "vector"
+    max_group: int = 64  # at most this many hypotheses in one stacked model
+    threads: int = 1
+    loss: LossConfig = field(default_factory=LossConfig)
+    eval_batch_transitions: int = 2048
+
+    def encoder(self, type_name: str) -> EncoderConfig:
+        return self.encoders.get(type_name, EncoderConfig())
+
+    def to_json(self) -> dict[str, Any]:
+        return {"epochs": self.epochs, "batch_transitions": self.batch_transitions, "lr": self.lr,
+                "weight_decay": self.weight_decay, "hidden": list(self.hidden),
+                "val_fraction": self.val_fraction, "seed": self.seed,
+                "encoders": {k: v.to_json() for k, v in sorted(self.encoders.items())},
+                "max_group": self.max_group, "threads": self.threads,
+                "js_reduction": self.loss.js_reduction}
+
+
+def _seed_of(*parts: Any) -> int:
+    return int.from_bytes(hashlib.sha256(json.dumps(parts, sort_keys=True).encode()).digest()[:4], "little")
+
+
+# -- the network --------------------------------------------------------------------------------------
+
+class PredicateNet(nn.Module):
+    """Embeds each argument with its type's extractor, concatenates, MLP head → one logit."""
+
+    def __init__(self, arg_types: Sequence[str], extractors: Mapping[str, FeatureExtractor],
+                 hidden: Sequence[int]) -> None:
+        super().__init__()
+        if not arg_types:
+            raise ValueError("nullary predicates are not supported by PredicateNet")
+        self.arg_types = tuple(arg_types)
+        self.type_names = tuple(sorted(set(arg_types)))
+        self.slot = {t: f"t{i}" for i, t in enumerate(self.type_names)}
+        self.extractors = nn.ModuleDict({self.slot[t]: extractors[t] for t in self.type_names})
+        dims = [sum(extractors[t].out_dim for t in arg_types), *hidden]
+        layers: list[nn.Module] = []
+        for a, b in itertools.pairwise(dims):
+            layers += [nn.Linear(a, b), nn.ReLU()]
+        layers.append(nn.Linear(dims[-1], 1))
+        self.head = nn.Sequential(*layers)
+
+    def forward(self, inputs: Mapping[str, Mapping[str, torch.Tensor]],
+                index: Sequence[torch.Tensor]) -> torch.Tensor:
+        emb = {t: self.extractors[self.slot[t]](inputs[t]) for t in self.type_names}
+        x = torch.cat([emb[t][i] for t, i in zip(self.arg_types, index, strict=True)], dim=-1)
+        return self.head(x).squeeze(-1)
+
+
+# -- prepared data per signature ----------------------------------------------------------------------
+
+@dataclass
+class _Prepared:
+    types: tuple[str, ...]
+    groundings: SignatureGroundings
+    inputs: dict[str, dict[str, torch.Tensor]]  # per concrete type, whole table
+    raw: dict[str, dict[str, np.ndarray]]
+    num_points: dict[str, int]
+    feature_dims: dict[str, int]
+
+
+class Trainer:
+    """Holds a dataset index and the per-signature input tensors (built once, reused)."""
+
+    def __init__(self, index: DatasetIndex, config: TrainConfig = TrainConfig()) -> None:
+        self.index = index
+        self.config = config
+        self._prepared: dict[tuple[str, ...], _Prepared] = {}
+        self._raw: dict[str, dict[str, np.ndarray]] = {}
+        self.train_ids, self.val_ids = index.split(config.val_fraction, config.seed)
+        self.trainings = 0
+
+    def _type_raw(self, t: str) -> dict[str, np.ndarray]:
+        if t not in self._raw:
+            tab = self.index.tables[t]
+            self._raw[t] = raw_inputs(self.config.encoder(t), tab.features, tab.points, tab.crops, t)
+        return self._raw[t]
+
+    def prepared(self, types: Sequence[str]) -> _Prepared:
+        key = tuple(types)
+        if key not in self._prepared:
+            g = self.index.groundings(key)
+            raw = {t: self._type_raw(t) for t in set(g.arg_types)}
+            inputs = {t: to_tensors(r) for t, r in raw.items()}
+            nump = {t: int(r["points"].shape[1]) for t, r in raw.items() if "points" in r}
+            fdims = {t: int(r["features"].shape[1]) for t, r in raw.items()}
+            self._prepared[key] = _Prepared(key, g, inputs, raw, nump, fdims)
+        return self._prepared[key]
+
+    def new_net(self, prep: _Prepared, h: EffectHypothesis) -> PredicateNet:
+        torch.manual_seed(_seed_of(self.config.seed, h.key))
+        ex = {t: build_extractor(self.config.encoder(t), prep.raw[t]) for t in set(prep.groundings.arg_types)}
+        return PredicateNet(prep.groundings.arg_types, ex, self.config.hidden)
+
+    # -- minibatches ----------------------------------------------------------------------------
+    def batch(self, prep: _Prepared, trans: np.ndarray) -> tuple[dict, list[torch.Tensor], np.ndarray, np.ndarray]:
+        """Inputs (only the table rows this batch needs), per-argument indices into them for the
+        before rows then the after rows, the atom rows and their local transition ids."""
+        g = prep.groundings
+        starts, ends = g.ptr[trans], g.ptr[trans + 1]
+        counts = ends - starts
+        total = int(counts.sum())
+        seg = np.repeat(np.arange(trans.shape[0]), counts)
+        offs = np.arange(total) - np.repeat(np.cumsum(counts) - counts, counts)
+        rows = np.repeat(starts, counts) + offs
+        k = len(g.arg_types)
+        need: dict[str, list[np.ndarray]] = {}
+        for j in range(k):
+            need.setdefault(g.arg_types[j], []).extend([g.before[rows, j], g.after[rows, j]])
+        sub: dict[str, dict[str, torch.Tensor]] = {}
+        inv_of: dict[str, np.ndarray] = {}
+        for t, parts in need.items():
+            allrows = np.concatenate(parts)
+            uniq, inv = np.unique(allrows, return_inverse=True)
+            ut = torch.as_tensor(uniq)
+            sub[t] = {name: x[ut] for name, x in prep.inputs[t].items()}
+            inv_of[t] = inv
+        index: list[torch.Tensor] = []
+        pos: dict[str, int] = {t: 0 for t in need}
+        for j in range(k):
+            t = g.arg_types[j]
+            inv = inv_of[t]
+            b = inv[pos[t]:pos[t] + total]
+            a = inv[pos[t] + total:pos[t] + 2 * total]
+            pos[t] += 2 * total
+            index.append(torch.as_tensor(np.concatenate([b, a])))
+        return sub, index, rows, seg
+
+    def weights(self, hyps: Sequence[EffectHypothesis], ids: np.ndarray) -> torch.Tensor:
+        inc = np.zeros(self.index.num_transitions, bool)
+        inc[ids] = True
+        return torch.as_tensor(np.stack([transition_weights(self.index.ctrl, inc & self.index.scope_mask(h))
+                                         for h in hyps]), dtype=torch.float32)
+
+
+@dataclass
+class TrainResult:
+    """One trained hypothesis."""
+
+    hypothesis: EffectHypothesis
+    classifier: LearnedClassifier
+    train_loss: float
+    val_loss: float
+    seconds: float  # wall time of its group, divided evenly
+
+
+def _losses(forward: Any, trainer: Trainer, prep: _Prepared, t_all: torch.Tensor, w: torch.Tensor,
+            ids: np.ndarray, chunk: int) -> torch.Tensor:
+    """Σ_n w_n L_n over ``ids`` per hypothesis (no gradients)."""
+    total = torch.zeros(t_all.shape[0], dtype=torch.float64)
+    with torch.no_grad():
+        for s in range(0, ids.shape[0], chunk):
+            tr = ids[s:s + chunk]
+            sub, index, rows, seg = trainer.batch(prep, tr)
+            if rows.size == 0:
+                continue
+            z = forward(sub, index)
+            r = rows.shape[0]
+            lt = per_transition_loss(z[:, :r], z[:, r:], t_all[:, rows], torch.as_tensor(seg), tr.shape[0],
+                                     trainer.config.loss)
+            total += (lt * w[:, tr]).sum(1).double()
+    return total
+
+
+def _train_group(trainer: Trainer, hyps: Sequence[EffectHypothesis], stacked: bool) -> list[TrainResult]:
+    cfg = trainer.config
+    torch.set_num_threads(cfg.threads)
+    t0 = time.perf_counter()
+    prep = trainer.prepared(hyps[0].types)
+    nets = [trainer.new_net(prep, h) for h in hyps]
+    t_all = torch.as_tensor(trainer.index.effect_vectors(hyps).astype(np.int64))
+    w_tr = trainer.weights(hyps, trainer.train_ids)
+    val_ids = trainer.val_ids if trainer.val_ids.size else trainer.train_ids
+    w_va = trainer.weights(hyps, val_ids)
+    if stacked:
+        params, buffers = stack_module_state(nets)  # type: ignore[arg-type]
+        base = copy.deepcopy(nets[0]).to("meta")
+
+        def one(p: dict, b: dict, x: Any, i: Any) -> torch.Tensor:
+            return functional_call(base, (p, b), (x, i))
+
+        vf = vmap(one, in_dims=(0, 0, None, None))
+
+        def forward(x: Any, i: Any) -> torch.Tensor:
+            return vf(params, buffers, x, i)
+
+        opt_params = list(params.values())
+        opts = [torch.optim.Adam(opt_params, lr=cfg.lr, weight_decay=cfg.weight_decay)]
+    else:
+        if len(nets) != 1:
+            raise ValueError("sequential training takes one hypothesis at a time")
+
+        def forward(x: Any, i: Any) -> torch.Tensor:
+            return nets[0](x, i).unsqueeze(0)
+
+        opts = [torch.optim.Adam(nets[0].parameters(), lr=cfg.lr, weight_decay=cfg.weight_decay)]
+    rng = np.random.default_rng(_seed_of(cfg.seed, list(hyps[0].types), "order"))
+    train_ids = trainer.train_ids
+    n_train = train_ids.shape[0]
+    bsz = max(1, cfg.batch_transitions)
+    for _ in range(cfg.epochs):
+        perm = rng.permutation(train_ids)
+        for s in range(0, n_train, bsz):
+            tr = perm[s:s + bsz]
+            sub, index, rows, seg = trainer.batch(prep, tr)
+            if rows.size == 0:
+                continue
+            z = forward(sub, index)
+            r = rows.shape[0]
+            lt = per_transition_loss(z[:, :r], z[:, r:], t_all[:, rows], torch.as_tensor(seg), tr.shape[0], cfg.loss)
+            loss = (lt * w_tr[:, tr]).sum() * (n_train / tr.shape[0])
+            for o in opts:
+                o.zero_grad()
+            loss.backward()
+            for o in opts:
+                o.step()
+    train_l = _losses(forward, trainer, prep, t_all, w_tr, train_ids, cfg.eval_batch_transitions)
+    val_l = _losses(forward, trainer, prep, t_all, w_va, val_ids, cfg.eval_batch_transitions)
+    trainer.trainings += len(hyps)
+    secs = (time.perf_counter() - t0) / len(hyps)
+    out = []
+    for h_i, h in enumerate(hyps):
+        if stacked:
+            net = trainer.new_net(prep, h)
+            net.load_state_dict({k: v[h_i].detach().clone() for k, v in {**params, **buffers}.items()})
+        else:
+            net = nets[0]
+        clf = LearnedClassifier(h.types, prep.groundings.arg_types, net,
+                                {t: cfg.encoder(t) for t in prep.groundings.arg_types},
+                                prep.num_points, prep.feature_dims, cfg.hidden)
+        tl, vl = float(train_l[h_i]), float(val_l[h_i])
+        out.append(TrainResult(h, clf, tl if math.isfinite(tl) else float("inf"),
+                               vl if math.isfinite(vl) else float("inf"), secs))
+    return out
+
+
+def train_hypotheses(trainer: Trainer, hypotheses: Sequence[EffectHypothesis]) -> list[TrainResult]:
+    """Train every hypothesis; those sharing a signature as stacked groups (≤ ``max_group``).
+    Results come back in the order of ``hypotheses``."""
+    groups: dict[tuple[str, ...], list[int]] = {}
+    for i, h in enumerate(hypotheses):
+        groups.setdefault(h.types, []).append(i)
+    out: list[TrainResult | None] = [None] * len(hypotheses)
+    for idx in groups.values():
+        for s in range(0, len(idx), trainer.config.max_group):
+            part = idx[s:s + trainer.config.max_group]
+            for i, r in zip(part, _train_group(trainer, [hypotheses[i] for i in part], stacked=True), strict=True):
+                out[i] = r
+    return [r for r in out if r is not None]
+
+
+def train_sequential(trainer: Trainer, hypotheses: Sequence[EffectHypothesis]) -> list[TrainResult]:
+    """The reference: one plain network per hypothesis, trained one after another."""
+    return [_train_group(trainer, [h], stacked=False)[0] for h in hypotheses]
+
+
+# -- the trained classifier ---------------------------------------------------------------------------
+
+class LearnedClassifier:
+    """A trained classifier for one predicate signature, usable on any state.
+
+    ``probabilities(state)`` gives every grounding (ordered tuples of distinct objects whose type is
+    the parameter's) with P(atom true); ``holds(state, objects)`` / calling the object thresholds at
+    0.5, matching the env ``Classifier`` signature ``(state, objects) -> bool``.
+    """
+
+    def __init__(self, types: Sequence[str], arg_types: Sequence[str], net: PredicateNet,
+                 encoders: Mapping[str, EncoderConfig], num_points: Mapping[str, int],
+                 feature_dims: Mapping[str, int], hidden: Sequence[int], threshold: float = 0.5) -> None:
+        self.types = tuple(types)
+        self.arg_types = tuple(arg_types)
+        self.net = net.eval()
+        self.encoders = dict(encoders)
+        self.num_points = dict(num_points)
+        self.feature_dims = dict(feature_dims)
+        self.hidden = tuple(hidden)
+        self.threshold = threshold
+
+    # -- inference --------------------------------------------------------------------------
+    def _objects(self, state: State, t: str) -> list[Object]:
+        return [o for o in state.objects if o.type == t]
+
+    def groundings(self, state: State) -> list[tuple[Object, ...]]:
+        pools = [self._objects(state, t) for t in self.arg_types]
+        return [c for c in itertools.product(*pools) if len(set(c)) == len(c)]
+
+    def _state_inputs(self, states: Sequence[State]) -> tuple[dict, list[dict[str, int]]]:
+        inputs: dict[str, dict[str, torch.Tensor]] = {}
+        offsets: list[dict[str, int]] = [{} for _ in states]
+        for t in set(self.arg_types):
+            feats, pts, crops = [], [], []
+            row = 0
+            for si, s in enumerate(states):
+                objs = self._objects(s, t)
+                for o in objs:
+                    offsets[si][o.name] = row
+                    row += 1
+                    feats.append(s.features[o.name])
+                    if t in self.num_points:
+                        p = s.points.get(o.name)
+                        if p is None:
+                            raise ValueError(f"classifier needs a point set for {o.name}")
+                        pts.append(_resample_points(p, self.num_points[t]))
+                    if self.encoders[t].kind in ("cnn", "dino"):
+                        c = s.crops.get(o.name)
+                        if c is None:
+                            raise ValueError(f"classifier needs a crop for {o.name}")
+                        crops.append(c)
+            k = len(states[0].feature_names.get(t, ())) if states else 0
+            f = np.stack(feats).astype(np.float32) if feats else np.zeros((0, k), np.float32)
+            p_arr = np.stack(pts) if pts else None
+            c_arr = np.stack(crops) if crops else None
+            inputs[t] = to_tensors(raw_inputs(self.encoders[t], f, p_arr, c_arr, t))
+        return inputs, offsets
+
+    def probabilities_batch(self, states: Sequence[State]) -> list[tuple[list[tuple[Object, ...]], np.ndarray]]:
+        """For each state: its groundings and their probabilities (one forward pass for all)."""
+        if not states:
+            return []
+        inputs, offsets = self._state_inputs(states)
+        per = [self.groundings(s) for s in states]
+        idx = [[offsets[si][c[j].name] for si, gs in enumerate(per) for c in gs] for j in range(len(self.arg_types))]
+        n = sum(len(g) for g in per)
+        if n == 0:
+            return [(g, np.zeros(0, np.float32)) for g in per]
+        with torch.no_grad():
+            z = self.net(inputs, [torch.as_tensor(np.asarray(i, np.int64)) for i in idx])
+        p = torch.sigmoid(z).numpy().astype(np.float32)
+        out, s = [], 0
+        for g in per:
+            out.append((g, p[s:s + len(g)]))
+            s += len(g)
+        return out
+
+    def probabilities(self, state: State) -> tuple[list[tuple[Object, ...]], np.ndarray]:
+        return self.probabilities_batch([state])[0]
+
+    def true_groundings(self, state: State) -> list[tuple[Object, ...]]:
+        g, p = self.probabilities(state)
+        return [c for c, x in zip(g, p, strict=True) if x >= self.threshold]
+
+    def holds(self, state: State, objects: Sequence[Object]) -> bool:
+        names = tuple(o.name for o in objects)
+        g, p = self.probabilities(state)
+        for c, x in zip(g, p, strict=True):
+            if tuple(o.name for o in c) == names:
+                return bool(x >= self.threshold)
+        return False
+
+    __call__ = holds
+
+    # -- save / load ------------------------------------------------------------------------
+    def meta(self) -> dict[str, Any]:
+        return {"types": list(self.types), "arg_types": list(self.arg_types),
+                "encoders": {t: e.to_json() for t, e in sorted(self.encoders.items())},
+                "num_points": dict(sorted(self.num_points.items())),
+                "feature_dims": dict(sorted(self.feature_dims.items())), "hidden": list(self.hidden),
+                "threshold": self.threshold}
+
+    def save(self, path: Path | str) -> None:
+        """``path`` (a ``.pt`` state dict) and ``path.json`` (what is needed to rebuild the net)."""
+        path = Path(path)
+        torch.save(self.net.state_dict(), path)
+        path.with_suffix(".json").write_text(json.dumps(self.meta(), indent=1, sort_keys=True) + "\n")
+
+    @staticmethod
+    def load(path: Path | str) -> LearnedClassifier:
+        path = Path(path)
+        m = json.loads(path.with_suffix(".json").read_text())
+        encs = {t: EncoderConfig.from_json(e) for t, e in m["encoders"].items()}
+        ex = {t: empty_extractor(encs[t], int(m["feature_dims"][t])) for t in set(m["arg_types"])}
+        net = PredicateNet(m["arg_types"], ex, m["hidden"])
+        net.load_state_dict(torch.load(path, map_location="cpu", weights_only=True))
+        return LearnedClassifier(m["types"], m["arg_types"], net, encs, m["num_points"], m["feature_dims"],
+                                 m["hidden"], float(m.get("threshold", 0.5)))

@@ -1,0 +1,333 @@
+"""Per-object feature extractors behind one interface, chosen per object type.
+
+A classifier for ψ(o1, ..., ok) embeds every argument object with its type's extractor and feeds the
+concatenated embeddings to an MLP head. Extractors (``FeatureExtractor``) take a dict of batched
+per-object inputs — always ``"features"`` float [M, K]; ``"points"`` float [M, P, 2] and ``"crops"``
+float [M, 3, H, W] in [0, 1] where the modality needs them — and return [M, out_dim]:
+
+- ``vector``: the standardised feature vector (the MLP on concatenated features);
+- ``pointnet``: a PointNet-style set encoder (shared point MLP + max pool) on the object's 2D point
+  set, optionally concatenated with its features (Tools);
+- ``cnn``: a small CNN on the object's RGB crop, optionally with its features (Packing, Table Clean
+  image mode);
+- ``dino``: a frozen pretrained ViT (DINO / DINOv2 key layout, timm naming) loaded from a local file
+  the user has; its CLS embedding of the crop is computed once per dataset and then treated as
+  features (never downloads anything).
+
+Standardisation statistics are buffers, fitted on the dataset the classifier is trained on.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import torch
+from torch import nn
+
+KINDS = ("vector", "pointnet", "cnn", "dino")
+
+
+@dataclass(frozen=True)
+class EncoderConfig:
+    """How objects of one type are embedded."""
+
+    kind: str = "vector"
+    out_dim: int = 32  # embedding size of the pointnet / cnn branch
+    hidden: int = 32
+    with_features: bool = True  # concatenate the standardised feature vector (pointnet, cnn, dino)
+    dino_path: str | None = None  # local state dict (dino)
+    dino_heads: int | None = None  # attention heads (default: embed_dim // 64, at least 1)
+
+    def __post_init__(self) -> None:
+        if self.kind not in KINDS:
+            raise ValueError(f"encoder kind must be one of {KINDS}, got {self.kind!r}")
+        if self.kind == "dino" and not self.dino_path:
+            raise ValueError("encoder kind 'dino' needs dino_path (a local state-dict file)")
+
+    def to_json(self) -> dict[str, Any]:
+        return {"kind": self.kind, "out_dim": self.out_dim, "hidden": self.hidden,
+                "with_features": self.with_features, "dino_path": self.dino_path, "dino_heads": self.dino_heads}
+
+    @staticmethod
+    def from_json(d: Mapping[str, Any]) -> EncoderConfig:
+        return EncoderConfig(**dict(d))
+
+
+class FeatureExtractor(nn.Module):
+    """Maps batched per-object inputs to embeddings [M, out_dim]."""
+
+    out_dim: int
+    needs: tuple[str, ...] = ("features",)
+
+    def forward(self, inputs: Mapping[str, torch.Tensor]) -> torch.Tensor:  # pragma: no cover - abstract
+        raise NotImplementedError
+
+
+class _Standardise(nn.Module):
+    def __init__(self, mean: np.ndarray, std: np.ndarray) -> None:
+        super().__init__()
+        self.register_buffer("mean", torch.as_tensor(np.asarray(mean, np.float32)))
+        self.register_buffer("std", torch.as_tensor(np.maximum(np.asarray(std, np.float32), 1e-6)))
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        return (x - self.mean) / self.std
+
+
+def feature_stats(x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Per-dimension mean and std; constant dimensions get std 1 (they carry no information)."""
+    x = np.asarray(x, np.float64).reshape(x.shape[0], -1) if x.size else np.zeros((1, x.shape[-1]))
+    mean, std = x.mean(0), x.std(0)
+    std[std < 1e-6] = 1.0
+    return mean.astype(np.float32), std.astype(np.float32)
+
+
+class VectorEncoder(FeatureExtractor):
+    def __init__(self, mean: np.ndarray, std: np.ndarray) -> None:
+        super().__init__()
+        self.norm = _Standardise(mean, std)
+        self.out_dim = int(np.asarray(mean).shape[0])
+
+    def forward(self, inputs: Mapping[str, torch.Tensor]) -> torch.Tensor:
+        return self.norm(inputs["features"])
+
+
+class PointNetEncoder(FeatureExtractor):
+    """Shared MLP on every point (2 → hidden → out_dim), max-pooled over the set."""
+
+    needs = ("features", "points")
+
+    def __init__(self, point_mean: np.ndarray, point_std: np.ndarray, hidden: int = 32, out_dim: int = 32,
+                 feature_mean: np.ndarray | None = None, feature_std: np.ndarray | None = None) -> None:
+        super().__init__()
+        self.pnorm = _Standardise(point_mean, point_std)
+        self.point_mlp = nn.Sequential(nn.Linear(2, hidden), nn.ReLU(), nn.Linear(hidden, out_dim), nn.ReLU())
+        self.post = nn.Linear(out_dim, out_dim)
+        self.fnorm = None if feature_mean is None else _Standardise(feature_mean, feature_std)  # type: ignore[arg-type]
+        self.out_dim = out_dim + (0 if feature_mean is None else int(np.asarray(feature_mean).shape[0]))
+
+    def forward(self, inputs: Mapping[str, torch.Tensor]) -> torch.Tensor:
+        h = self.point_mlp(self.pnorm(inputs["points"]))  # [M, P, out]
+        emb = self.post(h.max(dim=-2).values)
+        if self.fnorm is None:
+            return emb
+        return torch.cat([emb, self.fnorm(inputs["features"])], dim=-1)
+
+
+class CropCNNEncoder(FeatureExtractor):
+    """Two strided 3x3 convolutions, global average pooling and a linear layer on an RGB crop."""
+
+    needs = ("features", "crops")
+
+    def __init__(self, hidden: int = 16, out_dim: int = 32, feature_mean: np.ndarray | None = None,
+                 feature_std: np.ndarray | None = None) -> None:
+        super().__init__()
+        self.conv = nn.Sequential(
+            nn.Conv2d(3, hidden, 3, stride=2, padding=1), nn.ReLU(),
+            nn.Conv2d(hidden, hidden, 3, stride=2, padding=1), nn.ReLU(),
+        )
+        self.head = nn.Linear(hidden, out_dim)
+        self.fnorm = None if feature_mean is None else _Standardise(feature_mean, feature_std)  # type: ignore[arg-type]
+        self.out_dim = out_dim + (0 if feature_mean is None else int(np.asarray(feature_mean).shape[0]))
+
+    def forward(self, inputs: Mapping[str, torch.Tensor]) -> torch.Tensor:
+        h = self.conv(inputs["crops"] - 0.5).mean(dim=(-2, -1))
+        emb = self.head(h)
+        if self.fnorm is None:
+            return emb
+        return torch.cat([emb, self.fnorm(inputs["features"])], dim=-1)
+
+
+# -- DINO-style pretrained backbone (frozen) ---------------------------------------------------------
+
+class _Block(nn.Module):
+    def __init__(self, dim: int, heads: int, mlp_dim: int, layerscale: bool) -> None:
+        super().__init__()
+        self.heads = heads
+        self.norm1 = nn.LayerNorm(dim, eps=1e-6)
+        self.attn = nn.Module()
+        self.attn.qkv = nn.Linear(dim, 3 * dim)
+        self.attn.proj = nn.Linear(dim, dim)
+        self.norm2 = nn.LayerNorm(dim, eps=1e-6)
+        self.mlp = nn.Module()
+        self.mlp.fc1 = nn.Linear(dim, mlp_dim)
+        self.mlp.fc2 = nn.Linear(mlp_dim, dim)
+        if layerscale:
+            self.ls1 = nn.Module()
+            self.ls1.gamma = nn.Parameter(torch.ones(dim))
+            self.ls2 = nn.Module()
+            self.ls2.gamma = nn.Parameter(torch.ones(dim))
+        self.layerscale = layerscale
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        b, n, d = x.shape
+        qkv = self.attn.qkv(self.norm1(x)).reshape(b, n, 3, self.heads, d // self.heads).permute(2, 0, 3, 1, 4)
+        a = torch.nn.functional.scaled_dot_product_attention(qkv[0], qkv[1], qkv[2])
+        a = self.attn.proj(a.transpose(1, 2).reshape(b, n, d))
+        x = x + (a * self.ls1.gamma if self.layerscale else a)
+        m = self.mlp.fc2(torch.nn.functional.gelu(self.mlp.fc1(self.norm2(x))))
+        return x + (m * self.ls2.gamma if self.layerscale else m)
+
+
+class _ViT(nn.Module):
+    def __init__(self, dim: int, patch: int, grid: int, depth: int, heads: int, mlp_dim: int,
+                 registers: int, layerscale: bool) -> None:
+        super().__init__()
+        self.patch, self.grid = patch, grid
+        self.patch_embed = nn.Module()
+        self.patch_embed.proj = nn.Conv2d(3, dim, patch, stride=patch)
+        self.cls_token = nn.Parameter(torch.zeros(1, 1, dim))
+        self.pos_embed = nn.Parameter(torch.zeros(1, 1 + grid * grid, dim))
+        self.register_tokens = nn.Parameter(torch.zeros(1, registers, dim)) if registers else None
+        self.blocks = nn.ModuleList(_Block(dim, heads, mlp_dim, layerscale) for _ in range(depth))
+        self.norm = nn.LayerNorm(dim, eps=1e-6)
+
+    def forward(self, img: torch.Tensor) -> torch.Tensor:
+        x = self.patch_embed.proj(img).flatten(2).transpose(1, 2)
+        x = torch.cat([self.cls_token.expand(x.shape[0], -1, -1), x], dim=1) + self.pos_embed
+        if self.register_tokens is not None:
+            x = torch.cat([x[:, :1], self.register_tokens.expand(x.shape[0], -1, -1), x[:, 1:]], dim=1)
+        for blk in self.blocks:
+            x = blk(x)
+        return self.norm(x)[:, 0]
+
+
+IMAGENET_MEAN = (0.485, 0.456, 0.406)
+IMAGENET_STD = (0.229, 0.224, 0.225)
+
+
+class DinoFeatureAdapter:
+    """A frozen ViT built from a DINO-style state dict on local disk; ``embed`` gives CLS features.
+
+    Accepted files: a ``torch.save``'d state dict (optionally under ``"model"``, ``"state_dict"`` or
+    ``"teacher"``, optionally with ``module.`` / ``backbone.`` prefixes) with the timm / DINOv2 key
+    layout (``patch_embed.proj``, ``cls_token``, ``pos_embed``, ``blocks.N.{norm1,attn.qkv,attn.proj,
+    norm2,mlp.fc1,mlp.fc2[,ls1.gamma,ls2.gamma]}``, ``norm``, optional ``register_tokens``). The
+    architecture (width, depth, patch and grid size) is read off the tensor shapes; the number of
+    heads is not stored in the weights, so pass ``num_heads`` when it is not ``width // 64``.
+    """
+
+    def __init__(self, path: str | Path, num_heads: int | None = None) -> None:
+        self.path = Path(path)
+        if not self.path.is_file():
+            raise FileNotFoundError(f"DINO weights not found at {self.path} (a local state-dict file; "
+                                    "nothing is downloaded)")
+        raw = torch.load(self.path, map_location="cpu", weights_only=True)
+        for key in ("model", "state_dict", "teacher"):
+            if isinstance(raw, dict) and key in raw and isinstance(raw[key], dict):
+                raw = raw[key]
+        sd = {}
+        for k, v in raw.items():
+            for pre in ("module.", "backbone."):
+                if k.startswith(pre):
+                    k = k[len(pre):]
+            sd[k] = v
+        sd = {k: v for k, v in sd.items() if not k.startswith(("head.", "mask_token"))}
+        try:
+            w = sd["patch_embed.proj.weight"]
+            dim, patch = int(w.shape[0]), int(w.shape[-1])
+            n_pos = int(sd["pos_embed"].shape[1]) - 1
+            depth = 1 + max(int(k.split(".")[1]) for k in sd if k.startswith("blocks."))
+            mlp_dim = int(sd["blocks.0.mlp.fc1.weight"].shape[0])
+        except (KeyError, ValueError) as e:
+            raise ValueError(f"{self.path}: not a DINO/ViT state dict (missing or malformed {e})") from None
+        grid = round(math.sqrt(n_pos))
+        if grid * grid != n_pos:
+            raise ValueError(f"{self.path}: pos_embed has {n_pos} patch positions, not a square grid")
+        heads = num_heads or max(1, dim // 64)
+        if dim % heads:
+            raise ValueError(f"{self.path}: width {dim} is not divisible by num_heads={heads}")
+        registers = int(sd["register_tokens"].shape[1]) if "register_tokens" in sd else 0
+        self.model = _ViT(dim, patch, grid, depth, heads, mlp_dim, registers, "blocks.0.ls1.gamma" in sd)
+        missing, unexpected = self.model.load_state_dict(sd, strict=False)
+        if missing or unexpected:
+            raise ValueError(f"{self.path}: state dict does not fit the ViT layout "
+                             f"(missing {sorted(missing)[:5]}, unexpected {sorted(unexpected)[:5]})")
+        self.model.eval()
+        for p in self.model.parameters():
+            p.requires_grad_(False)
+        self.dim = dim
+        self.image_size = patch * grid
+
+    @torch.no_grad()
+    def embed(self, crops: np.ndarray, batch: int = 64) -> np.ndarray:
+        """CLS embeddings float32 [N, dim] of RGB crops uint8 [N, H, W, 3] (resized to the native size)."""
+        out = []
+        mean = torch.tensor(IMAGENET_MEAN).view(1, 3, 1, 1)
+        std = torch.tensor(IMAGENET_STD).view(1, 3, 1, 1)
+        for i in range(0, crops.shape[0], batch):
+            x = torch.as_tensor(np.asarray(crops[i:i + batch])).permute(0, 3, 1, 2).float() / 255.0
+            x = torch.nn.functional.interpolate(x, size=(self.image_size, self.image_size), mode="bilinear",
+                                                align_corners=False)
+            out.append(self.model((x - mean) / std))
+        return torch.cat(out).numpy().astype(np.float32) if out else np.zeros((0, self.dim), np.float32)
+
+
+_ADAPTERS: dict[tuple[str, int | None], DinoFeatureAdapter] = {}
+
+
+def dino_adapter(path: str | Path, num_heads: int | None = None) -> DinoFeatureAdapter:
+    """A cached adapter per (file, heads)."""
+    key = (str(Path(path).resolve()), num_heads)
+    if key not in _ADAPTERS:
+        _ADAPTERS[key] = DinoFeatureAdapter(path, num_heads)
+    return _ADAPTERS[key]
+
+
+# -- inputs -------------------------------------------------------------------------------------------
+
+def raw_inputs(config: EncoderConfig, features: np.ndarray, points: np.ndarray | None,
+               crops: np.ndarray | None, type_name: str = "") -> dict[str, np.ndarray]:
+    """The arrays an extractor of ``config`` reads, from one type's table (or one state's objects).
+
+    For ``dino`` the crops are embedded here (once) and become features."""
+    out: dict[str, np.ndarray] = {"features": np.asarray(features, np.float32)}
+    if config.kind == "pointnet":
+        if points is None:
+            raise ValueError(f"type {type_name}: encoder 'pointnet' needs a point set for every object "
+                             "in every state (dataset arrays points/<object>)")
+        out["points"] = np.asarray(points, np.float32)
+    elif config.kind in ("cnn", "dino"):
+        if crops is None:
+            raise ValueError(f"type {type_name}: encoder '{config.kind}' needs an RGB crop of one size for "
+                             "every object in every state (dataset arrays crops/<object>)")
+        if config.kind == "cnn":
+            out["crops"] = np.asarray(crops, np.uint8)
+        else:
+            emb = dino_adapter(config.dino_path, config.dino_heads).embed(np.asarray(crops, np.uint8))  # type: ignore[arg-type]
+            out["features"] = (np.concatenate([emb, out["features"]], axis=1) if config.with_features else emb)
+    return out
+
+
+def to_tensors(raw: Mapping[str, np.ndarray]) -> dict[str, torch.Tensor]:
+    out = {k: torch.as_tensor(v) for k, v in raw.items() if k != "crops"}
+    if "crops" in raw:
+        out["crops"] = torch.as_tensor(raw["crops"]).permute(0, 3, 1, 2).float() / 255.0
+    return out
+
+
+def build_extractor(config: EncoderConfig, raw: Mapping[str, np.ndarray]) -> FeatureExtractor:
+    """An extractor with its standardisation fitted on ``raw`` (see ``raw_inputs``)."""
+    fm, fs = feature_stats(raw["features"])
+    if config.kind in ("vector", "dino"):
+        return VectorEncoder(fm, fs)
+    feats = (fm, fs) if config.with_features else (None, None)
+    if config.kind == "pointnet":
+        pm, ps = feature_stats(raw["points"].reshape(-1, 2))
+        return PointNetEncoder(pm, ps, config.hidden, config.out_dim, *feats)
+    return CropCNNEncoder(config.hidden, config.out_dim, *feats)
+
+
+def empty_extractor(config: EncoderConfig, feature_dim: int) -> FeatureExtractor:
+    """An extractor of the right shapes whose buffers a saved state dict will overwrite."""
+    z, o = np.zeros(feature_dim, np.float32), np.ones(feature_dim, np.float32)
+    if config.kind in ("vector", "dino"):
+        return VectorEncoder(z, o)
+    feats = (z, o) if config.with_features else (None, None)
+    if config.kind == "pointnet":
+        return PointNetEncoder(np.zeros(2), np.ones(2), config.hidden, config.out_dim, *feats)
+    return CropCNNEncoder(config.hidden, config.out_dim, *feats)
