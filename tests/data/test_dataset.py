@@ -62,6 +62,17 @@ def test_round_trip_is_exact(tmp_path: Path) -> None:
             assert not s1.hidden  # simulator-only information never reaches disk
 
 
+def test_saving_is_byte_reproducible(tmp_path: Path) -> None:
+    import zipfile
+
+    _dataset().save(tmp_path / "a")
+    _dataset().save(tmp_path / "b")
+    for f in sorted((tmp_path / "a").iterdir()):
+        assert f.read_bytes() == (tmp_path / "b" / f.name).read_bytes()
+    with zipfile.ZipFile(tmp_path / "a" / "traj_00000.npz") as z:  # no wall-clock time inside
+        assert {i.date_time for i in z.infolist()} == {(1980, 1, 1, 0, 0, 0)}
+
+
 def test_type_matrix_is_batched(tmp_path: Path) -> None:
     ds = _dataset(with_extras=False)
     s = ds.trajectories[0].states[0]

@@ -119,7 +119,7 @@ def save_dataset(ds: Dataset, folder: Path | str) -> Path:
             arrays[f"crops/{n}"] = np.stack([tr.states[k].crops[n] for k in range(len(tr.states))])
         if any(s.image is not None for s in tr.states):
             arrays["image"] = np.stack([s.image for s in tr.states])  # type: ignore[misc]
-        np.savez_compressed(folder / fname, **arrays)  # type: ignore[arg-type]
+        write_npz(folder / fname, arrays)
         entries.append({
             "file": fname,
             "objects": [[o.name, o.type] for o in tr.objects],
@@ -139,6 +139,16 @@ def save_dataset(ds: Dataset, folder: Path | str) -> Path:
     }
     (folder / MANIFEST).write_text(json.dumps(manifest, indent=1, default=_json_default) + "\n")
     return folder
+
+
+def write_npz(path: Path, arrays: dict[str, np.ndarray]) -> None:
+    """``np.savez_compressed`` without timestamps: the same arrays give the same bytes."""
+    with zipfile.ZipFile(path, "w", compression=zipfile.ZIP_DEFLATED) as zf:
+        for key in sorted(arrays):
+            info = zipfile.ZipInfo(key + ".npy", date_time=(1980, 1, 1, 0, 0, 0))
+            info.compress_type = zipfile.ZIP_DEFLATED
+            with zf.open(info, "w", force_zip64=True) as f:
+                np.lib.format.write_array(f, np.ascontiguousarray(arrays[key]), allow_pickle=False)
 
 
 def _json_default(x: Any) -> Any:

@@ -1,0 +1,90 @@
+"""``unipred demos`` (oracle demonstrations as a dataset) and ``unipred render`` (pictures, GIFs).
+
+pymunk, numpy and Pillow are imported inside the commands, so start-up stays light.
+"""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+from typing import Annotated
+
+import typer
+
+
+def _env(domain: str):  # type: ignore[no-untyped-def]
+    from envs2d import UnknownEnvError, make_env
+
+    try:
+        return make_env(domain)
+    except UnknownEnvError as e:
+        print(f"error: {e}", file=sys.stderr)
+        raise typer.Exit(2) from None
+
+
+def _check_split(split: str) -> None:
+    if split not in ("train", "test"):
+        print(f"error: --split must be 'train' or 'test', got {split!r}", file=sys.stderr)
+        raise typer.Exit(2)
+
+
+def demos_cmd(
+    domain: Annotated[str, typer.Option(help="environment name (see envs2d.available_envs) or module:Class")],
+    out: Annotated[Path, typer.Option(help="dataset folder to write")],
+    split: Annotated[str, typer.Option(help="task distribution: train or test")] = "train",
+    n: Annotated[int, typer.Option(help="number of demonstrations")] = 50,
+    seed: Annotated[int, typer.Option(help="task k is sampled with seed (seed, k)")] = 0,
+) -> None:
+    """Solve N sampled tasks with the oracle bilevel planner and save them as a dataset."""
+    import time
+
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+
+    from envs2d.oracle import collect_demos
+
+    _check_split(split)
+    env = _env(domain)
+    t0 = time.perf_counter()
+    with Progress(TextColumn(f"[bold]{domain}[/] {split} demos"), BarColumn(), MofNCompleteColumn(),
+                  TimeElapsedColumn(), transient=False) as bar:
+        job = bar.add_task("demos", total=n)
+        ds, stats = collect_demos(env, split, n, seed, progress=lambda: bar.advance(job))
+    ds.meta.update(tasks=stats["tasks"], failed=stats["failed"])  # no timings: same seed, same files
+    ds.save(out)
+    dt = time.perf_counter() - t0
+    steps = ds.num_transitions
+    print(f"wrote {len(ds)} demonstrations ({steps} transitions) to {out} in {dt:.1f}s "
+          f"({len(ds) / max(dt, 1e-9):.1f} demos/s); oracle failures: {stats['failed']}")
+
+
+def render_cmd(
+    domain: Annotated[str, typer.Option(help="environment name or module:Class")],
+    out: Annotated[Path, typer.Option(help="output picture (.png, or .gif with --gif)")],
+    split: Annotated[str, typer.Option(help="task distribution: train or test")] = "train",
+    seed: Annotated[int, typer.Option(help="task seed")] = 0,
+    gif: Annotated[bool, typer.Option("--gif", help="animate an oracle rollout instead")] = False,
+) -> None:
+    """Render a sampled task's initial state, or with --gif an oracle rollout of it."""
+    import numpy as np
+
+    from envs2d.oracle import OracleSolver
+
+    _check_split(split)
+    env = _env(domain)
+    rng = np.random.default_rng(seed)
+    task = env.sample_task(split, rng)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    if not gif:
+        env.render(task.init).save(out)
+        print(f"wrote {out}")
+        return
+    from envs2d.render import save_gif
+
+    res = OracleSolver(env).solve(task, rng)
+    save_gif([env.render(s) for s in res.states], out)
+    print(f"wrote {out} ({len(res.states)} frames; oracle {'solved' if res.solved else 'failed: ' + res.reason})")
+
+
+def register(app: typer.Typer) -> None:
+    app.command("demos")(demos_cmd)
+    app.command("render")(render_cmd)
