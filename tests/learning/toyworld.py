@@ -71,3 +71,27 @@ def truth_holding(state: State, objs: tuple[Object, ...]) -> bool:
 
 def truth_hand_empty(state: State, objs: tuple[Object, ...]) -> bool:
     return state.get(objs[0], "grip") < 0.5
+
+
+def with_points_and_crops(ds: Dataset, crop: int = 8, points: int = 12) -> Dataset:
+    """The same dataset where every ball also has a point set (a ring lifted when held) and an RGB
+    crop (red when held, blue otherwise, with noise)."""
+    rng = np.random.default_rng(0)
+    ring = np.stack([np.cos(np.linspace(0, 2 * np.pi, points, endpoint=False)),
+                     np.sin(np.linspace(0, 2 * np.pi, points, endpoint=False))], axis=1) * 0.1
+    trajs = []
+    for tr in ds.trajectories:
+        states = []
+        for s in tr.states:
+            pts, crops = {}, {}
+            for o in s.objects:
+                if o.type != "ball":
+                    continue
+                x, held = s.features[o.name]
+                pts[o.name] = ring + np.array([x, held])
+                img = rng.integers(0, 40, size=(crop, crop, 3))
+                img[..., 0 if held > 0.5 else 2] += 200
+                crops[o.name] = img.astype(np.uint8)
+            states.append(State(s.objects, dict(s.features), s.feature_names, pts, crops))
+        trajs.append(Trajectory(tr.objects, tuple(states), tr.actions, tr.goal))
+    return Dataset(ds.domain, ds.types, trajs, ds.controllers)

@@ -45,7 +45,7 @@ class TrainConfig:
     """Classifier training; the defaults follow the paper (100 epochs) where it says."""
 
     epochs: int = 100
-    batch_transitions: int = 64
+    batch_transitions: int = 32
     lr: float = 1e-3
     weight_decay: float = 0.0
     hidden: tuple[int, ...] = (64, 64)

@@ -1,0 +1,75 @@
+"""Encoders per modality and the local DINO-style weight adapter."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+import torch
+from toyworld import make_dataset, with_points_and_crops
+
+from unipred_pddl.learning import ControllerEffect, DatasetIndex, EffectHypothesis, EffectKind
+from unipred_pddl.learning.classifiers import LearnedClassifier, TrainConfig, Trainer, train_hypotheses
+from unipred_pddl.learning.encoders import DinoFeatureAdapter, EncoderConfig, _ViT
+
+HELD = EffectHypothesis(("ball",), (ControllerEffect("pick", EffectKind.ADD, (1,)),
+                                    ControllerEffect("place", EffectKind.DELETE, (1,))))
+WRONG = EffectHypothesis(("ball",), (ControllerEffect("pick", EffectKind.DELETE, (1,)),))
+
+
+@pytest.fixture(scope="module")
+def rich() -> DatasetIndex:
+    return DatasetIndex(with_points_and_crops(make_dataset(n_traj=10, n_balls=2, steps=8, seed=2)))
+
+
+@pytest.mark.parametrize("kind", ["pointnet", "cnn"])
+def test_set_and_crop_encoders_learn_without_features(rich: DatasetIndex, kind: str, tmp_path) -> None:
+    # with_features=False: the predicate must be read off the point set / the crop alone
+    enc = EncoderConfig(kind, out_dim=8, hidden=8, with_features=False)
+    cfg = TrainConfig(epochs=40, batch_transitions=16, seed=0, encoders={"ball": enc})
+    good, wrong = train_hypotheses(Trainer(rich, cfg), [HELD, WRONG])
+    assert good.val_loss < 0.1 < wrong.val_loss
+    good.classifier.save(tmp_path / "c.pt")
+    back = LearnedClassifier.load(tmp_path / "c.pt")
+    s = rich.dataset.trajectories[0].states[3]
+    assert np.allclose(back.probabilities(s)[1], good.classifier.probabilities(s)[1], atol=1e-6)
+
+
+def _tiny_vit_file(path, prefix: str = "module.") -> _ViT:
+    torch.manual_seed(0)
+    vit = _ViT(dim=16, patch=4, grid=2, depth=2, heads=2, mlp_dim=32, registers=1, layerscale=True)
+    for p in vit.parameters():
+        torch.nn.init.normal_(p, std=0.2)
+    sd = {prefix + k: v for k, v in vit.state_dict().items()}
+    sd[prefix + "head.weight"] = torch.zeros(3, 16)  # a classification head is ignored
+    torch.save({"teacher": sd}, path)
+    return vit.eval()
+
+
+def test_dino_adapter_loads_local_weights_and_embeds(tmp_path, rich: DatasetIndex) -> None:
+    vit = _tiny_vit_file(tmp_path / "dino.pth")
+    ad = DinoFeatureAdapter(tmp_path / "dino.pth", num_heads=2)
+    assert ad.dim == 16 and ad.image_size == 8
+    crops = rich.tables["ball"].crops[:5]
+    emb = ad.embed(crops)
+    x = torch.as_tensor(crops).permute(0, 3, 1, 2).float() / 255.0
+    mean = torch.tensor([0.485, 0.456, 0.406]).view(1, 3, 1, 1)
+    std = torch.tensor([0.229, 0.224, 0.225]).view(1, 3, 1, 1)
+    with torch.no_grad():
+        want = vit((x - mean) / std).numpy()
+    assert emb.shape == (5, 16) and np.allclose(emb, want, atol=1e-5)
+    # as an encoder: frozen embeddings (+ features) under a trained MLP
+    cfg = TrainConfig(epochs=10, encoders={"ball": EncoderConfig("dino", dino_path=str(tmp_path / "dino.pth"),
+                                                                 dino_heads=2)})
+    r = train_hypotheses(Trainer(rich, cfg), [HELD])[0]
+    assert r.classifier.feature_dims["ball"] == 16 + 2
+    assert np.isfinite(r.val_loss)
+
+
+def test_dino_adapter_errors_are_clear(tmp_path) -> None:
+    with pytest.raises(FileNotFoundError, match="nothing is downloaded"):
+        DinoFeatureAdapter(tmp_path / "missing.pth")
+    torch.save({"foo": torch.zeros(2)}, tmp_path / "bad.pth")
+    with pytest.raises(ValueError, match="not a DINO/ViT state dict"):
+        DinoFeatureAdapter(tmp_path / "bad.pth")
+    with pytest.raises(ValueError, match="dino_path"):
+        EncoderConfig("dino")
