@@ -85,6 +85,7 @@ class SelectionResult:
     derived_aware: bool
     evaluations: int
     stopped_because: str
+    last_round: dict[str, float] = field(default_factory=dict)  # scores of the round that stopped
 
     @property
     def selected(self) -> list[str]:
@@ -94,7 +95,7 @@ class SelectionResult:
         return {"basic": self.basic, "derived": [d.to_json() for d in self.derived], "J": self.J,
                 "empty_J": self.empty_J, "curve": [s.to_json() for s in self.curve],
                 "derived_aware": self.derived_aware, "evaluations": self.evaluations,
-                "stopped_because": self.stopped_because}
+                "stopped_because": self.stopped_because, "last_round": self.last_round}
 
 
 def assemble(
@@ -164,6 +165,7 @@ class Selector:
         empty_j = self.evaluate([], forms).J
         curve: list[SelectionStep] = []
         why = "no candidates left"
+        last_round: dict[str, float] = {}
         step = 0
         while candidates and len(selected) < cfg.max_selected:
             t0 = time.perf_counter()
@@ -177,6 +179,7 @@ class Selector:
             j_min = scores[psi_best]
             if j_min >= best_j:
                 why = f"no candidate lowers J below {best_j:.4g}"
+                last_round = scores
                 break
             selected.append(psi_best)
             candidates.remove(psi_best)
@@ -197,4 +200,4 @@ class Selector:
                 why = f"reached max_selected={cfg.max_selected}"
         basics, derived = self._split(selected, forms)
         return SelectionResult([b.name for b in basics], derived, best_j, empty_j, curve,
-                               cfg.derived_aware, self.evaluations, why)
+                               cfg.derived_aware, self.evaluations, why, last_round)

@@ -1,0 +1,90 @@
+"""LearnedModel (ground, save/load, export) and bilevel planning on unseen 3-toy Table Clean tasks."""
+
+from __future__ import annotations
+
+import pytest
+from tc_pool import learned_pool, mixed_demos, sample_test_tasks
+
+from unipred_pddl.learning.bilevel import BilevelConfig, BilevelPlanner
+from unipred_pddl.learning.model import LearnedModel
+from unipred_pddl.learning.pipeline import learn_from_pool
+from unipred_pddl.learning.samplers import SamplerConfig
+from unipred_pddl.learning.selection import SelectionConfig
+
+FAST = SamplerConfig(epochs=150)
+
+
+@pytest.fixture(scope="module")
+def learned():  # type: ignore[no-untyped-def]
+    env, ds = mixed_demos(12, seed=0)
+    aware, _ = learn_from_pool(ds, env, learned_pool(), SelectionConfig(derived_aware=True), FAST)
+    ablation, _ = learn_from_pool(ds, env, learned_pool(), SelectionConfig(derived_aware=False), FAST)
+    return env, ds, aware, ablation
+
+
+def test_same_seed_gives_a_byte_identical_domain(learned, tmp_path) -> None:  # type: ignore[no-untyped-def]
+    env, ds, aware, _ = learned
+    again, _ = learn_from_pool(ds, env, learned_pool(), SelectionConfig(derived_aware=True), FAST)
+    tasks = [(t.name + str(i), env.observe(t.init), t.goal) for i, (t, _) in enumerate(sample_test_tasks(env, 3))]
+    a = aware.export_pddl(tmp_path / "a", tasks)
+    b = again.export_pddl(tmp_path / "b", tasks)
+    assert [p.name for p in a] == [p.name for p in b]
+    for pa, pb in zip(a, b, strict=True):
+        assert pa.read_bytes() == pb.read_bytes()
+    assert "(:derived" in a[0].read_text()
+
+
+def test_ground_and_save_load_round_trip(learned, tmp_path) -> None:  # type: ignore[no-untyped-def]
+    _, ds, aware, _ = learned
+    aware.save(tmp_path / "m")
+    back = LearnedModel.load(tmp_path / "m")
+    assert back.domain_pddl() == aware.domain_pddl()
+    s = ds.trajectories[0].states[0]
+    atoms = aware.ground(s)
+    assert atoms == back.ground(s)
+    names = {a.predicate.name for a in atoms}
+    assert "q-ontable" in names and "q-ontable-forall0-not" not in names  # derived: by closure
+    closed = {a.key for a in aware.ground(ds.trajectories[0].states[-1], closure=True)}
+    assert ("q-ontable-forall0-not", "table1") in closed
+    a0 = ds.trajectories[0].actions[0]
+    assert set(back.samplers) == set(aware.samplers)
+    assert (back.samplers[a0.controller].mean(s, a0.objects) == aware.samplers[a0.controller].mean(s, a0.objects)).all()
+
+
+def test_exported_pddl_is_solved_by_fd_and_builtin_and_val_accepts(learned, tmp_path) -> None:  # type: ignore[no-untyped-def]
+    from unipred_pddl.pddl_io import read_task
+    from unipred_pddl.planning import plan, run_val, validate_plan
+    from unipred_pddl.planning.fd import solve_files
+
+    env, _, aware, _ = learned
+    tasks = [(f"t{i}", env.observe(t.init), t.goal) for i, (t, _) in enumerate(sample_test_tasks(env, 3))]
+    paths = aware.export_pddl(tmp_path, tasks)
+    dom = paths[0]
+    for prob in paths[1:]:
+        task = read_task(dom, prob)
+        ours = plan(task, search="astar", heuristic="hff", time_limit=30)
+        assert ours.solved
+        fd = solve_files(dom, prob, timeout=60)
+        assert fd.status == "solved", fd.message
+        for k, steps in enumerate(([(st.operator, st.objects) for st in ours.plan], list(fd.plan))):
+            assert validate_plan(task, steps).valid
+            pf = tmp_path / f"{prob.stem}.{k}.plan"
+            pf.write_text("".join("(" + " ".join((n, *objs)) + ")\n" for n, objs in steps))
+            assert run_val(dom, prob, pf).valid
+
+
+def test_learned_model_solves_unseen_three_toy_tasks_and_the_ablation_does_not(learned) -> None:  # type: ignore[no-untyped-def]
+    env, _, aware, ablation = learned
+    # holding the towel with toys on the table: the tasks where "no toy on the table" decides
+    tasks = sample_test_tasks(env, 4, scenario="holding-towel")
+    cfg = BilevelConfig(max_samples=200)
+    ok_aware = sum(BilevelPlanner(aware, env, cfg).solve(t.init, t.goal, rng, t.name).solved for t, rng in tasks)
+    ok_ablation = sum(BilevelPlanner(ablation, env, cfg).solve(t.init, t.goal, rng, t.name).solved
+                      for t, rng in sample_test_tasks(env, 4, scenario="holding-towel"))
+    assert ok_aware >= 3
+    assert ok_ablation == 0
+    # and the other test scenarios (3 toys) with the derived-aware model
+    others = [x for x in sample_test_tasks(env, 6) if x[0].meta["scenario"] != "holding-towel"]
+    solved = [BilevelPlanner(aware, env, cfg).solve(t.init, t.goal, rng, t.name) for t, rng in others]
+    assert sum(r.solved for r in solved) >= len(others) - 1
+    assert all(len(t.objects) == 7 for t, _ in others)  # robot, 3 toys, box, towel, table

@@ -1,0 +1,101 @@
+"""Operators by the intersection rule and derived-aware selection, on Table Clean demonstrations
+with a hand-made threshold pool (tc_pool) standing in for the invention loop."""
+
+from __future__ import annotations
+
+import pytest
+from tc_pool import learned_pool, mixed_demos
+
+from unipred_pddl.learning.derived_forms import derived_form
+from unipred_pddl.learning.pipeline import ground_demos
+from unipred_pddl.learning.selection import BasicCandidate, SelectionConfig, Selector, assemble
+from unipred_pddl.logic import Atom, PredicateKind
+
+
+@pytest.fixture(scope="module")
+def setting():  # type: ignore[no-untyped-def]
+    env, ds = mixed_demos(12, seed=0)
+    pool = learned_pool()
+    demos = ground_demos(ds, env, pool)
+    cands = [BasicCandidate(b.predicate, b.hypothesis) for b in pool]
+    return env, ds, demos, cands
+
+
+def _ops(model):  # type: ignore[no-untyped-def]
+    return {o.name: o for o in model.domain.operators}
+
+
+def _atoms(f):  # type: ignore[no-untyped-def]
+    return {(a.predicate.name, *(t.name for t in a.terms)) for a in (f.parts if hasattr(f, "parts") else (f,))
+            if isinstance(a, Atom)}
+
+
+def test_intersection_rule_preconditions_and_hypothesis_effects(setting) -> None:  # type: ignore[no-untyped-def]
+    env, ds, demos, cands = setting
+    by = {c.name: c for c in cands}
+    m = assemble("tc", ds.types, ds.controllers, demos, env.given_predicates,
+                 [by["q-free"], by["q-held"], by["q-ontable"]], [], True)
+    ops = _ops(m)
+    pick = ops["pick-toy-from-table"]
+    assert {p.name for p in pick.parameters} == {"?r", "?t", "?tab"}
+    pre = _atoms(pick.precondition)
+    # held before every demonstrated pick, over the controller's arguments only
+    assert ("q-free", "?r") in pre and ("q-ontable", "?t", "?tab") in pre
+    assert not any(a[0] == "q-held" for a in pre)  # never true before a pick (not an argument atom)
+    eff = pick.effects[0]
+    assert {(a.predicate.name, *(t.name for t in a.terms)) for a in eff.add} == {("q-held", "?r", "?t")}
+    assert {(a.predicate.name, *(t.name for t in a.terms)) for a in eff.delete} == {
+        ("q-free", "?r"), ("q-ontable", "?t", "?tab")}
+    # the given goal predicate's effect is read off the data
+    place_add = {(a.predicate.name, *(t.name for t in a.terms)) for a in ops["place-toy-in-box"].effects[0].add}
+    assert ("in-box", "?t", "?b") in place_add
+    assert ("clean", "?tab") in {(a.predicate.name, *(t.name for t in a.terms))
+                                 for a in ops["wipe-table"].effects[0].add}
+
+
+def test_derived_predicates_only_in_preconditions(setting) -> None:  # type: ignore[no-untyped-def]
+    env, ds, demos, cands = setting
+    by = {c.name: c for c in cands}
+    clear = derived_form(by["q-ontable"].predicate, "forall-not", 0)
+    m = assemble("tc", ds.types, ds.controllers, demos, env.given_predicates,
+                 [by["q-ontable"]], [clear], True)
+    wipe = _ops(m)["wipe-table"]
+    assert ("q-ontable-forall0-not", "?tab") in _atoms(wipe.precondition)
+    for op in m.domain.operators:
+        for e in op.effects:
+            assert all(a.predicate.kind is not PredicateKind.DERIVED for a in (*e.add, *e.delete))
+    assert [ax.predicate.name for ax in m.domain.axioms] == ["q-ontable-forall0-not"]
+    # the ablation: the same concept as a plain predicate gets no consistent effect from the data
+    ab = assemble("tc", ds.types, ds.controllers, demos, env.given_predicates, [by["q-ontable"]], [clear], False)
+    assert not ab.domain.axioms
+    assert ("q-ontable-forall0-not", "?tab") in _atoms(_ops(ab)["wipe-table"].precondition)
+    for op in ab.domain.operators:
+        for e in op.effects:
+            assert "q-ontable-forall0-not" not in {a.predicate.name for a in (*e.add, *e.delete)}
+
+
+def test_derived_aware_selection_finds_the_quantified_precondition(setting) -> None:  # type: ignore[no-untyped-def]
+    env, ds, demos, cands = setting
+    res = Selector("tc", ds.types, ds.controllers, demos, env.given_predicates, cands,
+                   SelectionConfig(derived_aware=True)).run()
+    assert "q-ontable-forall0-not" in [d.name for d in res.derived]
+    assert {"q-free", "q-held", "q-ontable"} <= set(res.basic)
+    js = [s.J for s in res.curve]
+    assert js == sorted(js, reverse=True) and len(set(js)) == len(js)  # strictly decreasing
+    assert res.empty_J > js[0] and res.J == js[-1]
+    # the paper's stop rule: no remaining candidate improved on J*
+    last = res.curve[-1]
+    assert res.stopped_because.startswith("no candidate lowers J")
+    assert last.candidates[last.added] == res.J
+    assert res.last_round and min(res.last_round.values()) >= res.J
+
+
+def test_ablation_treats_derived_candidates_like_basic_ones(setting) -> None:  # type: ignore[no-untyped-def]
+    env, ds, demos, cands = setting
+    res = Selector("tc", ds.types, ds.controllers, demos, env.given_predicates, cands,
+                   SelectionConfig(derived_aware=False)).run()
+    names = [d.name for d in res.derived]
+    assert "q-ontable-forall0-not" not in names
+    # it was a candidate and scored as a failure: the demonstrations' wipes cannot be replayed
+    scored = {k: v for s in res.curve for k, v in s.candidates.items()} | res.last_round
+    assert scored["q-ontable-forall0-not"] >= SelectionConfig().score.fail_penalty

@@ -1,0 +1,216 @@
+"""Bilevel planning with a learned model, and closed-loop execution (paper, "Inference and
+closed-loop planning").
+
+1. ground the observed state with the learned classifiers → abstract state (derived atoms by the
+   planner's stratified closure);
+2. task planning: the built-in planner, or Fast Downward on the exported PDDL → skeleton, and the
+   abstract states it expects after every step;
+3. refinement in the simulator (``env.step``): per step, draw parameters from the learned sampler
+   (the first draw is the sampler's mean), simulate, and accept when the observed next abstract
+   state equals the expected one (on the atoms the task can reach); a step whose draws all fail
+   backtracks to redraw the step before it;
+4. closed-loop execution: the refined actions run in the world one at a time (``world_step``,
+   the simulator by default); after each, the state is observed and re-grounded, and a mismatch
+   with the expected abstract state triggers replanning from where the world is.
+"""
+
+from __future__ import annotations
+
+import tempfile
+import time
+from collections.abc import Callable, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Literal
+
+import numpy as np
+
+from unipred_pddl.data import Action, State
+
+from .model import LearnedModel
+
+
+@dataclass(frozen=True)
+class BilevelConfig:
+    planner: Literal["builtin", "fd"] = "builtin"
+    search: str = "gbfs"
+    heuristic: str = "hff"
+    planner_time_limit: float = 20.0
+    samples_per_step: int = 10
+    max_samples: int = 300  # per refinement of one skeleton
+    max_replans: int = 3
+    max_actions: int = 80  # executed in the world per episode
+
+
+@dataclass
+class EpisodeResult:
+    solved: bool
+    actions: list[Action] = field(default_factory=list)
+    replans: int = 0
+    samples: int = 0
+    planning_seconds: float = 0.0  # task planning (all skeletons)
+    seconds: float = 0.0  # everything: grounding, planning, refinement, execution
+    skeletons: list[list[tuple[str, tuple[str, ...]]]] = field(default_factory=list)
+    reason: str = ""
+
+    def to_json(self) -> dict:
+        return {"solved": self.solved, "actions": len(self.actions), "replans": self.replans,
+                "samples": self.samples, "planning_seconds": self.planning_seconds, "seconds": self.seconds,
+                "skeleton": [[n, list(o)] for n, o in (self.skeletons[-1] if self.skeletons else [])],
+                "reason": self.reason}
+
+
+@dataclass
+class Skeleton:
+    steps: list[tuple[str, tuple[str, ...]]]
+    expected: list[frozenset[tuple[str, ...]]]  # abstract state (atom keys) before step i / at the end
+    universe: frozenset[tuple[str, ...]]  # the atom keys the expectations speak about
+    seconds: float
+
+
+class BilevelPlanner:
+    """Plans with a ``LearnedModel`` in an environment (``env.step`` simulates, ``env.observe``
+    gives what the classifiers see, ``env.goal_reached`` checks the given goal classifiers)."""
+
+    def __init__(self, model: LearnedModel, env, config: BilevelConfig = BilevelConfig()) -> None:  # type: ignore[no-untyped-def]
+        self.model = model
+        self.env = env
+        self.config = config
+
+    # -- abstraction ------------------------------------------------------------------------------
+    def abstract(self, state: State) -> frozenset[tuple[str, ...]]:
+        return frozenset(a.key for a in self.model.ground(self.env.observe(state)))
+
+    # -- task planning ----------------------------------------------------------------------------
+    def skeleton(self, state: State, goal: Sequence[Sequence[str]], name: str = "task") -> Skeleton | None:
+        from unipred_pddl.planning import SearchConfig, ground, search_ground
+
+        t0 = time.perf_counter()
+        task = self.model.task(self.env.observe(state), goal, name)
+        gt = ground(task)
+        if self.config.planner == "fd":
+            steps = self._fd_plan(task)
+        else:
+            res = search_ground(gt, SearchConfig(self.config.search, self.config.heuristic,  # type: ignore[arg-type]
+                                                 self.config.planner_time_limit))
+            steps = [(s.operator, tuple(s.objects)) for s in res.plan] if res.solved and res.plan is not None \
+                else None
+        if steps is None:
+            return None
+        basic = [(key, i) for key, i in gt.atom_index.items() if (gt.basic_mask >> i) & 1]
+        s = gt.init
+        expected = [frozenset(k for k, i in basic if (s >> i) & 1)]
+        for name_, objs in steps:
+            oi = gt.operator_index.get((name_, objs))
+            if oi is None or not gt.operators[oi].applicable(s):
+                return None  # an external plan the model does not accept
+            s = gt.successor(s, gt.operators[oi])
+            expected.append(frozenset(k for k, i in basic if (s >> i) & 1))
+        return Skeleton(steps, expected, frozenset(k for k, _ in basic), time.perf_counter() - t0)
+
+    def _fd_plan(self, task) -> list[tuple[str, tuple[str, ...]]] | None:  # type: ignore[no-untyped-def]
+        from unipred_pddl.pddl_io import write_domain, write_problem
+        from unipred_pddl.planning.fd import solve_files
+
+        with tempfile.TemporaryDirectory(prefix="unipred-bilevel-") as tmp:
+            d, p = Path(tmp) / "domain.pddl", Path(tmp) / "problem.pddl"
+            d.write_text(write_domain(task.domain))
+            p.write_text(write_problem(task.problem, task.domain))
+            res = solve_files(d, p, timeout=self.config.planner_time_limit)
+        if res.status != "solved":
+            return None
+        return [(n, tuple(o)) for n, o in res.plan]
+
+    # -- refinement -------------------------------------------------------------------------------
+    def refine(self, state: State, sk: Skeleton, rng: np.random.Generator
+               ) -> tuple[bool, list[Action], list[State], int]:
+        """Depth-first sampling with backtracking; on failure the longest refined prefix."""
+        cfg = self.config
+        n = len(sk.steps)
+        states = [state]
+        actions: list[Action] = []
+        tries = [0] * (n + 1)
+        used = 0
+        best: tuple[list[Action], list[State]] = ([], [state])
+        while True:
+            i = len(actions)
+            if i == n:
+                return True, actions, states, used
+            if used >= cfg.max_samples:
+                return False, best[0], best[1], used
+            if tries[i] >= cfg.samples_per_step:
+                if i == 0:
+                    return False, best[0], best[1], used
+                tries[i] = 0
+                actions.pop()
+                states.pop()
+                continue
+            name, objs = sk.steps[i]
+            s = states[-1]
+            spec = self.env.controller(name)
+            sampler = self.model.samplers.get(name)
+            obs = self.env.observe(s)
+            if sampler is None:
+                params = spec.params.sample(rng)
+            elif tries[i] == 0:
+                params = sampler.mean(obs, objs)
+            else:
+                params = sampler.sample(obs, objs, rng)
+            tries[i] += 1
+            used += 1
+            a = Action.make(name, objs, spec.params.clip(params))
+            s2 = self.env.step(s, a)
+            if (self.abstract(s2) & sk.universe) == sk.expected[i + 1]:
+                actions.append(a)
+                states.append(s2)
+                tries[i + 1] = 0
+                if len(actions) > len(best[0]):
+                    best = (list(actions), list(states))
+
+    # -- closed loop ------------------------------------------------------------------------------
+    def solve(self, init: State, goal: Sequence[Sequence[str]], rng: np.random.Generator, name: str = "task",
+              world_step: Callable[[State, Action], State] | None = None) -> EpisodeResult:
+        cfg = self.config
+        world = world_step or self.env.step
+        t0 = time.perf_counter()
+        out = EpisodeResult(False)
+        state = init
+        for attempt in range(cfg.max_replans + 1):
+            out.replans = attempt
+            if self.env.goal_reached(state, goal):
+                out.solved = True
+                break
+            sk = self.skeleton(state, goal, name)
+            if sk is None:
+                out.reason = "no abstract plan from the current state"
+                break
+            out.planning_seconds += sk.seconds
+            out.skeletons.append(sk.steps)
+            ok, acts, _, used = self.refine(state, sk, rng)
+            out.samples += used
+            if not acts:
+                out.reason = f"could not refine step 0 ({sk.steps[0][0]})" if sk.steps else "empty plan"
+                continue
+            for i, a in enumerate(acts):
+                if len(out.actions) >= cfg.max_actions:
+                    out.reason = f"executed {cfg.max_actions} actions"
+                    break
+                state = world(state, a)
+                out.actions.append(a)
+                if (self.abstract(state) & sk.universe) != sk.expected[i + 1]:
+                    out.reason = f"after {a.controller}: the world differs from the plan; replanning"
+                    break
+            else:
+                if ok and self.env.goal_reached(state, goal):
+                    out.solved = True
+                    break
+                if not ok:
+                    out.reason = "refinement failed part-way; replanning"
+            if len(out.actions) >= cfg.max_actions:
+                break
+        else:
+            out.solved = self.env.goal_reached(state, goal)
+        if out.solved:
+            out.reason = ""
+        out.seconds = time.perf_counter() - t0
+        return out

@@ -1,0 +1,221 @@
+"""LearnedModel: classifiers + operators + derived axioms + samplers, saved, loaded, exported as PDDL.
+
+``ground(state)`` gives the atoms the planners start from: the given (goal/static) predicates by
+the environment's classifiers, the selected basic predicates by their learned classifiers and, in
+the ``derived_aware=False`` ablation, the selected derived candidates from their definitions (they
+are plain predicates there). Derived atoms of a derived-aware model are left to the planners'
+closure (``ground(state, closure=True)`` adds them, for inspection).
+
+On disk (``save``): ``model.json`` (readable summary: predicates, hypotheses, derived forms, operators
+as PDDL, samplers' weights), ``model.pkl`` (the domain and the classifiers, pickled) and
+``domain.pddl``. The given classifiers are not stored: ``load`` takes them from the environment.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import pickle
+from collections.abc import Callable, Iterable, Mapping, Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from unipred_pddl.data import ControllerSpec, State
+from unipred_pddl.logic import (
+    And,
+    Domain,
+    GroundAtom,
+    Object,
+    Predicate,
+    Problem,
+    Task,
+    Type,
+    TypeHierarchy,
+    Universe,
+    derived_closure,
+)
+
+from .derived_forms import DerivedForm
+from .effects import EffectHypothesis
+from .operators import StateGrounder, classifier_grounder
+from .samplers import ParamSampler
+
+MODEL_FORMAT = "unipred-learned-model"
+MODEL_VERSION = 1
+
+
+def as_grounder(pred: Predicate, classifier: Any) -> StateGrounder:
+    """A ``StateGrounder`` for ``pred`` from what a classifier offers: ``ground_states(states)``,
+    ``ground(states)`` or ``holds(state, objects)``, or a per-tuple callable ``(state, objects)``."""
+    for meth in ("ground_states", "ground"):
+        fn = getattr(classifier, meth, None)
+        if callable(fn):
+            return fn  # type: ignore[no-any-return]
+    holds = getattr(classifier, "holds", None)
+    if callable(holds):
+        return classifier_grounder(pred, holds)
+    if callable(classifier):
+        return classifier_grounder(pred, classifier)
+    raise TypeError(f"{pred.name}: classifier {type(classifier).__name__} offers no way to ground states")
+
+
+@dataclass
+class LearnedPredicate:
+    predicate: Predicate
+    hypothesis: EffectHypothesis
+    classifier: Any
+    val_loss: float = math.nan
+
+    @property
+    def name(self) -> str:
+        return self.predicate.name
+
+
+def _pddl_name(s: str) -> str:
+    out = "".join(c if c.isalnum() or c in "-_" else "-" for c in s.lower())
+    return out if out and out[0].isalpha() else "t" + out
+
+
+@dataclass
+class LearnedModel:
+    env_name: str
+    types: tuple[Type, ...]
+    controllers: tuple[ControllerSpec, ...]
+    given: tuple[Predicate, ...]
+    basics: list[LearnedPredicate]
+    derived: tuple[DerivedForm, ...]
+    derived_aware: bool
+    domain: Domain
+    samplers: dict[str, ParamSampler]
+    given_classifiers: Mapping[str, Callable[[State, tuple[Object, ...]], bool]] = field(default_factory=dict)
+    meta: dict[str, Any] = field(default_factory=dict)
+
+    # -- grounding ------------------------------------------------------------------------------
+    @property
+    def hierarchy(self) -> TypeHierarchy:
+        return self.domain.hierarchy
+
+    def _grounders(self) -> list[tuple[Predicate, StateGrounder]]:
+        cached = self.__dict__.get("_grounder_cache")
+        if cached is None:
+            cached = []
+            for p in self.given:
+                if p.name not in self.given_classifiers:
+                    raise KeyError(f"no classifier for the given predicate {p.name}; load the model with "
+                                   f"its environment")
+                cached.append((p, classifier_grounder(p, self.given_classifiers[p.name])))
+            for b in self.basics:
+                cached.append((b.predicate, as_grounder(b.predicate, b.classifier)))
+            self.__dict__["_grounder_cache"] = cached
+        return cached
+
+    def ground_many(self, states: Sequence[State], closure: bool = False) -> list[frozenset[GroundAtom]]:
+        per_state: list[set[GroundAtom]] = [set() for _ in states]
+        for _, g in self._grounders():
+            for acc, atoms in zip(per_state, g(list(states)), strict=True):
+                acc |= atoms
+        out = []
+        for s, atoms in zip(states, per_state, strict=True):
+            universe = Universe(s.objects, self.hierarchy)
+            if not self.derived_aware:
+                for f in self.derived:  # the ablation: definitions grounded as basic atoms
+                    atoms |= f.atoms(atoms, universe)
+            elif closure and self.derived:
+                atoms = set(derived_closure(atoms, [f.axiom for f in self.derived], universe))
+            out.append(frozenset(atoms))
+        return out
+
+    def ground(self, state: State, closure: bool = False) -> frozenset[GroundAtom]:
+        return self.ground_many([state], closure)[0]
+
+    # -- tasks ----------------------------------------------------------------------------------
+    def goal_atoms(self, objects: Sequence[Object], goal: Iterable[Sequence[str]]) -> tuple[GroundAtom, ...]:
+        by_name = {o.name: o for o in objects}
+        preds = {p.name: p for p in self.given}
+        out = []
+        for g in goal:
+            if g[0] not in preds:
+                raise ValueError(f"goal atom {tuple(g)}: {g[0]!r} is not a given goal predicate")
+            out.append(GroundAtom(preds[g[0]], tuple(by_name[n] for n in g[1:])))
+        return tuple(out)
+
+    def problem(self, state: State, goal: Iterable[Sequence[str]], name: str = "task") -> Problem:
+        init = self.ground(state)  # derived atoms of a derived-aware model: by the planner's closure
+        return Problem(_pddl_name(name), self.domain.name, tuple(state.objects), init,
+                       And(self.goal_atoms(state.objects, goal)))
+
+    def task(self, state: State, goal: Iterable[Sequence[str]], name: str = "task") -> Task:
+        return Task(self.domain, self.problem(state, goal, name))
+
+    # -- PDDL -----------------------------------------------------------------------------------
+    def domain_pddl(self) -> str:
+        from unipred_pddl.pddl_io import write_domain
+
+        return write_domain(self.domain)
+
+    def export_pddl(self, out_dir: Path | str, problems: Sequence[tuple[str, State, Sequence[Sequence[str]]]] = ()
+                    ) -> list[Path]:
+        """Write ``domain.pddl`` and one ``problems/<name>.pddl`` per ``(name, state, goal)``."""
+        from unipred_pddl.pddl_io import write_problem
+
+        out = Path(out_dir)
+        out.mkdir(parents=True, exist_ok=True)
+        (out / "domain.pddl").write_text(self.domain_pddl())
+        paths = [out / "domain.pddl"]
+        if problems:
+            (out / "problems").mkdir(exist_ok=True)
+        for name, state, goal in problems:
+            p = self.problem(state, goal, name)
+            path = out / "problems" / f"{p.name}.pddl"
+            path.write_text(write_problem(p, self.domain))
+            paths.append(path)
+        return paths
+
+    # -- disk -----------------------------------------------------------------------------------
+    def summary(self) -> dict[str, Any]:
+        return {
+            "format": MODEL_FORMAT, "format_version": MODEL_VERSION, "env": self.env_name,
+            "derived_aware": self.derived_aware,
+            "given": [p.name for p in self.given],
+            "basic": [{"name": b.name, "types": list(b.predicate.types), "hypothesis": b.hypothesis.to_json(),
+                       "val_loss": None if math.isnan(b.val_loss) else b.val_loss} for b in self.basics],
+            "derived": [f.to_json() for f in self.derived],
+            "operators": [o.name for o in self.domain.operators],
+            "samplers": {k: v.to_json() for k, v in sorted(self.samplers.items())},
+            "meta": self.meta,
+        }
+
+    def save(self, folder: Path | str) -> Path:
+        folder = Path(folder)
+        folder.mkdir(parents=True, exist_ok=True)
+        (folder / "model.json").write_text(json.dumps(self.summary(), indent=1, sort_keys=True) + "\n")
+        payload = {"env_name": self.env_name, "types": self.types, "controllers": self.controllers,
+                   "given": self.given, "basics": self.basics, "derived": self.derived,
+                   "derived_aware": self.derived_aware, "domain": self.domain, "meta": self.meta}
+        with open(folder / "model.pkl", "wb") as fh:
+            pickle.dump(payload, fh, protocol=4)
+        (folder / "domain.pddl").write_text(self.domain_pddl())
+        return folder
+
+    @staticmethod
+    def load(folder: Path | str, given_classifiers: Mapping[str, Callable] | None = None) -> LearnedModel:
+        """Read a saved model; the given classifiers come from ``given_classifiers`` or, by default,
+        from the environment the model was learned in (``envs2d.make_env(env_name)``)."""
+        folder = Path(folder)
+        js = folder / "model.json"
+        if not js.is_file() or not (folder / "model.pkl").is_file():
+            raise FileNotFoundError(f"{folder}: not a saved model (model.json / model.pkl missing)")
+        summary = json.loads(js.read_text())
+        if summary.get("format") != MODEL_FORMAT or summary.get("format_version") != MODEL_VERSION:
+            raise ValueError(f"{js}: field 'format': expected {MODEL_FORMAT} version {MODEL_VERSION}")
+        with open(folder / "model.pkl", "rb") as fh:
+            d = pickle.load(fh)
+        by_name = {c.name: c for c in d["controllers"]}
+        samplers = {k: ParamSampler.from_json(v, by_name[k]) for k, v in summary["samplers"].items()}
+        if given_classifiers is None:
+            from envs2d.registry import make_env
+
+            given_classifiers = make_env(d["env_name"]).classifiers()
+        return LearnedModel(d["env_name"], d["types"], d["controllers"], d["given"], d["basics"], d["derived"],
+                            d["derived_aware"], d["domain"], samplers, dict(given_classifiers), d["meta"])

@@ -1,0 +1,154 @@
+"""Samplers η^C(ω | x, (o1..ov)): conditional Gaussians over a controller's continuous parameters.
+
+One small MLP per controller maps the concatenated features of the controller's objects to a
+mean and a (diagonal) log standard deviation of the parameters, scaled to [-1, 1] over the
+controller's parameter box; it is fit by Gaussian negative log-likelihood on the demonstrated
+(features, parameters) pairs (Silver et al. 2022's formulation). Sampling draws from the Gaussian
+with the caller's numpy generator (the first draw of a refinement can ask for the mean) and mixes in
+a few uniform draws over the box so that backtracking can recover from a poor fit.
+
+torch is imported inside functions: importing this module stays light.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from dataclasses import asdict, dataclass
+from typing import Any
+
+import numpy as np
+
+from unipred_pddl.data import ControllerSpec, Dataset, State
+from unipred_pddl.logic import Object
+
+
+@dataclass(frozen=True)
+class SamplerConfig:
+    hidden: int = 32
+    epochs: int = 250
+    lr: float = 3e-3
+    weight_decay: float = 1e-3
+    min_std: float = 0.02  # in [-1, 1] units
+    uniform_mix: float = 0.15  # fraction of draws taken uniformly over the box
+    seed: int = 0
+
+
+def _features(state: State, objects: Sequence[Object | str]) -> np.ndarray:
+    return np.concatenate([state.vector(o) for o in objects]).astype(np.float32) if objects else \
+        np.zeros(0, np.float32)
+
+
+class ParamSampler:
+    """The learned sampler of one controller (numpy at sampling time: no torch call per draw)."""
+
+    def __init__(self, spec: ControllerSpec, config: SamplerConfig, weights: Mapping[str, np.ndarray],
+                 x_mean: np.ndarray, x_std: np.ndarray, n_train: int) -> None:
+        self.spec = spec
+        self.config = config
+        self.weights = {k: np.asarray(v, np.float64) for k, v in weights.items()}
+        self.x_mean = np.asarray(x_mean, np.float64)
+        self.x_std = np.asarray(x_std, np.float64)
+        self.n_train = n_train
+        self._low = np.asarray(spec.params.low, np.float64)
+        self._high = np.asarray(spec.params.high, np.float64)
+
+    def _forward(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        h = (x - self.x_mean) / self.x_std
+        w = self.weights
+        h = np.maximum(h @ w["l1.weight"].T + w["l1.bias"], 0.0)
+        h = np.maximum(h @ w["l2.weight"].T + w["l2.bias"], 0.0)
+        out = h @ w["out.weight"].T + w["out.bias"]
+        d = self.spec.params.dim
+        mean = np.tanh(out[..., :d])
+        std = np.exp(np.clip(out[..., d:], np.log(self.config.min_std), 0.0))
+        return mean, std
+
+    def _unscale(self, u: np.ndarray) -> np.ndarray:
+        return self._low + (np.clip(u, -1.0, 1.0) + 1.0) * 0.5 * (self._high - self._low)
+
+    def mean(self, state: State, objects: Sequence[Object | str]) -> np.ndarray:
+        if self.spec.params.dim == 0:
+            return np.zeros(0)
+        m, _ = self._forward(_features(state, objects).astype(np.float64))
+        return self._unscale(m)
+
+    def sample(self, state: State, objects: Sequence[Object | str], rng: np.random.Generator) -> np.ndarray:
+        d = self.spec.params.dim
+        if d == 0:
+            return np.zeros(0)
+        if rng.random() < self.config.uniform_mix:
+            return self._unscale(rng.uniform(-1.0, 1.0, d))
+        m, s = self._forward(_features(state, objects).astype(np.float64))
+        return self._unscale(m + s * rng.standard_normal(d))
+
+    def to_json(self) -> dict[str, Any]:
+        return {"controller": self.spec.name, "config": asdict(self.config),
+                "weights": {k: v.tolist() for k, v in self.weights.items()},
+                "x_mean": self.x_mean.tolist(), "x_std": self.x_std.tolist(), "n_train": self.n_train}
+
+    @staticmethod
+    def from_json(d: Mapping[str, Any], spec: ControllerSpec) -> ParamSampler:
+        return ParamSampler(spec, SamplerConfig(**d["config"]), {k: np.asarray(v) for k, v in d["weights"].items()},
+                            np.asarray(d["x_mean"]), np.asarray(d["x_std"]), int(d["n_train"]))
+
+
+def training_pairs(dataset: Dataset, controller: str) -> tuple[np.ndarray, np.ndarray]:
+    xs, ys = [], []
+    for s, a, _ in dataset.transitions():
+        if a.controller == controller:
+            xs.append(_features(s, a.objects))
+            ys.append(np.asarray(a.params, np.float32))
+    if not xs:
+        return np.zeros((0, 0), np.float32), np.zeros((0, 0), np.float32)
+    return np.stack(xs), np.stack(ys)
+
+
+def fit_sampler(spec: ControllerSpec, x: np.ndarray, y: np.ndarray, config: SamplerConfig) -> ParamSampler:
+    """Fit one controller's sampler by Gaussian NLL (full batch, Adam, one torch thread)."""
+    import torch
+
+    torch.set_num_threads(1)
+    d = spec.params.dim
+    n, k = x.shape
+    x_mean = x.mean(0).astype(np.float64)
+    x_std = (x.std(0) + 1e-3).astype(np.float64)
+    low, high = np.asarray(spec.params.low), np.asarray(spec.params.high)
+    u = np.clip(2.0 * (y - low) / np.maximum(high - low, 1e-9) - 1.0, -0.999, 0.999)
+    g = torch.Generator().manual_seed(config.seed)
+    net = torch.nn.ModuleDict({
+        "l1": torch.nn.Linear(k, config.hidden), "l2": torch.nn.Linear(config.hidden, config.hidden),
+        "out": torch.nn.Linear(config.hidden, 2 * d)})
+    with torch.no_grad():
+        for p in net.parameters():
+            p.copy_(torch.empty_like(p).uniform_(-1.0, 1.0, generator=g) / np.sqrt(max(p.shape[-1], 1)))
+    xt = torch.as_tensor((x - x_mean) / x_std, dtype=torch.float32)
+    ut = torch.as_tensor(u, dtype=torch.float32)
+    opt = torch.optim.Adam(net.parameters(), lr=config.lr, weight_decay=config.weight_decay)
+    log_min = float(np.log(config.min_std))
+    for _ in range(config.epochs):
+        h = torch.relu(net["l1"](xt))
+        h = torch.relu(net["l2"](h))
+        out = net["out"](h)
+        mean = torch.tanh(out[:, :d])
+        log_std = torch.clamp(out[:, d:], log_min, 0.0)
+        nll = (((ut - mean) / torch.exp(log_std)) ** 2 / 2 + log_std).mean()
+        opt.zero_grad()
+        nll.backward()
+        opt.step()
+    weights = {f"{m}.{p}": t.detach().numpy().astype(np.float64) for m in ("l1", "l2", "out")
+               for p, t in net[m].named_parameters()}
+    return ParamSampler(spec, config, weights, x_mean, x_std, n)
+
+
+def learn_samplers(dataset: Dataset, controllers: Sequence[ControllerSpec],
+                   config: SamplerConfig = SamplerConfig()) -> dict[str, ParamSampler]:
+    """A sampler per demonstrated controller with continuous parameters (others need none)."""
+    out: dict[str, ParamSampler] = {}
+    for i, c in enumerate(controllers):
+        if c.params.dim == 0:
+            continue
+        x, y = training_pairs(dataset, c.name)
+        if len(x) == 0:
+            continue
+        out[c.name] = fit_sampler(c, x, y, SamplerConfig(**{**asdict(config), "seed": config.seed * 1000 + i}))
+    return out
