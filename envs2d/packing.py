@@ -158,7 +158,8 @@ class PackingEnv(Env):
 
     def _try_task(self, split: str, rng: np.random.Generator) -> EnvTask | None:
         n_boxes = 2 if split == "train" else 3
-        n_items = int(rng.integers(2, 4)) if split == "train" else int(rng.integers(4, 7))
+        # train leans to 3 items so that demonstrations often need a divider move
+        n_items = (2 if rng.random() < 0.3 else 3) if split == "train" else int(rng.integers(4, 7))
         n_prepacked = int(rng.integers(0, 2)) if split == "test" else 0
         boxes = [Object(f"box{i + 1}", ("box",)) for i in range(n_boxes)]
         items = [Object(f"item{i + 1}", ("item",)) for i in range(n_items)]
@@ -171,7 +172,7 @@ class PackingEnv(Env):
             w, d = float(rng.uniform(*BOX_W)), float(rng.uniform(*BOX_D))
             size[b.name] = (w, d)
             x = slot * (i + 0.5)
-            mode = int(rng.integers(3))  # 0 both wide, 1 left narrow, 2 right narrow
+            mode = int(rng.choice(3, p=(0.2, 0.4, 0.4)))  # 0 both wide, 1 left narrow, 2 right narrow
             if mode == 0:
                 reach = w / 2 - DIVIDER / 2 - WIDE - 0.05
                 div = x + float(rng.uniform(-reach, reach))

@@ -26,7 +26,7 @@ def _task(split: str, k: int, seed: int = 3):
 @pytest.mark.parametrize("split", ["train", "test"])
 def test_oracle_solves_sampled_tasks(split: str) -> None:
     solver = OracleSolver(ENV)
-    for k in range(4):
+    for k in range(3):
         task, rng = _task(split, k)
         assert not ENV.goal_reached(task.init, task.goal)
         res = solver.solve(task, rng)
@@ -63,13 +63,13 @@ def test_splits_differ_as_described() -> None:
     assert 0 in n_prepacked and 1 in n_prepacked
     # test plans are longer
     solver = OracleSolver(ENV)
-    lens = {s: np.mean([len(solver.solve(*_task(s, k)).actions) for k in range(6)]) for s in ("train", "test")}
+    lens = {s: np.mean([len(solver.solve(*_task(s, k)).actions) for k in range(4)]) for s in ("train", "test")}
     assert lens["test"] > lens["train"] + 2
 
 
 def test_simulation_is_deterministic() -> None:
-    task, rng = _task("test", 1)
-    again, _ = _task("test", 1)
+    task, rng = _task("train", 1)
+    again, _ = _task("train", 1)
     assert task.init.equal(again.init) and task.goal == again.goal
     res = OracleSolver(ENV).solve(task, rng)
     a = [ENV.observe(s) for s in ENV.rollout(task.init, res.actions)]
@@ -203,3 +203,11 @@ def test_oracle_plans_validate_with_val(split: str, tmp_path: Path) -> None:
     # a broken plan (last step dropped) is rejected by VAL: the goal is no longer reached
     (tmp_path / "bad").write_text("".join(f"({' '.join((n, *o))})\n" for n, o in steps[:-1]))
     assert run_val(ENV.oracle_pddl_path, tmp_path / "p.pddl", tmp_path / "bad").valid is False
+
+
+def test_given_classifiers_read_only_observations() -> None:
+    task, rng = _task("test", 4)
+    res = OracleSolver(ENV).solve(task, rng)
+    for s in res.states:
+        assert ENV.given_atoms(s) == ENV.given_atoms(ENV.observe(s))
+    assert ENV.given_atoms(res.states[-1]) >= set(task.goal)

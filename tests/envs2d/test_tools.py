@@ -198,3 +198,11 @@ def test_oracle_plans_validate_with_val(split: str, tmp_path: Path) -> None:
     # a broken plan (last step dropped) is rejected by VAL: the goal is no longer reached
     (tmp_path / "bad").write_text("".join(f"({' '.join((n, *o))})\n" for n, o in steps[:-1]))
     assert run_val(ENV.oracle_pddl_path, tmp_path / "p.pddl", tmp_path / "bad").valid is False
+
+
+def test_given_classifiers_read_only_observations() -> None:
+    task, rng = _task("test", 4)
+    res = OracleSolver(ENV).solve(task, rng)
+    for s in res.states:
+        assert ENV.given_atoms(s) == ENV.given_atoms(ENV.observe(s))
+    assert ENV.given_atoms(res.states[-1]) >= set(task.goal)
