@@ -258,3 +258,49 @@ def collect_demos(env: Env, split: str, n: int, seed: int, config: OracleConfig 
             raise RuntimeError(f"the {env.name} oracle failed on {failed} of {k} tasks")
     stats = {"tasks": k, "failed": failed, "seconds": time.perf_counter() - t0}
     return ds, stats
+
+
+def bench(domains: list[str], tasks: int = 50, seed: int = 0) -> list[dict]:  # type: ignore[type-arg]
+    """Oracle success on ``tasks`` train and test tasks per domain, and demonstrations per second."""
+    from .registry import make_env
+
+    rows = []
+    for name in domains:
+        env = make_env(name)
+        solver = OracleSolver(env)
+        row: dict = {"domain": name}  # type: ignore[type-arg]
+        for split in ("train", "test"):
+            t0 = time.perf_counter()
+            solved, steps = 0, 0
+            for k in range(tasks):
+                rng = np.random.default_rng([seed, k])
+                res = solver.solve(env.sample_task(split, rng), rng)
+                solved += res.solved
+                steps += len(res.actions)
+            dt = time.perf_counter() - t0
+            row[f"{split}_success"] = solved / tasks
+            row[f"{split}_demos_per_s"] = tasks / dt
+            row[f"{split}_mean_len"] = steps / tasks
+        rows.append(row)
+    return rows
+
+
+def main(argv: list[str] | None = None) -> None:
+    import argparse
+
+    ap = argparse.ArgumentParser(description="oracle success and demonstration speed per domain")
+    ap.add_argument("domains", nargs="*", default=["table_clean", "table_clean_image", "blocks", "satellites",
+                                                    "tools", "packing"])
+    ap.add_argument("--tasks", type=int, default=50)
+    ap.add_argument("--seed", type=int, default=0)
+    args = ap.parse_args(argv)
+    print("| domain | train success | test success | train demos/s | test demos/s | train len | test len |")
+    print("|---|---|---|---|---|---|---|")
+    for r in bench(args.domains, args.tasks, args.seed):
+        print(f"| {r['domain']} | {r['train_success']:.0%} | {r['test_success']:.0%} | "
+              f"{r['train_demos_per_s']:.1f} | {r['test_demos_per_s']:.1f} | {r['train_mean_len']:.1f} | "
+              f"{r['test_mean_len']:.1f} |", flush=True)
+
+
+if __name__ == "__main__":
+    main()

@@ -623,7 +623,12 @@ class TableCleanImageEnv(TableCleanEnv):
     types = (Type("robot", ("object",), ("x", "y")), Type("toy", ("object",), ("x", "y", "radius")),
              BOX, Type("towel", ("object",), ("x", "y", "width", "height")),
              TABLE_T)
-    crop_size: int = 32
+    def __init__(self, crop_size: int = 32, image_width: int = 256, keep_image: bool = False) -> None:
+        """``keep_image`` also puts the full scene into each observation (about 200 KB a state
+        once saved, against 20 KB of crops), for learners that read whole pictures."""
+        self.crop_size = crop_size
+        self.image_width = image_width
+        self.keep_image = keep_image
 
     @property
     def pddl_dir(self):  # type: ignore[no-untyped-def]
@@ -646,21 +651,29 @@ class TableCleanImageEnv(TableCleanEnv):
         # deterministic function of the simulator state
         key = np.frombuffer(b"".join(state.features[o.name].tobytes() for o in state.objects), np.uint8)
         rng = np.random.default_rng([seed, int(key.astype(np.uint64).sum()), len(key)])
-        cv = draw_scene(state, rng)
+        cv = draw_scene(state, rng, self.image_width)
         img = photometric_noise(cv.image, rng)
         crops = {o.name: crop(img, cv, object_bbox(state, o), self.crop_size) for o in state.objects}
         feats = {o.name: self._strip(state, o) for o in state.objects}
-        return State(state.objects, feats, self.feature_names, crops=crops, image=np.asarray(img))
+        return State(state.objects, feats, self.feature_names, crops=crops,
+                     image=np.asarray(img) if self.keep_image else None)
 
     def _strip(self, state: State, o: Object) -> np.ndarray:
         v = _vals(state, o)
         return np.array([v[f] for f in self.feature_names[o.type]], np.float32)
 
     def render(self, state: State) -> Image.Image:
-        """The noisy, cluttered picture learning sees."""
+        """The noisy, cluttered picture the crops are cut from."""
         from PIL import Image as PILImage
 
-        img = state.image if state.image is not None else self.observe(state).image
+        if state.image is not None:
+            return PILImage.fromarray(state.image)
+        keep = self.keep_image
+        self.keep_image = True
+        try:
+            img = self.observe(state).image
+        finally:
+            self.keep_image = keep
         return PILImage.fromarray(img)
 
 

@@ -131,7 +131,9 @@ def test_image_mode_observations() -> None:
     env = make_env("table_clean_image")
     task = env.sample_task("train", np.random.default_rng(0))
     obs = env.observe(task.init)
-    assert obs.image is not None and obs.image.ndim == 3
+    assert obs.image is None  # crops only, unless asked for
+    assert make_env("table_clean_image", keep_image=True).observe(task.init).image.ndim == 3  # type: ignore[union-attr]
+    assert env.render(task.init).size[0] == 256
     assert set(obs.crops) == {o.name for o in obs.objects}
     assert all(c.shape == (32, 32, 3) for c in obs.crops.values())
     assert "held" not in env.feature_names["toy"] and "grip" not in env.feature_names["robot"]
@@ -141,7 +143,7 @@ def test_image_mode_observations() -> None:
     res = OracleSolver(env).solve(task, np.random.default_rng(0))
     assert res.solved
     traj = env.trajectory(task, res.actions)
-    assert all(s.image is not None for s in traj.states)
+    assert all(len(s.crops) == len(s.objects) for s in traj.states)
     # the held towel shows in the robot's crop: it changes when the robot grasps it
     i = next(k for k, a in enumerate(res.actions) if a.controller == "pick-towel-from-box")
     before, after = traj.states[i].crops["robby"], traj.states[i + 1].crops["robby"]
