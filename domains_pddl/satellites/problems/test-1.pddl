@@ -1,0 +1,18 @@
+; satellites test task sampled by envs2d (test-3sat-3tgt, seed [100, 1]): the oracle abstraction of its initial state.
+(define (problem satellites-test-1)
+  (:domain satellites)
+  (:objects sat0 sat1 sat2 - satellite tgt0 tgt1 tgt2 - target)
+  (:init
+    (calibration-target sat0 tgt2)
+    (calibration-target sat1 tgt0)
+    (calibration-target sat2 tgt0)
+    (has-camera sat1)
+    (has-infrared sat0)
+    (has-infrared sat2)
+    (shoots-chem-x sat0)
+    (shoots-chem-x sat1)
+    (shoots-chem-x sat2)
+    (shoots-chem-y sat0)
+    (shoots-chem-y sat1)
+    (shoots-chem-y sat2))
+  (:goal (and (infrared-reading tgt0) (camera-reading tgt1) (camera-reading tgt2))))
