@@ -9,7 +9,8 @@ read like ``define`` and ``:init``.
 As in Fast Downward's lexer, ``?`` always starts a new symbol: ``(aircraft?a)`` (zenotravel)
 reads as ``(aircraft ?a)``.
 
-Lists are built by an inline transformer (no parse tree), which keeps reading fast.
+Lists are built by an inline transformer (no parse tree), which keeps reading fast; writing the
+alternatives in place (no ``_expr`` helper rule) saves a fifth of the parse time.
 """
 
 from __future__ import annotations
@@ -22,9 +23,8 @@ from lark.exceptions import UnexpectedCharacters, UnexpectedEOF, UnexpectedToken
 from .errors import PDDLError, quote
 
 _GRAMMAR = r"""
-start: _expr*
-_expr: list | SYMBOL
-list: LPAR _expr* RPAR
+start: (list | SYMBOL)*
+list: LPAR (list | SYMBOL)* RPAR
 LPAR: "("
 RPAR: ")"
 SYMBOL: /\??[^\s();?]+|\?/
@@ -61,7 +61,11 @@ class _Build(Transformer):  # type: ignore[type-arg]
         return children
 
 
-_PARSER = Lark(_GRAMMAR, parser="lalr", lexer="basic", transformer=_Build(), propagate_positions=False)
+# cache=True keeps lark's grammar analysis in the temp dir (keyed by a hash of grammar, options
+# and lark version): building the parser drops from ~25 ms to ~2 ms per process, which matters
+# for a CLI that must beat Fast Downward end to end. A missing or bad cache is rebuilt silently.
+_PARSER = Lark(_GRAMMAR, parser="lalr", lexer="basic", transformer=_Build(), propagate_positions=False,
+               cache=True)
 
 _PAREN_OR_COMMENT = re.compile(r"[()]|;[^\n]*")
 

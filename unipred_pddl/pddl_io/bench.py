@@ -1,0 +1,90 @@
+"""Read-time benchmark over the external PDDL benchmarks: ``python -m unipred_pddl.pddl_io.bench``.
+
+Per pair: the best of ``--repeat`` in-process reads of domain + problem (parse and translate),
+and the write + re-read time; then a summary, and the cost of a fresh process importing
+``unipred_pddl.pddl_io`` (what every ``unipred`` call pays before it reads anything).
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import statistics
+import subprocess
+import sys
+import time
+import warnings
+from pathlib import Path
+
+from . import PDDLError, parse_domain, parse_problem, read_domain, read_problem, write_domain, write_problem
+
+
+def _pairs(bench: Path) -> list[tuple[str, Path, Path]]:
+    with open(bench / "MANIFEST.tsv", newline="") as f:
+        rows = list(csv.DictReader(f, delimiter="\t"))
+    return [(f"{r['dir']}/{r['problem']}", bench / r["dir"] / r["domain"], bench / r["dir"] / r["problem"])
+            for r in rows]
+
+
+def _best(fn, repeat: int) -> float:  # type: ignore[no-untyped-def]
+    best = float("inf")
+    for _ in range(repeat):
+        t = time.perf_counter()
+        fn()
+        best = min(best, time.perf_counter() - t)
+    return best
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    default = Path(__file__).resolve().parents[2].parent / "shared" / "benchmarks" / "pddl"
+    ap.add_argument("--bench", type=Path, default=default, help="the external benchmark folder")
+    ap.add_argument("--repeat", type=int, default=5)
+    ap.add_argument("--verbose", action="store_true")
+    args = ap.parse_args(argv)
+    warnings.simplefilter("ignore")
+    reads: list[tuple[str, float, int]] = []
+    rejected = 0
+    total = time.perf_counter()
+    for name, dpath, ppath in _pairs(args.bench):
+        try:
+            d = read_domain(dpath)
+            p = read_problem(ppath, d)
+        except PDDLError:
+            rejected += 1
+            continue
+
+        def read(dpath: Path = dpath, ppath: Path = ppath) -> None:
+            read_problem(ppath, read_domain(dpath))
+
+        def round_trip(d=d, p=p) -> None:  # type: ignore[no-untyped-def]
+            d2 = parse_domain(write_domain(d))
+            parse_problem(write_problem(p), d2)
+
+        t_read, t_rt = _best(read, args.repeat), _best(round_trip, args.repeat)
+        size = dpath.stat().st_size + ppath.stat().st_size
+        reads.append((name, t_read, size))
+        if args.verbose:
+            print(f"{t_read * 1e3:8.2f} ms read {t_rt * 1e3:8.2f} ms write+read {size / 1024:7.1f} KiB  {name}")
+    elapsed = time.perf_counter() - total
+    ms = sorted(r[1] * 1e3 for r in reads)
+    small = [r[1] * 1e3 for r in reads if r[2] <= 20_000]
+    print(f"pairs read: {len(reads)}, rejected with PDDLError: {rejected}, sweep {elapsed:.1f} s "
+          f"(best of {args.repeat} per pair)")
+    print(f"read domain+problem: median {statistics.median(ms):.2f} ms, max {ms[-1]:.2f} ms; "
+          f"pairs <= 20 KiB: {len(small)}, median {statistics.median(small):.2f} ms, max {max(small):.2f} ms")
+    slowest = max(reads, key=lambda r: r[1])
+    print(f"slowest: {slowest[0]} ({slowest[2] / 1024:.0f} KiB) {slowest[1] * 1e3:.1f} ms")
+    starts = []
+    for _ in range(args.repeat):
+        t = time.perf_counter()
+        subprocess.run([sys.executable, "-c", "import unipred_pddl.pddl_io"], check=True)
+        starts.append(time.perf_counter() - t)
+    bare = _best(lambda: subprocess.run([sys.executable, "-c", "pass"], check=True), args.repeat)
+    print(f"fresh process importing unipred_pddl.pddl_io: best {min(starts) * 1e3:.0f} ms "
+          f"(python alone: {bare * 1e3:.0f} ms)")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
