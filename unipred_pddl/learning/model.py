@@ -47,8 +47,18 @@ MODEL_VERSION = 1
 
 def as_grounder(pred: Predicate, classifier: Any) -> StateGrounder:
     """A ``StateGrounder`` for ``pred`` from what a classifier offers: ``ground_states(states)``,
-    ``ground(states)`` or ``holds(state, objects)``, or a per-tuple callable ``(state, objects)``."""
-    for meth in ("ground_states", "ground"):
+    ``probabilities_batch(states)`` with a ``threshold`` (``learning.classifiers.LearnedClassifier``:
+    one forward pass for all states), ``holds(state, objects)``, or a callable ``(state, objects)``."""
+    batch = getattr(classifier, "probabilities_batch", None)
+    if callable(batch):
+        thr = float(getattr(classifier, "threshold", 0.5))
+
+        def run(states: Sequence[State]) -> list[frozenset[GroundAtom]]:
+            return [frozenset(GroundAtom(pred, tuple(c)) for c, p in zip(gs, ps, strict=True) if p >= thr)
+                    for gs, ps in batch(list(states))]
+
+        return run
+    for meth in ("ground_states",):
         fn = getattr(classifier, meth, None)
         if callable(fn):
             return fn  # type: ignore[no-any-return]

@@ -1,0 +1,77 @@
+"""The resumable run: stages checkpoint, an interrupted run resumes without redoing finished work."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+from tc_pool import learned_pool, mixed_demos
+
+from unipred_pddl.learning.pipeline import LearnConfig, run_pipeline
+from unipred_pddl.learning.samplers import SamplerConfig
+
+
+class Interrupt(Exception):
+    pass
+
+
+def test_interrupted_run_resumes_and_retrains_nothing_finished(tmp_path) -> None:  # type: ignore[no-untyped-def]
+    env, ds = mixed_demos(9, seed=1)
+    ds.save(tmp_path / "data")
+    calls = {"invent": 0}
+
+    def invent(dataset, env_, config, ckpt, say):  # type: ignore[no-untyped-def]
+        calls["invent"] += 1
+        say("hand-made pool")
+        return learned_pool(), {"classifier_trainings": 6}
+
+    cfg = LearnConfig(domain="table_clean", data=str(tmp_path / "data"), seed=0,
+                      samplers=SamplerConfig(epochs=60))
+    run = tmp_path / "run"
+    seen: list[tuple[str, str]] = []
+
+    def stop_in_selection(stage: str, msg: str) -> None:
+        seen.append((stage, msg))
+        if stage == "selection" and msg.startswith("step"):
+            raise Interrupt
+
+    with pytest.raises(Interrupt):
+        run_pipeline(run, cfg, env, invent, stop_in_selection)
+    assert calls["invent"] == 1
+    assert (run / "stages" / "invention.json").is_file() and not (run / "stages" / "selection.json").exists()
+
+    seen.clear()
+    model = run_pipeline(run, cfg, env, invent, lambda s, m: seen.append((s, m)))
+    assert calls["invent"] == 1  # invention was finished: loaded, not retrained
+    assert not any(s == "invention" and m.startswith("inventing") for s, m in seen)
+    assert any(s == "selection" and m.startswith("hill climbing") for s, m in seen)
+    metrics = json.loads((run / "metrics.json").read_text())
+    for k in ("classifier_trainings", "tau_predinv_s", "tau_predsel_s", "tau_skill_s", "selected_predicates"):
+        assert k in metrics
+    assert metrics["classifier_trainings"] == 6
+    sel = json.loads((run / "stages" / "selection.json").read_text())
+    assert metrics["selected_predicates"] == [*sel["basic"], *(d["name"] for d in sel["derived"])]
+    assert metrics["selected_predicates"] and metrics["selection_curve"][0]["added"] is None
+    assert (run / "model" / "domain.pddl").read_text() == model.domain_pddl()
+    stamp = (run / "model" / "model.pkl").stat().st_mtime_ns
+
+    seen.clear()
+    run_pipeline(run, cfg, env, invent, lambda s, m: seen.append((s, m)))
+    assert calls["invent"] == 1
+    assert not any(m.startswith(("inventing", "hill climbing", "operators and")) for _, m in seen)
+    assert (run / "model" / "model.pkl").stat().st_mtime_ns == stamp
+    assert "stage selection finished" in (run / "log.txt").read_text()
+
+
+def test_a_run_folder_refuses_a_different_config(tmp_path) -> None:  # type: ignore[no-untyped-def]
+    from unipred_pddl.learning.pipeline import Run
+
+    Run(tmp_path, LearnConfig(seed=0))
+    Run(tmp_path, LearnConfig(seed=0))  # same config: fine
+    with pytest.raises(ValueError, match="seed"):
+        Run(tmp_path, LearnConfig(seed=1))
+
+
+def test_config_json_round_trip() -> None:
+    cfg = LearnConfig(domain="table_clean", demos=7, derived_aware=False, samplers=SamplerConfig(epochs=3))
+    assert LearnConfig.from_json(json.loads(json.dumps(cfg.to_json()))) == cfg
