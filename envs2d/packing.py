@@ -307,8 +307,12 @@ class PackingEnv(Env):
             crops[o.name] = scene[cy - pad:cy + pad, cx - pad:cx + pad]
         return replace(state, hidden={}, crops=crops)
 
-    def render(self, state: State, pad: int = 0) -> Image.Image:
-        s = PX_PER_UNIT
+    def render(self, state: State, pad: int = 0, scale: int = PX_PER_UNIT) -> Image.Image:
+        """Top-down RGB scene; crops use the default scale (10 px per unit), ``scale`` is for viewing."""
+        if "size" not in state.hidden:
+            raise ValueError("packing: render needs a simulator state (sizes are in State.hidden); an observed "
+                             "state shows the scene only through its crops")
+        s = scale
         img = Image.new("RGB", (int(TABLE_W * s) + 2 * pad, int(TABLE_H * s) + 2 * pad), (226, 220, 205))
         draw = ImageDraw.Draw(img)
 

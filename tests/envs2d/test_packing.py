@@ -184,6 +184,9 @@ def test_render() -> None:
     img = ENV.render(task.init)
     assert img.size == (240, 100)
     assert len({tuple(p) for p in np.asarray(img).reshape(-1, 3)}) > 5
+    assert ENV.render(task.init, scale=30).size == (720, 300)
+    with pytest.raises(ValueError, match="simulator state"):
+        ENV.render(ENV.observe(task.init))
 
 
 @pytest.mark.parametrize("split", ["train", "test"])
