@@ -8,8 +8,8 @@ block rests there.
 
 Controllers: ``pick-from-table(r, b; dx)`` and ``unstack(r, b, under; dx)`` grasp at offset ``dx``
 from the block's centre (too far off and the fingers slip); ``stack(r, b, target; dx)`` releases
-``b`` on ``target`` at horizontal offset ``dx``; ``put-on-table(r, b; x)`` releases it at table
-position ``x`` (on top of whatever is there).
+``b`` on ``target`` at horizontal offset ``dx``; ``put-on-table(r, b; x)`` releases it at
+position ``x`` (on top of whatever is there; past the table's ends it drops to the floor).
 """
 
 from __future__ import annotations
@@ -42,7 +42,8 @@ CONTROLLERS = (
     ControllerSpec("pick-from-table", ("robot", "block"), ParamSpace.of(dx=(-0.6, 0.6)), ("?r", "?b")),
     ControllerSpec("unstack", ("robot", "block", "block"), ParamSpace.of(dx=(-0.6, 0.6)), ("?r", "?b", "?c")),
     ControllerSpec("stack", ("robot", "block", "block"), ParamSpace.of(dx=(-1.2, 1.2)), ("?r", "?b", "?c")),
-    ControllerSpec("put-on-table", ("robot", "block"), ParamSpace.of(x=TABLE_X), ("?r", "?b")),
+    ControllerSpec("put-on-table", ("robot", "block"), ParamSpace.of(x=(TABLE_X[0] - 1.0, TABLE_X[1] + 1.0)),
+                   ("?r", "?b")),
 )
 
 W = dict[str, dict[str, float]]
@@ -85,7 +86,8 @@ def _release(w: W, blocks: list[str], b: str, x: float) -> None:
     top, who = _support_top(w, blocks, x, b)
     blk = w[b]
     blk["held"] = 0.0
-    if who is None or abs(x - w[who]["x"]) < SIZE / 2:
+    supported = (TABLE_X[0] <= x <= TABLE_X[1]) if who is None else abs(x - w[who]["x"]) < SIZE / 2
+    if supported:
         blk["x"], blk["y"], blk["theta"] = x, top + SIZE / 2, 0.0
         return
     _fall(w, blocks, b, x, top + SIZE / 2 + 0.01)
