@@ -119,6 +119,17 @@ class Env(ABC):
     def partial_pddl_path(self) -> Path:
         return self.pddl_dir / "partial.pddl"
 
+    def partial_domain(self):  # type: ignore[no-untyped-def]
+        """``partial.pddl`` read, with each given predicate's kind (goal or static) set from the env:
+        a reader alone sees every predicate of the partial domain as static."""
+        from dataclasses import replace
+
+        from unipred_pddl.pddl_io import read_domain
+
+        dom = read_domain(self.partial_pddl_path)
+        kinds = {p.name: p.kind for p in self.given_predicates}
+        return replace(dom, predicates=tuple(p.with_kind(kinds.get(p.name, p.kind)) for p in dom.predicates))
+
     @property
     def feature_names(self) -> dict[str, tuple[str, ...]]:
         return {t.name: t.feature_names for t in self.types}

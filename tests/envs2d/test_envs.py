@@ -91,6 +91,8 @@ def test_partial_pddl_is_what_the_method_is_given(domain: str) -> None:
         assert op.precondition == op.precondition.__class__(()) and not op.effects
         assert tuple(v.type for v in oracle.operator(c.name).parameters) == c.arg_types
     assert {t.name for t in env.types} == {t.name for t in partial.types} - {"object"}
+    kinds = {p.name: p.kind for p in env.partial_domain().predicates}
+    assert kinds == {p.name: p.kind for p in env.given_predicates}
 
 
 @pytest.mark.parametrize("domain", DOMAINS)
