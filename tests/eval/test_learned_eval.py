@@ -1,0 +1,63 @@
+"""`unipred eval` / `unipred export` on a run folder, and the evaluation's numbers."""
+
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+
+import pytest
+from typer.testing import CliRunner
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "learning"))
+from tc_pool import learned_pool, mixed_demos
+
+from unipred_pddl.learning.pipeline import LearnConfig, run_pipeline
+from unipred_pddl.learning.samplers import SamplerConfig
+
+
+@pytest.fixture(scope="module")
+def run_dir(tmp_path_factory):  # type: ignore[no-untyped-def]
+    tmp = tmp_path_factory.mktemp("run")
+    env, ds = mixed_demos(9, seed=2)
+    ds.save(tmp / "data")
+    cfg = LearnConfig(domain="table_clean", data=str(tmp / "data"), samplers=SamplerConfig(epochs=120))
+    run_pipeline(tmp / "run", cfg, env, lambda *a: (learned_pool(), {"classifier_trainings": 6}))
+    return tmp / "run"
+
+
+def test_eval_writes_json_and_markdown(run_dir) -> None:  # type: ignore[no-untyped-def]
+    from unipred_pddl.cli import app
+
+    r = CliRunner().invoke(app, ["eval", str(run_dir), "--split", "test", "--tasks", "4"])
+    assert r.exit_code == 0, r.output
+    res = json.loads((run_dir / "eval_test.json").read_text())
+    assert res["tasks"] == 4 and len(res["per_task"]) == 4
+    assert res["success_rate"] == sum(t["solved"] for t in res["per_task"]) / 4
+    assert res["success_rate"] >= 0.5
+    assert res["mean_planning_s"] > 0
+    md = (run_dir / "eval_test.md").read_text()
+    assert "| table_clean | test | 4 |" in md
+
+
+def test_eval_rejects_a_bad_split_and_a_missing_run(tmp_path, run_dir) -> None:  # type: ignore[no-untyped-def]
+    from unipred_pddl.cli import app
+
+    r = CliRunner().invoke(app, ["eval", str(run_dir), "--split", "val"])
+    assert r.exit_code == 2 and "train' or 'test" in r.output
+    r = CliRunner().invoke(app, ["eval", str(tmp_path / "nope")])
+    assert r.exit_code == 2 and "no learned model" in r.output
+
+
+def test_export_writes_domain_and_problems(run_dir, tmp_path) -> None:  # type: ignore[no-untyped-def]
+    from unipred_pddl.cli import app
+    from unipred_pddl.pddl_io import read_task
+    from unipred_pddl.planning import plan
+
+    r = CliRunner().invoke(app, ["export", str(run_dir), "--out", str(tmp_path / "pddl"), "--tasks", "2"])
+    assert r.exit_code == 0, r.output
+    dom = tmp_path / "pddl" / "domain.pddl"
+    assert dom.read_text() == (run_dir / "model" / "domain.pddl").read_text()
+    probs = sorted((tmp_path / "pddl" / "problems").glob("*.pddl"))
+    assert len(probs) == 2
+    assert plan(read_task(dom, probs[0]), time_limit=30).solved

@@ -1,0 +1,128 @@
+"""``unipred learn``, ``unipred eval`` and ``unipred export``: the learning pipeline from the shell.
+
+torch, numpy and the environments are imported inside the commands (start-up stays light).
+Exit codes: 0 done, 1 failed (e.g. a stage raised), 2 bad input.
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+from typing import Annotated
+
+import typer
+
+
+def _err(msg: str, code: int = 2) -> typer.Exit:
+    print(f"error: {msg}", file=sys.stderr)
+    return typer.Exit(code)
+
+
+def _env(domain: str):  # type: ignore[no-untyped-def]
+    from envs2d import UnknownEnvError, make_env
+
+    try:
+        return make_env(domain)
+    except UnknownEnvError as e:
+        raise _err(str(e)) from None
+
+
+def learn_cmd(
+    domain: Annotated[str, typer.Option(help="environment name (see `unipred envs`) or module:Class")],
+    out: Annotated[Path, typer.Option(help="run folder (created; a rerun resumes it)")],
+    data: Annotated[Path | None, typer.Option(help="dataset folder; default: generate --demos oracle demos")] = None,
+    demos: Annotated[int, typer.Option(help="oracle demonstrations to generate when --data is not given")] = 50,
+    proposer: Annotated[str, typer.Option(help="predicate proposer for the invention loop")] = "enumerate",
+    seed: Annotated[int, typer.Option(help="seed of demos, classifier training, samplers")] = 0,
+    derived_aware: Annotated[bool, typer.Option("--derived-aware/--no-derived-aware",
+                                                help="derived-aware selection (off: the prior-work ablation)")] = True,
+    sampler_epochs: Annotated[int, typer.Option(help="training epochs of each sampler")] = 250,
+) -> None:
+    """Learn predicates, operators and samplers from demonstrations into a run folder."""
+    from rich.console import Console
+
+    from unipred_pddl.learning.pipeline import LearnConfig, run_pipeline
+    from unipred_pddl.learning.samplers import SamplerConfig
+
+    if data is not None and not (data / "manifest.json").is_file():
+        raise _err(f"{data}: not a dataset folder (no manifest.json)")
+    env = _env(domain)
+    cfg = LearnConfig(domain=domain, data=str(data) if data else None, demos=demos, proposer=proposer,
+                      seed=seed, derived_aware=derived_aware, samplers=SamplerConfig(epochs=sampler_epochs))
+    console = Console(stderr=True)
+    with console.status("starting") as status:
+        def progress(stage: str, msg: str) -> None:
+            status.update(f"[bold]{stage}[/bold]: {msg}")
+            if not msg.startswith("step "):
+                console.log(f"[bold]{stage}[/bold] {msg}")
+
+        try:
+            run_pipeline(out, cfg, env, progress=progress)
+        except ValueError as e:
+            raise _err(str(e)) from None
+        except ModuleNotFoundError as e:
+            raise _err(f"{e} (a pipeline stage is not available in this installation)", 1) from None
+    metrics = json.loads((out / "metrics.json").read_text())
+    console.log(f"selected: {', '.join(metrics.get('selected_predicates', []))}")
+    print(json.dumps({k: metrics[k] for k in ("classifier_trainings", "tau_predinv_s", "tau_predsel_s",
+                                              "tau_skill_s", "selected_predicates") if k in metrics}))
+
+
+def eval_cmd(
+    run: Annotated[Path, typer.Argument(help="run folder written by `unipred learn`")],
+    split: Annotated[str, typer.Option(help="task distribution: train or test")] = "test",
+    tasks: Annotated[int, typer.Option(help="number of sampled tasks")] = 50,
+    seed: Annotated[int, typer.Option(help="task k uses seed (seed, 1000000 + k)")] = 0,
+    planner: Annotated[str, typer.Option(help="task planner: builtin or fd (Fast Downward)")] = "builtin",
+) -> None:
+    """Bilevel planning with the learned model on sampled tasks; writes eval_<split>.json and .md."""
+    from rich.console import Console
+    from rich.progress import Progress
+
+    from unipred_pddl.eval.learned import EvalConfig, evaluate_run, markdown_table
+    from unipred_pddl.learning.bilevel import BilevelConfig
+
+    if split not in ("train", "test"):
+        raise _err(f"--split must be 'train' or 'test', got {split!r}")
+    if planner not in ("builtin", "fd"):
+        raise _err(f"--planner must be 'builtin' or 'fd', got {planner!r}")
+    if not (run / "model" / "model.json").is_file():
+        raise _err(f"{run}: no learned model (run `unipred learn --out {run}` first)")
+    cfg = EvalConfig(split, tasks, seed, BilevelConfig(planner=planner))  # type: ignore[arg-type]
+    with Progress(console=Console(stderr=True)) as bar:
+        job = bar.add_task(f"eval {split}", total=tasks)
+        res = evaluate_run(run, cfg, progress=lambda k, ok: bar.advance(job))
+    print(markdown_table(res), end="")
+
+
+def export_cmd(
+    run: Annotated[Path, typer.Argument(help="run folder written by `unipred learn`")],
+    out: Annotated[Path, typer.Option(help="folder for domain.pddl and problems/")],
+    tasks: Annotated[int, typer.Option(help="grounded problems to write from sampled tasks")] = 10,
+    split: Annotated[str, typer.Option(help="task distribution of the problems")] = "test",
+    seed: Annotated[int, typer.Option(help="task k uses seed (seed, 1000000 + k)")] = 0,
+) -> None:
+    """Write the learned domain (predicates, :derived axioms, operators) and grounded problems."""
+    import numpy as np
+
+    from unipred_pddl.eval.learned import EVAL_OFFSET
+    from unipred_pddl.learning.model import LearnedModel
+
+    if not (run / "model" / "model.json").is_file():
+        raise _err(f"{run}: no learned model (run `unipred learn --out {run}` first)")
+    model = LearnedModel.load(run / "model")
+    env = _env(model.env_name)
+    problems = []
+    for k in range(tasks):
+        t = env.sample_task(split, np.random.default_rng([seed, EVAL_OFFSET + k]))
+        problems.append((f"{split}-{k:03d}-{t.name}", env.observe(t.init), t.goal))
+    paths = model.export_pddl(out, problems)
+    for p in paths:
+        print(p)
+
+
+def register(app: typer.Typer) -> None:
+    app.command("learn")(learn_cmd)
+    app.command("eval")(eval_cmd)
+    app.command("export")(export_cmd)

@@ -1,0 +1,1 @@
+"""Experiments and evaluation: learned-model evaluation (``learned``), benchmarks (``bench_*``)."""

@@ -1,0 +1,96 @@
+"""Evaluate a learned model by bilevel planning on sampled tasks; JSON results and a Markdown table.
+
+Task ``k`` of an evaluation is sampled with the seed ``(seed, EVAL_OFFSET + k)``, disjoint from the
+demonstrations' ``(seed, k)``, so ``--split train`` measures unseen tasks of the train distribution.
+Success is the environment's given goal classifiers on the final simulator state.
+"""
+
+from __future__ import annotations
+
+import json
+import time
+from collections.abc import Callable
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from unipred_pddl.learning.bilevel import BilevelConfig, BilevelPlanner
+from unipred_pddl.learning.model import LearnedModel
+
+EVAL_OFFSET = 1_000_000
+
+
+@dataclass(frozen=True)
+class EvalConfig:
+    split: str = "test"
+    tasks: int = 50
+    seed: int = 0
+    bilevel: BilevelConfig = field(default_factory=BilevelConfig)
+
+
+def evaluate_model(model: LearnedModel, env, config: EvalConfig = EvalConfig(),  # type: ignore[no-untyped-def]
+                   progress: Callable[[int, bool], None] | None = None) -> dict[str, Any]:
+    if config.split not in ("train", "test"):
+        raise ValueError(f"split must be 'train' or 'test', got {config.split!r}")
+    planner = BilevelPlanner(model, env, config.bilevel)
+    rows = []
+    t0 = time.perf_counter()
+    for k in range(config.tasks):
+        rng = np.random.default_rng([config.seed, EVAL_OFFSET + k])
+        task = env.sample_task(config.split, rng)
+        res = planner.solve(task.init, task.goal, rng, task.name or f"task{k}")
+        rows.append({"task": k, "name": task.name, "scenario": task.meta.get("scenario"), **res.to_json()})
+        if progress is not None:
+            progress(k, res.solved)
+    n = len(rows)
+    solved = sum(r["solved"] for r in rows)
+    by_scenario: dict[str, dict[str, int]] = {}
+    for r in rows:
+        key = str(r["scenario"] or "all")
+        d = by_scenario.setdefault(key, {"tasks": 0, "solved": 0})
+        d["tasks"] += 1
+        d["solved"] += int(r["solved"])
+    return {
+        "env": model.env_name, "split": config.split, "tasks": n, "solved": solved,
+        "success_rate": solved / n if n else 0.0,
+        "mean_planning_s": float(np.mean([r["planning_seconds"] for r in rows])) if rows else 0.0,
+        "mean_total_s": float(np.mean([r["seconds"] for r in rows])) if rows else 0.0,
+        "mean_samples": float(np.mean([r["samples"] for r in rows])) if rows else 0.0,
+        "by_scenario": by_scenario, "derived_aware": model.derived_aware,
+        "config": {"seed": config.seed, "bilevel": asdict(config.bilevel)},
+        "seconds": time.perf_counter() - t0, "per_task": rows,
+    }
+
+
+def markdown_table(results: dict[str, Any]) -> str:
+    lines = ["| env | split | tasks | solved | success | mean planning s | mean total s |",
+             "|---|---|---:|---:|---:|---:|---:|",
+             f"| {results['env']} | {results['split']} | {results['tasks']} | {results['solved']} | "
+             f"{100 * results['success_rate']:.1f}% | {results['mean_planning_s']:.3f} | "
+             f"{results['mean_total_s']:.3f} |"]
+    if len(results.get("by_scenario", {})) > 1:
+        lines += ["", "| scenario | tasks | solved |", "|---|---:|---:|"]
+        for k, v in sorted(results["by_scenario"].items()):
+            lines.append(f"| {k} | {v['tasks']} | {v['solved']} |")
+    return "\n".join(lines) + "\n"
+
+
+def evaluate_run(run_dir: Path | str, config: EvalConfig = EvalConfig(), env=None,  # type: ignore[no-untyped-def]
+                 progress: Callable[[int, bool], None] | None = None) -> dict[str, Any]:
+    """Evaluate ``RUN/model``; writes ``RUN/eval_<split>.json`` and ``RUN/eval_<split>.md``."""
+    run_dir = Path(run_dir)
+    model_dir = run_dir / "model"
+    if not (model_dir / "model.json").is_file():
+        raise FileNotFoundError(f"{run_dir}: no learned model (expected {model_dir}/model.json; "
+                                "has `unipred learn` finished?)")
+    if env is None:
+        from envs2d.registry import make_env
+
+        env = make_env(json.loads((model_dir / "model.json").read_text())["env"])
+    model = LearnedModel.load(model_dir, env.classifiers())
+    res = evaluate_model(model, env, config, progress)
+    (run_dir / f"eval_{config.split}.json").write_text(json.dumps(res, indent=1) + "\n")
+    (run_dir / f"eval_{config.split}.md").write_text(markdown_table(res))
+    return res
