@@ -10,7 +10,7 @@ import pytest
 from envs2d import make_env
 from envs2d.oracle import OracleSolver, collect_demos
 from envs2d.packing import CROP, NARROW, PX_PER_UNIT, WIDE, PackingEnv
-from unipred_pddl.data import Action, State
+from unipred_pddl.data import Action, State, load_dataset
 from unipred_pddl.logic import TRUE, PredicateKind
 from unipred_pddl.pddl_io import read_domain, write_problem
 from unipred_pddl.planning import run_val, validate_plan
@@ -170,13 +170,17 @@ def test_partial_pddl_is_what_the_method_is_given() -> None:
     assert {p.name for p in oracle.predicates if p.kind is PredicateKind.DERIVED} == {"left-empty", "right-empty"}
 
 
-def test_demonstrations_carry_crops_and_use_every_controller() -> None:
+def test_demonstrations_carry_crops_and_use_every_controller(tmp_path: Path) -> None:
     ds, stats = collect_demos(ENV, "train", 12, 0)
     assert stats["failed"] == 0 and len(ds) == 12
     used = {a.controller for tr in ds for a in tr.actions}
     assert used == {c.name for c in ENV.controllers}
     s = ds.trajectories[0].states[0]
     assert s.hidden == {} and set(s.crops) == {o.name for o in s.objects if o.type != "robot"}
+    ds.save(tmp_path / "demos")
+    back = load_dataset(tmp_path / "demos")
+    assert all(x.equal(y) for t1, t2 in zip(ds, back, strict=True)
+               for x, y in zip(t1.states, t2.states, strict=True))
 
 
 def test_render() -> None:

@@ -8,9 +8,9 @@ import numpy as np
 import pytest
 
 from envs2d import make_env
-from envs2d.oracle import OracleSolver
+from envs2d.oracle import OracleSolver, collect_demos
 from envs2d.tools import ITEMS, TIP_WIDTHS, TOOLS, ToolsEnv, head_width, tip_width
-from unipred_pddl.data import Action, State
+from unipred_pddl.data import Action, State, load_dataset
 from unipred_pddl.logic import TRUE, PredicateKind
 from unipred_pddl.pddl_io import read_domain, write_problem
 from unipred_pddl.planning import run_val, validate_plan
@@ -206,3 +206,14 @@ def test_given_classifiers_read_only_observations() -> None:
     for s in res.states:
         assert ENV.given_atoms(s) == ENV.given_atoms(ENV.observe(s))
     assert ENV.given_atoms(res.states[-1]) >= set(task.goal)
+
+
+def test_point_sets_survive_the_dataset_format(tmp_path: Path) -> None:
+    ds, stats = collect_demos(ENV, "test", 3, 0)
+    assert stats["failed"] == 0
+    ds.save(tmp_path / "demos")
+    back = load_dataset(tmp_path / "demos")
+    for t1, t2 in zip(ds, back, strict=True):
+        assert t1.actions == t2.actions and t1.goal == t2.goal
+        assert all(x.equal(y) and set(y.points) == {o.name for o in y.objects}
+                   for x, y in zip(t1.states, t2.states, strict=True))
