@@ -20,7 +20,7 @@ from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
 
-from unipred_pddl.data import ControllerSpec, Dataset
+from unipred_pddl.data import ControllerSpec, Dataset, Trajectory
 from unipred_pddl.logic import Predicate, Type, TypeHierarchy
 
 from ..effects import EffectHypothesis
@@ -76,6 +76,9 @@ class ProposerContext:
     given_predicates: tuple[Predicate, ...]
     stats: DatasetStats
     domain: str = ""
+    # the demonstrations themselves (given to the method): top-down proposers show a few in prompts
+    # and read co-occurrence statistics off the ground controller sequences
+    trajectories: tuple[Trajectory, ...] = field(default=(), compare=False, repr=False)
 
     @property
     def hierarchy(self) -> TypeHierarchy:
@@ -145,7 +148,7 @@ def dataset_stats(dataset: Dataset, atol: float = 1e-6) -> DatasetStats:
 def build_context(dataset: Dataset, given_predicates: Sequence[Predicate] = ()) -> ProposerContext:
     """The proposer context of a dataset (types, controllers, statistics) and the given predicates."""
     return ProposerContext(tuple(dataset.types), tuple(dataset.controllers), tuple(given_predicates),
-                           dataset_stats(dataset), dataset.domain)
+                           dataset_stats(dataset), dataset.domain, tuple(dataset.trajectories))
 
 
 # -- history --------------------------------------------------------------------------------------
