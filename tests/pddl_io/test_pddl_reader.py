@@ -154,3 +154,14 @@ def test_unsupported_features_say_so() -> None:
         with pytest.raises(PDDLError, match="inside 'forall' or 'when'"):
             parse_domain("(define (domain m) (:predicates (p)) (:functions (total-cost))"
                          "(:action a :effect (when (p) (increase (total-cost) 1))))")
+
+
+def test_problem_objects_may_redeclare_constants() -> None:
+    d = parse_domain(FEATURES)
+    same = parse_problem(PROBLEM, d)
+    assert Object("depot", ("place",)) in same.objects  # same type: kept as written, listed once in the task
+    text = PROBLEM.replace("(:objects depot p1 p2 - place", "(:objects depot - truck p1 p2 - place")
+    with pytest.warns(PDDLWarning, match="redeclares the domain constant of type place as truck"):
+        other = parse_problem(text, d)
+    assert "depot" not in {o.name for o in other.objects}  # one identity: the domain's constant
+    assert d.predicate("road")(Object("p2", ("place",)), d.constants[0]) in other.init

@@ -152,3 +152,11 @@ def test_pddl_library_parses_what_we_write(folder: str, domain: str, problem: st
     assert {a.name.lower() for a in od.actions} == {a.name for a in wd.actions} == {o.name for o in d.operators}
     assert {x.name.lower() for x in od.predicates} == {x.name for x in wd.predicates}
     assert len(op.objects) == len(wp.objects) and len(op.init) == len(wp.init)
+
+
+def test_names_that_cannot_be_one_symbol_are_refused() -> None:
+    bad = dataclasses.replace(_hand_built(), predicates=(on, held, clear, Predicate("is held", (T,))))
+    with pytest.raises(ValueError, match="cannot write 'is held' as a PDDL name"):
+        write_domain(bad)
+    with pytest.raises(ValueError, match="as a PDDL name"):
+        write_domain(dataclasses.replace(_hand_built(), constants=(Object("a(b)", ("toy",)),)))

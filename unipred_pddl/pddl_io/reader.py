@@ -770,6 +770,7 @@ class _ProblemReader(_Reader):
             return str(tok)
 
         objects: dict[str, Object] = {}
+        constants = {c.name: c for c in domain.constants}
         if ":objects" in sections:
             s = sections[":objects"]
             for node, n, types in self.typed_list(s[1:], "an object name", s, resolve_type, self.object_name):
@@ -777,14 +778,15 @@ class _ProblemReader(_Reader):
                     if objects[n].types != types:
                         raise self.error(node, f"object {quote(n)} is declared twice with different types")
                     continue
+                c = constants.get(n)
+                if c is not None and c.types != types:
+                    # The domain's formulas already hold the constant; one identity for the name
+                    # keeps ground atoms of the domain and of the problem comparable.
+                    self.warn(node, f"object {quote(n)} redeclares the domain constant of type "
+                                    f"{'|'.join(c.types)} as {'|'.join(types)}; the constant's type is kept")
+                    continue
                 objects[n] = Object(n, types)
-        lookup = {c.name: c for c in domain.constants}
-        for n, o in objects.items():
-            c = lookup.get(n)
-            if c is not None and c.types != o.types:
-                self.warn(None if ":objects" not in sections else sections[":objects"],
-                          f"object {quote(n)} redeclares domain constant of type {'|'.join(c.types)} "
-                          f"as {'|'.join(o.types)}")
+        lookup = dict(constants)
         lookup.update(objects)
         preds = {p.name: p for p in domain.predicates}
         forms = _Formulas(self, preds, type_names, lookup, resolve_type)

@@ -1,5 +1,10 @@
 """Write the core back to PDDL: deterministic, indented, with ``:derived`` blocks.
 
+Names are written as they are: PDDL is case-insensitive and the reader lowercases, so an exact
+round trip needs lowercase names (as every domain the reader produces has); a name that cannot be
+one PDDL symbol is a ``ValueError``. Predicate kinds are not written; the reader recomputes them
+(``goal`` predicates come back as ``static`` or ``basic``).
+
 Requirements are the domain's own plus the fine-grained ones it uses (``requirements``), so the
 output is also accepted by strict readers such as the ``pddl`` library. Everything is built as
 nested lists of strings first and laid out by one small pretty-printer: a list that fits on the
@@ -8,6 +13,7 @@ rest of the line stays on one line, otherwise its head stays and its items go on
 
 from __future__ import annotations
 
+import re
 from collections.abc import Iterable, Sequence
 
 from ..logic import (
@@ -136,9 +142,20 @@ def effect_sx(op: Operator) -> SExpr:
     return parts[0] if len(parts) == 1 else ["and", *parts]
 
 
+_TOKEN = re.compile(r"\??[^\s();?]+")
+
+
+def _token(x: str) -> str:
+    """``x`` when it reads back as one symbol; names with spaces, parentheses, ``;`` or an inner
+    ``?`` cannot be written (they would read back as something else)."""
+    if not _TOKEN.fullmatch(x):
+        raise ValueError(f"cannot write {x!r} as a PDDL name")
+    return x
+
+
 def _flat(x: SExpr) -> str:
     if isinstance(x, str):
-        return x
+        return _token(x)
     return "(" + " ".join(_flat(y) for y in x) + ")"
 
 
@@ -189,7 +206,7 @@ def _typed_chunks(items: Sequence[tuple[str, tuple[str, ...]]], runs: bool = Fal
         j = i
         while j < len(items) and items[j][1] == types:
             j += 1
-        names = [name for name, _ in items[i:j]]
+        names = [_token(name) for name, _ in items[i:j]]
         if not (j == len(items) and types == (OBJECT_TYPE,)):
             names[-1] += " - " + _flat(_types_sx(types))
         chunks.extend([" ".join(names)] if runs else names)
@@ -200,7 +217,7 @@ def _typed_chunks(items: Sequence[tuple[str, tuple[str, ...]]], runs: bool = Fal
 def write_domain(domain: Domain) -> str:
     """The domain as PDDL text (ends with a newline)."""
     reqs = sorted(set(domain.requirements) | domain_needs(domain))
-    out = [f"(define (domain {domain.name})"]
+    out = [f"(define (domain {_token(domain.name)})"]
     out.append(_fill(":requirements", reqs))
     if domain.types:
         types = [(t.name, t.parents or (OBJECT_TYPE,)) for t in domain.types]
@@ -220,7 +237,7 @@ def write_domain(domain: Domain) -> str:
         body = layout(formula_sx(ax.body), 4)
         out.append(f"  (:derived {_flat(head)}\n    {body})")
     for op in domain.operators:
-        lines = [f"  (:action {op.name}", f"    :parameters {_flat(_vars(op.parameters))}"]
+        lines = [f"  (:action {_token(op.name)}", f"    :parameters {_flat(_vars(op.parameters))}"]
         if op.precondition != TRUE:
             lines.append("    :precondition " + layout(formula_sx(op.precondition), 18))
         lines.append("    :effect " + layout(effect_sx(op), 12) + ")")
@@ -233,7 +250,7 @@ def write_problem(problem: Problem, domain: Domain | None = None) -> str:
     only for its name when given (the text names ``problem.domain_name``)."""
     if domain is not None and domain.name != problem.domain_name:
         raise ValueError(f"problem {problem.name} is for domain {problem.domain_name}, not {domain.name}")
-    out = [f"(define (problem {problem.name})", f"  (:domain {problem.domain_name})"]
+    out = [f"(define (problem {_token(problem.name)})", f"  (:domain {_token(problem.domain_name)})"]
     if problem.requirements:
         out.append(_fill(":requirements", list(problem.requirements)))
     if problem.objects:
