@@ -150,7 +150,11 @@ class RelaxedExploration:
         self.fcost: list[float] = []
 
     def explore(self, s: int) -> float:
-        """hAdd value of ``s``; leaves per-fact costs and best supporters for extraction."""
+        """hAdd value of ``s``; leaves per-fact costs and best supporters for extraction.
+
+        Facts of cost 0 (true in ``s``, or reached by zero-cost rules from those) are processed
+        first from a plain FIFO list; only costlier facts go through the heap.
+        """
         if self.dead:
             return INF
         nf = self.n_facts
@@ -159,29 +163,52 @@ class RelaxedExploration:
         closed = bytearray(nf)
         cnt = self.pre_count[:]
         acc = [0.0] * len(cnt)
-        heap: list[tuple[float, int]] = []
+        rcost, reff, watch = self.cost, self.eff, self.watch
+        zero: list[int] = []
         bs = bin(s)[:1:-1]
         i = bs.find("1")
         while i >= 0:
             fcost[i] = 0.0
-            heap.append((0.0, i))
+            zero.append(i)
             i = bs.find("1", i + 1)
         lb = len(bs)
         for a, f in self.neg_items:
             if a >= lb or bs[a] == "0":
                 fcost[f] = 0.0
-                heap.append((0.0, f))
-        heapq.heapify(heap)
-        rcost, reff, watch = self.cost, self.eff, self.watch
+                zero.append(f)
+        heap: list[tuple[float, int]] = []
+        push, pop = heapq.heappush, heapq.heappop
         for r in self.free_rules:
             c = rcost[r]
             for e in reff[r]:
                 if c < fcost[e]:
                     fcost[e] = c
                     best[e] = r
-                    heapq.heappush(heap, (c, e))
+                    if c == 0:
+                        zero.append(e)
+                    else:
+                        push(heap, (c, e))
         goal = self.goal_fact
-        pop, push = heapq.heappop, heapq.heappush
+        for f in zero:  # grows while iterating: zero-cost consequences join the end
+            if closed[f]:
+                continue
+            closed[f] = 1
+            if f == goal:
+                self.fcost, self.best = fcost, best
+                return 0.0
+            for r in watch[f]:
+                k = cnt[r] - 1
+                cnt[r] = k
+                if k == 0:
+                    nc = acc[r] + rcost[r]
+                    for e in reff[r]:
+                        if nc < fcost[e]:
+                            fcost[e] = nc
+                            best[e] = r
+                            if nc == 0:
+                                zero.append(e)
+                            else:
+                                push(heap, (nc, e))
         while heap:
             c, f = pop(heap)
             if closed[f]:
@@ -227,17 +254,9 @@ class RelaxedExploration:
 
 
 class HAdd:
+    """hAdd; ``preferred`` holds the applicable operators of the relaxed plan hAdd's supporters give."""
+
     name = "hadd"
-
-    def __init__(self, gt: GroundTask, cost_type: str = "unit") -> None:
-        self.rx = RelaxedExploration(gt, cost_type)
-
-    def __call__(self, s: int) -> float:
-        return self.rx.explore(s)
-
-
-class HFF:
-    name = "hff"
 
     def __init__(self, gt: GroundTask, cost_type: str = "unit") -> None:
         self.rx = RelaxedExploration(gt, cost_type)
@@ -246,21 +265,28 @@ class HFF:
 
     def __call__(self, s: int) -> float:
         h = self.rx.explore(s)
+        self.preferred = [] if h == INF else self._preferred(s, self.rx.relaxed_plan())
+        return h
+
+    def _preferred(self, s: int, plan: set[int]) -> list[int]:
+        ops = self.gt.operators
+        return sorted(o for o in plan if ops[o].applicable(s))
+
+
+class HFF(HAdd):
+    """hFF: the cost of the relaxed plan extracted from hAdd's best supporters."""
+
+    name = "hff"
+
+    def __call__(self, s: int) -> float:
+        h = self.rx.explore(s)
         if h == INF:
             self.preferred = []
             return INF
         plan = self.rx.relaxed_plan()
-        ops = self.gt.operators
-        self.preferred = sorted(o for o in plan if ops[o].applicable(s))
+        self.preferred = self._preferred(s, plan)
         oc = self.rx.op_cost
         return sum(oc[o] for o in plan)
-
-
-def _mask(atoms: set[int]) -> int:
-    m = 0
-    for a in atoms:
-        m |= 1 << a
-    return m
 
 
 class Blind:
@@ -293,3 +319,10 @@ def make_heuristic(name: str, gt: GroundTask, cost_type: str = "unit") -> Callab
     except KeyError:
         raise ValueError(f"unknown heuristic {name!r}; choose one of {', '.join(HEURISTICS)}") from None
     return factory(gt, cost_type)
+
+
+def _mask(atoms: set[int]) -> int:
+    m = 0
+    for a in atoms:
+        m |= 1 << a
+    return m

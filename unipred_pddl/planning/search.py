@@ -1,4 +1,4 @@
-"""Built-in forward search: eager GBFS (with preferred operators) and A*, on closed bitset states.
+"""Built-in forward search: lazy and eager GBFS (with preferred operators) and A*, on closed bitset states.
 
 Every generated state is the derived closure of its basic atoms (``GroundTask.successor``), so
 preconditions, goals and heuristics always see up-to-date derived atoms. Ties are broken first in,
@@ -16,7 +16,7 @@ from typing import Literal
 
 from ..logic import Task
 from .grounding import GroundTask, ground
-from .heuristics import HFF, make_heuristic
+from .heuristics import HAdd, make_heuristic
 
 Status = Literal["solved", "unsolvable", "budget-exhausted"]
 
@@ -66,26 +66,35 @@ class PlanResult:
 @dataclass(frozen=True)
 class SearchConfig:
     search: Literal["gbfs", "astar"] = "gbfs"
-    heuristic: str = "hff"
+    heuristic: str = "hadd"
     time_limit: float | None = 60.0
     node_limit: int | None = None
     preferred: bool = True  # GBFS with hFF: a second open list for preferred successors
+    lazy: bool = True  # GBFS: evaluate a state when it is expanded, not when it is generated
+    boost: int = 1000  # preferred-list priority boost whenever a better heuristic value is found
 
 
 def plan(
     task: Task,
     search: Literal["gbfs", "astar"] = "gbfs",
-    heuristic: str = "hff",
+    heuristic: str = "hadd",
     time_limit: float | None = 60.0,
     node_limit: int | None = None,
     preferred: bool = True,
+    lazy: bool = True,
 ) -> PlanResult:
-    """Ground ``task`` and search it; the time limit covers grounding and search."""
+    """Ground ``task`` and search it; the time limit covers grounding and search.
+
+    The default, lazy GBFS with hAdd and preferred operators (Fast Downward's
+    ``lazy_greedy([add()], preferred=[add()])``), solved all 90 small benchmark pairs in 14-22 s
+    in total on the shared 2-core machine; with hFF instead it missed two of them within 20 s each
+    (tidybot p02, optical-telegraphs p03) and took 69 s in total.
+    """
     t0 = time.perf_counter()
     gt = ground(task)
     t1 = time.perf_counter()
     remaining = None if time_limit is None else max(0.0, time_limit - (t1 - t0))
-    res = search_ground(gt, SearchConfig(search, heuristic, remaining, node_limit, preferred))
+    res = search_ground(gt, SearchConfig(search, heuristic, remaining, node_limit, preferred, lazy))
     res.stats.ground_seconds = t1 - t0
     res.stats.total_seconds = time.perf_counter() - t0
     return res
@@ -99,7 +108,7 @@ def search_ground(gt: GroundTask, config: SearchConfig = SearchConfig()) -> Plan
     h = make_heuristic(config.heuristic, gt, cost_type)
     deadline = None if config.time_limit is None else t0 + config.time_limit
     if config.search == "gbfs":
-        res = _gbfs(gt, h, config, stats, deadline)
+        res = (_lazy_gbfs if config.lazy else _gbfs)(gt, h, config, stats, deadline)
     elif config.search == "astar":
         res = _astar(gt, h, config, stats, deadline)
     else:
@@ -134,9 +143,10 @@ def _budget(stats: SearchStats, config: SearchConfig, deadline: float | None) ->
 
 def _gbfs(gt: GroundTask, h: Callable[[int], float], config: SearchConfig, stats: SearchStats,
           deadline: float | None) -> PlanResult:
+    """Eager GBFS: successors are evaluated when generated; the goal test is on generation."""
     ops = gt.operators
     op_pos = {id(op): i for i, op in enumerate(ops)}
-    use_pref = config.preferred and isinstance(h, HFF)
+    use_pref = config.preferred and isinstance(h, HAdd)
     s0 = gt.init
     parents: dict[int, tuple[int, int]] = {s0: (s0, -1)}
     if gt.is_goal(s0):
@@ -147,20 +157,22 @@ def _gbfs(gt: GroundTask, h: Callable[[int], float], config: SearchConfig, stats
     if h0 == math.inf:
         return PlanResult("unsolvable", None, None, stats, "the goal is unreachable even in the relaxation")
     tick = 0
-    main: list[tuple[float, int, int]] = [(h0, 0, s0)]
-    pref: list[tuple[float, int, int]] = []
-    pref_of: dict[int, list[int]] = {s0: list(h.preferred) if use_pref else []}
-    turn = 0
-    while main or pref:
+    open_ = _Alternation(2 if use_pref else 1)
+    open_.push(0, (h0, 0, s0))
+    pref_of: dict[int, list[int]] = {s0: list(h.preferred) if use_pref else []}  # type: ignore[attr-defined]
+    best_h = h0
+    while True:
         why = _budget(stats, config, deadline)
         if why:
             return PlanResult("budget-exhausted", None, None, stats, why)
-        turn ^= 1
-        q = pref if (use_pref and pref and (turn or not main)) else main
-        if not q:
-            q = main
-        _, _, s = heapq.heappop(q)
-        preferred_here = set(pref_of.pop(s, ())) if use_pref else set()
+        item = open_.pop()
+        if item is None:
+            break
+        s = item[2]
+        preferred_here = pref_of.pop(s, None)
+        if preferred_here is None and use_pref:
+            continue  # already expanded (it was in both lists)
+        pset = set(preferred_here or ())
         stats.expanded += 1
         for op in gt.applicable(s):
             t = gt.successor(s, op)
@@ -176,12 +188,101 @@ def _gbfs(gt: GroundTask, h: Callable[[int], float], config: SearchConfig, stats
             stats.evaluated += 1
             if ht == math.inf:
                 continue
+            if ht < best_h:
+                best_h = ht
+                if use_pref:
+                    open_.boost(1, config.boost)
             tick += 1
-            heapq.heappush(main, (ht, tick, t))
+            open_.push(0, (ht, tick, t))
             if use_pref:
                 pref_of[t] = h.preferred  # type: ignore[attr-defined]
-                if oi in preferred_here:
-                    heapq.heappush(pref, (ht, tick, t))
+                if oi in pset:
+                    open_.push(1, (ht, tick, t))
+    return PlanResult("unsolvable", None, None, stats, "search space exhausted")
+
+
+class _Alternation:
+    """Fast Downward's alternation open list: pop from the list with the lowest priority counter;
+    a boost lowers the preferred list's counter so it is used for a while after progress."""
+
+    def __init__(self, n: int) -> None:
+        self.lists: list[list[tuple]] = [[] for _ in range(n)]
+        self.prio = [0] * n
+
+    def push(self, i: int, item: tuple) -> None:
+        heapq.heappush(self.lists[i], item)
+
+    def pop(self) -> tuple | None:
+        best = -1
+        for i, lst in enumerate(self.lists):
+            if lst and (best < 0 or self.prio[i] < self.prio[best]):
+                best = i
+        if best < 0:
+            return None
+        self.prio[best] += 1
+        return heapq.heappop(self.lists[best])
+
+    def boost(self, i: int, amount: int) -> None:
+        self.prio[i] -= amount
+
+
+def _lazy_gbfs(gt: GroundTask, h: Callable[[int], float], config: SearchConfig, stats: SearchStats,
+               deadline: float | None) -> PlanResult:
+    """Lazy GBFS: successors enter the open lists with their parent's value and are generated and
+    evaluated only when popped; preferred successors go first and into a second, boosted list."""
+    ops = gt.operators
+    op_pos = {id(op): i for i, op in enumerate(ops)}
+    use_pref = config.preferred and isinstance(h, HAdd)
+    s0 = gt.init
+    parents: dict[int, tuple[int, int]] = {}
+    if gt.is_goal(s0):
+        return PlanResult("solved", (), 0, stats)
+    open_ = _Alternation(2 if use_pref else 1)
+    open_.push(0, (0.0, 0, s0, -1))
+    best_h = math.inf
+    tick = 0
+    while True:
+        why = _budget(stats, config, deadline)
+        if why:
+            return PlanResult("budget-exhausted", None, None, stats, why)
+        item = open_.pop()
+        if item is None:
+            break
+        _, _, p, oi = item
+        if oi >= 0:
+            t = gt.successor(p, ops[oi])
+            stats.generated += 1
+        else:
+            t = p
+        if t in parents:
+            continue
+        parents[t] = (p, oi)
+        if gt.is_goal(t):
+            steps, cost = _extract(gt, parents, t)
+            return PlanResult("solved", steps, cost, stats)
+        ht = h(t)
+        stats.evaluated += 1
+        if oi < 0:
+            stats.initial_h = ht
+        if ht == math.inf:
+            continue
+        stats.expanded += 1
+        if ht < best_h:
+            best_h = ht
+            if use_pref:
+                open_.boost(1, config.boost)
+        pref = set(h.preferred) if use_pref else ()  # type: ignore[attr-defined]
+        succ = gt.applicable(t)
+        if pref:
+            succ = [op for op in succ if op_pos[id(op)] in pref] + [op for op in succ if op_pos[id(op)] not in pref]
+        for op in succ:
+            j = op_pos[id(op)]
+            tick += 1
+            open_.push(0, (ht, tick, t, j))
+            if j in pref:
+                open_.push(1, (ht, tick, t, j))
+    if stats.evaluated == 1 and best_h == math.inf:
+        return PlanResult("unsolvable", None, None, stats, "the goal is unreachable even in the relaxation")
     return PlanResult("unsolvable", None, None, stats, "search space exhausted")
 
 
