@@ -105,6 +105,10 @@ def _corrupt_manifest(folder: Path, edit) -> None:  # type: ignore[no-untyped-de
         (lambda m: m["trajectories"][2]["actions"][0].update(objects=["r", "zz"]),
          "trajectories[2].actions[0].objects"),
         (lambda m: m["trajectories"][0].update(file="nope.npz"), "trajectories[0].file"),
+        (lambda m: m["trajectories"][0]["actions"][0].update(controller="fly"),
+         "trajectories[0].actions[0].controller"),
+        (lambda m: m["trajectories"][1]["actions"][1].update(objects=["r", "r"]), "trajectories[1].actions[1].objects"),
+        (lambda m: m["trajectories"][2]["actions"][2].update(params=[1.0]), "trajectories[2].actions[2].params"),
     ],
 )
 def test_malformed_manifest_names_file_and_field(tmp_path: Path, edit, fld: str) -> None:  # type: ignore[no-untyped-def]

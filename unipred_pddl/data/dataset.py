@@ -216,6 +216,8 @@ def load_dataset(folder: Path | str) -> Dataset:
         raise DatasetFormatError(mpath, "meta", "expected an object")
     entries = _need(m, "trajectories", list, mpath, "")
     trajs = [_load_trajectory(folder, mpath, i, e, fnames) for i, e in enumerate(entries)]
+    if controllers:
+        _check_actions(mpath, trajs, {c.name: c for c in controllers})
     return Dataset(domain, tuple(types), trajs, tuple(controllers), meta)
 
 
@@ -312,6 +314,25 @@ def _load_trajectory(
     states = tuple(State(tuple(objects), per_state[s], fnames, points[s], crops[s], images[s])
                    for s in range(n_states))
     return Trajectory(tuple(objects), states, tuple(actions), tuple(goal), tmeta)
+
+
+def _check_actions(mpath: Path, trajs: list[Trajectory], specs: dict[str, ControllerSpec]) -> None:
+    """Actions against the declared controllers: known name, argument count and types, parameters."""
+    for i, tr in enumerate(trajs):
+        types = {o.name: o.type for o in tr.objects}
+        for k, a in enumerate(tr.actions):
+            fld = f"trajectories[{i}].actions[{k}]"
+            spec = specs.get(a.controller)
+            if spec is None:
+                raise DatasetFormatError(mpath, f"{fld}.controller",
+                                         f"controller {a.controller!r} is not declared in 'controllers'")
+            got = tuple(types[n] for n in a.objects)
+            if got != spec.arg_types:
+                raise DatasetFormatError(
+                    mpath, f"{fld}.objects", f"{a.controller} takes {list(spec.arg_types)}, got types {list(got)}")
+            if len(a.params) != spec.params.dim:
+                raise DatasetFormatError(mpath, f"{fld}.params",
+                                         f"{a.controller} takes {spec.params.dim} parameters, got {len(a.params)}")
 
 
 def merge_datasets(parts: Sequence[Dataset]) -> Dataset:
