@@ -9,10 +9,10 @@ PYTEST_WORKERS ?= 2
 
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PY) -m venv $(VENV)
-	$(BIN)/python -m pip install -q --upgrade pip
 	# torch is pinned to the CPU wheel that lies on local disk (a bare `torch` pulls a CUDA build)
 	$(BIN)/python -m pip install -q "torch==2.13.0"
-	$(BIN)/python -m pip install -q -e ".[learn,test]"
+	# compat mode: a plain path entry instead of an import-hook finder (cheaper start-up)
+	$(BIN)/python -m pip install -q -e ".[learn,test]" --config-settings editable_mode=compat
 	touch $(STAMP)
 
 demo: $(STAMP)
