@@ -26,7 +26,7 @@ from unipred_pddl.logic import (
     derived_closure,
     evaluate,
 )
-from unipred_pddl.pddl_io import PDDLError, PDDLWarning, parse_domain, parse_problem
+from unipred_pddl.pddl_io import PDDLError, PDDLWarning, parse_domain, parse_problem, write_domain
 
 DATA = Path(__file__).parent / "data"
 FEATURES = (DATA / "features.pddl").read_text()  # every feature the reader supports, in one domain
@@ -165,3 +165,15 @@ def test_problem_objects_may_redeclare_constants() -> None:
         other = parse_problem(text, d)
     assert "depot" not in {o.name for o in other.objects}  # one identity: the domain's constant
     assert d.predicate("road")(Object("p2", ("place",)), d.constants[0]) in other.init
+
+
+def test_undeclared_total_cost_is_accepted() -> None:
+    """Fast Downward accepts '(total-cost)' without a ':functions' declaration; so do we, and the
+    domain stays as written (no implicit declaration, so hand-built domains round-trip)."""
+    text = "(define (domain c) (:requirements :action-costs) (:predicates (p)) (:action a :effect (and (p) " \
+           "(increase (total-cost) 2))))"
+    d = parse_domain(text)
+    assert d.functions == () and d.operator("a").cost == 2
+    p = parse_problem("(define (problem q) (:domain c) (:init (= (total-cost) 0)) (:goal (p)))", d)
+    assert p.numeric_init == ((FunctionTerm("total-cost"), 0),)
+    assert parse_domain(write_domain(d)) == d

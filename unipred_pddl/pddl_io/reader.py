@@ -125,7 +125,11 @@ class _Reader:
     def expected(self, at: Expr | None, expected: tuple[str, ...], within: SList | None = None,
                  what: str | None = None) -> PDDLError:
         got = "end of list ')'" if at is None else _show(at)
-        return self.error(at, f"expected {what or alternatives(expected)}, got {got}", expected, within)
+        hint = ""
+        if isinstance(at, Token) and at.startswith(":") and at not in expected and within is not None \
+                and within and within[0] != at and not (isinstance(within[0], Token) and within[0] == ":action"):
+            hint = f" (is a ')' missing before {quote(at)}?)"
+        return self.error(at, f"expected {what or alternatives(expected)}, got {got}{hint}", expected, within)
 
     def warn(self, at: Expr | None, message: str) -> None:
         if message in self._warned:
@@ -795,7 +799,8 @@ class _ProblemReader(_Reader):
         numeric: list[tuple[FunctionTerm, int | float]] = []
         if ":init" in sections:
             s = sections[":init"]
-            functions = {f.name: f for f in domain.functions}
+            functions = {"total-cost": Function("total-cost")}  # FD accepts it undeclared
+            functions.update((f.name, f) for f in domain.functions)
             for a in s[1:]:
                 self._init_entry(a, s, forms, preds, functions, init, numeric)
         else:
