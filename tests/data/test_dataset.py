@@ -82,6 +82,17 @@ def test_type_matrix_is_batched(tmp_path: Path) -> None:
     assert s.get("r", "grip") == pytest.approx(float(s.vector("r")[2]))
 
 
+def test_states_and_trajectories_pickle() -> None:
+    import copy
+    import pickle
+
+    tr = _dataset().trajectories[1]
+    back = pickle.loads(pickle.dumps(tr))
+    assert all(a.equal(b) for a, b in zip(tr.states, back.states, strict=True))
+    assert back.states[0].hidden["secret"] == 1 and back.actions == tr.actions
+    assert copy.deepcopy(tr.states[0]).equal(tr.states[0])
+
+
 def test_state_rejects_wrong_feature_count() -> None:
     with pytest.raises(ValueError, match="object a: 3 features"):
         State(OBJS, {"r": np.zeros(3), "a": np.zeros(3), "b": np.zeros(2)}, FN)

@@ -9,7 +9,7 @@ import pytest
 
 from envs2d import make_env
 from envs2d.base import Env
-from envs2d.oracle import OracleSolver
+from envs2d.oracle import OracleConfig, OracleSolver
 from unipred_pddl.data import Action
 from unipred_pddl.logic import PredicateKind
 from unipred_pddl.pddl_io import read_domain, write_problem
@@ -164,3 +164,15 @@ def test_oracle_plans_validate_with_val(domain: str, split: str, tmp_path: Path)
     assert report.valid, report.output[-2000:]
     (tmp_path / "bad").write_text("".join(f"({' '.join((n, *o))})\n" for n, o in steps[:-1]))
     assert run_val(env.oracle_pddl_path, tmp_path / "p.pddl", tmp_path / "bad").valid is False
+
+
+@pytest.mark.parametrize("domain", DOMAINS)
+def test_oracle_with_relevant_atom_checks_also_solves(domain: str) -> None:
+    """``check="relevant"`` compares only the atoms later steps read; it must stay sound."""
+    env = _env(domain)
+    solver = OracleSolver(env, OracleConfig(check="relevant"))
+    for k in range(3):
+        rng = np.random.default_rng([12, k])
+        task = env.sample_task("test", rng)
+        res = solver.solve(task, rng)
+        assert res.solved and env.goal_reached(env.rollout(task.init, res.actions)[-1], task.goal)

@@ -66,6 +66,11 @@ class State:
             object.__setattr__(self, "image", _frozen_array(self.image, np.uint8))
         object.__setattr__(self, "hidden", MappingProxyType(dict(self.hidden)))
 
+    def __reduce__(self) -> tuple:  # type: ignore[type-arg]
+        # mapping proxies do not pickle: rebuild from plain dicts (multiprocessing, caches)
+        return (State, (self.objects, dict(self.features), dict(self.feature_names), dict(self.points),
+                        dict(self.crops), self.image, dict(self.hidden)))
+
     # -- lookup -----------------------------------------------------------------------------
     def obj(self, name: str) -> Object:
         for o in self.objects:
