@@ -1,0 +1,60 @@
+"""Learn a symbolic world model for Table Clean from fresh demonstrations, evaluate it, export PDDL.
+
+    python examples/learn_table_clean.py [--demos 20] [--tasks 10] [--out runs/table_clean]
+
+Stages (each checkpointed in the run folder; rerunning resumes): oracle demonstrations → predicate
+invention with the bottom-up ``enumerate`` proposer → derived-aware selection → operators and
+samplers. Then bilevel planning on unseen test tasks (3 toys) and a PDDL export that Fast Downward
+solves (see plan_learned_domain_with_fd.py). No network, key or GPU.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+import numpy as np
+from rich.console import Console
+
+from envs2d import make_env
+from unipred_pddl.eval.learned import EVAL_OFFSET, EvalConfig, evaluate_run, markdown_table
+from unipred_pddl.learning.pipeline import LearnConfig, run_pipeline
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--demos", type=int, default=20)
+    ap.add_argument("--tasks", type=int, default=10)
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--out", type=Path, default=Path("runs/table_clean"))
+    args = ap.parse_args()
+    console = Console()
+    env = make_env("table_clean")
+
+    console.rule("[bold]1. learn")
+    cfg = LearnConfig(domain="table_clean", demos=args.demos, seed=args.seed)
+    model = run_pipeline(args.out, cfg, env, progress=lambda stage, msg: console.log(f"[bold]{stage}[/] {msg}"))
+    metrics = json.loads((args.out / "metrics.json").read_text())
+    console.print(f"selected predicates: {', '.join(metrics['selected_predicates'])}")
+    console.print({k: metrics.get(k) for k in ("classifier_trainings", "tau_predinv_s", "tau_predsel_s",
+                                                "tau_skill_s")})
+
+    console.rule("[bold]2. evaluate on unseen test tasks")
+    res = evaluate_run(args.out, EvalConfig("test", args.tasks, args.seed), env)
+    console.print(markdown_table(res))
+
+    console.rule("[bold]3. export PDDL")
+    problems = []
+    for split in ("train", "test"):
+        for k in range(3):
+            t = env.sample_task(split, np.random.default_rng([args.seed, EVAL_OFFSET + k]))
+            problems.append((f"{split}-{k}", env.observe(t.init), t.goal))
+    paths = model.export_pddl(args.out / "pddl", problems)
+    console.print("\n".join(str(p) for p in paths))
+    console.print(model.domain_pddl())
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
