@@ -158,6 +158,7 @@ def test_divider_moves_make_both_regions_wide() -> None:
 
 def test_partial_pddl_is_what_the_method_is_given() -> None:
     partial = read_domain(ENV.partial_pddl_path)
+    assert {p.name: p.kind for p in ENV.partial_domain().predicates} == {"packed": PredicateKind.GOAL}
     oracle = read_domain(ENV.oracle_pddl_path)
     given = {p.name for p in ENV.given_predicates}
     assert {p.name for p in partial.predicates} == given == {"packed"}

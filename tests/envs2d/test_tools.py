@@ -158,6 +158,8 @@ def test_wrong_screwdriver_does_not_fasten() -> None:
 
 def test_partial_pddl_is_what_the_method_is_given() -> None:
     partial = read_domain(ENV.partial_pddl_path)
+    kinds = {p.name: p.kind for p in ENV.partial_domain().predicates}
+    assert kinds == {"fits": PredicateKind.STATIC, **{f"{i}-fastened": PredicateKind.GOAL for i in ITEMS}}
     oracle = read_domain(ENV.oracle_pddl_path)
     given = {p.name for p in ENV.given_predicates}
     assert {p.name for p in partial.predicates} == given
