@@ -28,6 +28,8 @@ Physics (pymunk) where it matters:
 
 The table's dirt is a set of spots (simulator-only, in ``State.hidden``); learning sees the fraction
 still dirty (table feature ``dirt``) and, in image mode, the rendered spots.
+Toys and the towel also carry a height ``z`` (0 on the table, 0.05 on the box floor, 0.3 in the
+gripper, -0.8 on the floor), as a 3D tracker would report it.
 """
 
 from __future__ import annotations
@@ -58,12 +60,13 @@ TOWEL_W, TOWEL_H = 0.9, 0.5
 PAD_HALF = 0.45  # half height of the band a towel row wipes
 DAMPING = float(np.exp(-2.0))  # velocity kept per second: a slide covers speed / 2
 TOY_R = (0.25, 0.33)
+LIFT_Z, BOX_Z, FLOOR_Z = 0.3, 0.05, -0.8  # heights: in the gripper, on the box floor, on the floor
 SLOTS = ((-0.42, -0.34), (0.42, -0.34), (-0.42, 0.34), (0.42, 0.34))
 
 ROBOT = Type("robot", ("object",), ("x", "y", "grip"))
-TOY = Type("toy", ("object",), ("x", "y", "radius", "held"))
+TOY = Type("toy", ("object",), ("x", "y", "z", "radius", "held"))
 BOX = Type("box", ("object",), ("x", "y", "width", "height", "upright"))
-TOWEL = Type("towel", ("object",), ("x", "y", "width", "height", "held"))
+TOWEL = Type("towel", ("object",), ("x", "y", "z", "width", "height", "held"))
 TABLE_T = Type("table", ("object",), ("x", "y", "width", "height", "dirt"))
 
 SIM_FEATURES = {t.name: t.feature_names for t in (ROBOT, TOY, BOX, TOWEL, TABLE_T)}
@@ -127,7 +130,24 @@ def _toy_in_a_box(w: W, toy: str, boxes: list[str]) -> bool:
 
 def _toy_on_table(w: W, toy: str, boxes: list[str]) -> bool:
     t = w[toy]
-    return t["held"] < 0.5 and _on_table_xy(t["x"], t["y"]) and not _toy_in_a_box(w, toy, boxes)
+    return (t["held"] < 0.5 and abs(t.get("z", 0.0)) < 1e-3 and _on_table_xy(t["x"], t["y"])
+            and not _toy_in_a_box(w, toy, boxes))
+
+
+def _set_heights(w: W, boxes: list[str]) -> None:
+    """Every toy's and towel's height from where it is: lifted, in a box, on the table, on the floor."""
+    for v in w.values():
+        if "z" not in v:
+            continue
+        hw, hh = (v["radius"], v["radius"]) if "radius" in v else (v["width"] / 2, v["height"] / 2)
+        if v["held"] > 0.5:
+            v["z"] = LIFT_Z
+        elif any(_inside_box(v["x"], v["y"], hw, hh, w[b]) for b in boxes):
+            v["z"] = BOX_Z
+        elif _on_table_xy(v["x"], v["y"]):
+            v["z"] = 0.0
+        else:
+            v["z"] = FLOOR_Z
 
 
 def _slide(y0: float, speed: float, direction: float) -> float:
@@ -181,7 +201,7 @@ class TableCleanEnv(Env):
             "robby": {"x": HOME[0], "y": HOME[1], "grip": 0.0},
             "box1": {"x": bx, "y": by, "width": BOX_W, "height": BOX_H, "upright": 1.0},
             "towel1": {"x": bx + float(rng.uniform(-0.2, 0.2)), "y": by + float(rng.uniform(-0.15, 0.15)),
-                       "width": TOWEL_W, "height": TOWEL_H, "held": 0.0},
+                       "z": 0.0, "width": TOWEL_W, "height": TOWEL_H, "held": 0.0},
             "table1": {"x": 5.0, "y": 3.0, "width": 10.0, "height": 6.0, "dirt": 1.0},
         }
         radii = rng.uniform(*TOY_R, size=n_toys)
@@ -200,21 +220,22 @@ class TableCleanEnv(Env):
         for i, (t, r) in enumerate(zip(toys, radii, strict=True)):
             if i < n_boxed:
                 sx, sy = SLOTS[int(slots[i])]
-                w[t] = {"x": bx + sx, "y": by + sy, "radius": float(r), "held": 0.0}
+                w[t] = {"x": bx + sx, "y": by + sy, "z": 0.0, "radius": float(r), "held": 0.0}
             elif t == held_toy:
-                w[t] = {"x": 0.0, "y": 0.0, "radius": float(r), "held": 1.0}
+                w[t] = {"x": 0.0, "y": 0.0, "z": 0.0, "radius": float(r), "held": 1.0}
             else:
                 while True:
                     x, y = float(rng.uniform(0.6, 7.0)), float(rng.uniform(0.6, 5.4))
                     if all(np.hypot(x - px, y - py) > r + pr + 0.15 for px, py, pr in placed):
                         break
                 placed.append((x, y, float(r)))
-                w[t] = {"x": x, "y": y, "radius": float(r), "held": 0.0}
+                w[t] = {"x": x, "y": y, "z": 0.0, "radius": float(r), "held": 0.0}
         if held_toy is not None or scenario == "holding-towel":
             gx, gy = float(rng.uniform(2.0, 8.0)), float(rng.uniform(-0.9, -0.3))
             w["robby"].update(x=gx, y=gy, grip=1.0)
             held = held_toy or "towel1"
             w[held].update(x=gx, y=gy, held=1.0)
+        _set_heights(w, ["box1"])
         n_dirt = int(rng.integers(6, 13))
         dirt = np.stack([rng.uniform(0.3, 9.7, n_dirt), rng.uniform(0.3, 5.7, n_dirt)], 1)
         state = state_from_dicts(objects, w, SIM_FEATURES,
@@ -239,6 +260,7 @@ class TableCleanEnv(Env):
         for v in w.values():
             if "held" in v and v["held"] > 0.5:
                 v["x"], v["y"] = robot["x"], robot["y"]
+        _set_heights(w, boxes)
         return state_from_dicts(state.objects, w, state.feature_names, hidden)
 
     def _pick_toy_from_table(self, w: W, hidden: dict, robot: dict, args: list[str], p: tuple[float, ...],
