@@ -8,7 +8,7 @@ Public API::
     LLMConfig(base_url, model, temperature=0.2, api_key_env="OPENAI_API_KEY", ...);
     LLMConfig.from_env() -> LLMConfig | None
     OpenAICompatibleClient(config, recorder=None)
-    Recorder(path); ReplayClient(path); read_transcript(path)
+    Recorder(path); ReplayClient(path); CachingClient(inner, transcript); read_transcript(path)
     LLMError (.kind), BudgetExhausted, ReplayMiss
 
 Importing this package needs only the standard library.
@@ -27,12 +27,13 @@ from .client import (
     estimate_tokens,
 )
 from .http_client import LLMConfig, OpenAICompatibleClient, is_loopback
-from .record import Recorder, ReplayClient, read_transcript, safe_endpoint
+from .record import CachingClient, Recorder, ReplayClient, read_transcript, safe_endpoint
 
 TRANSCRIPT_NAME = "llm_calls.jsonl"
 
 __all__ = [
-    "TRANSCRIPT_NAME", "Budget", "BudgetExhausted", "ChatClient", "ChatMessage", "ChatRequest", "ChatResponse",
+    "TRANSCRIPT_NAME", "Budget", "BudgetExhausted", "CachingClient", "ChatClient", "ChatMessage", "ChatRequest",
+    "ChatResponse",
     "LLMConfig", "LLMError", "OpenAICompatibleClient", "Recorder", "ReplayClient", "ReplayMiss", "Usage",
     "estimate_tokens", "is_loopback", "read_transcript", "safe_endpoint",
 ]

@@ -157,3 +157,27 @@ class ReplayClient:
         if self._recorder is not None:
             self._recorder.call(req, None, exc, attempts, 0.0)
         raise exc
+
+
+class CachingClient:
+    """Answers a request from an earlier transcript when it holds one (a resumed run asks the same
+    questions again), else asks ``inner``. Errors are never cached: they are asked again."""
+
+    def __init__(self, inner: Any, transcript: Path | str) -> None:
+        self.inner = inner
+        self.model = inner.model
+        self.budget: Budget = inner.budget
+        _, calls = read_transcript(transcript)
+        self._queue: dict[str, deque[dict[str, Any]]] = {}
+        for row in calls:
+            if row.get("ok"):
+                self._queue.setdefault(row["digest"], deque()).append(row)
+        self.hits = 0
+
+    def complete(self, messages: Sequence[ChatMessage]) -> ChatResponse:
+        req: ChatRequest = self.inner.request(messages)
+        q = self._queue.get(req.digest)
+        if q:
+            self.hits += 1
+            return ChatResponse.from_json(q.popleft()["response"])
+        return self.inner.complete(messages)  # type: ignore[no-any-return]

@@ -22,12 +22,12 @@ kind, the predicate, the outcome, the reason of a rejection, the proposed hypoth
 from __future__ import annotations
 
 import json
-from collections.abc import Sequence
-from dataclasses import asdict, dataclass, field
+from collections.abc import Mapping, Sequence
+from dataclasses import asdict, dataclass, field, fields
 from pathlib import Path
 from typing import Any
 
-from unipred_pddl.data import Dataset
+from unipred_pddl.data import Dataset, Trajectory
 from unipred_pddl.llm import BudgetExhausted, ChatClient, ChatMessage, LLMError
 from unipred_pddl.llm.prompts import (
     Demo,
@@ -94,9 +94,14 @@ def prompt_domain_of_partial(partial: Domain, no_semantics: bool = False) -> Pro
 
 
 def demos_from_dataset(dataset: Dataset, k: int = 3, max_steps: int = 40) -> list[Demo]:
-    """``k`` demonstrations that together use the most controllers (ties: earlier first)."""
+    return demos_from_trajectories(dataset.trajectories, k, max_steps)
+
+
+def demos_from_trajectories(trajectories: Sequence[Trajectory], k: int = 3, max_steps: int = 40) -> list[Demo]:
+    """``k`` demonstrations that together use the most controllers (ties: shorter, then earlier)."""
+    trajectories = list(trajectories)
     cands = []
-    for i, tr in enumerate(dataset.trajectories):
+    for i, tr in enumerate(trajectories):
         if len(tr.actions) == 0:
             continue
         cands.append((i, {a.controller for a in tr.actions}, tr))
@@ -110,7 +115,7 @@ def demos_from_dataset(dataset: Dataset, k: int = 3, max_steps: int = 40) -> lis
         cands.remove(best)
     out = []
     for i in sorted(chosen):
-        tr = dataset.trajectories[i]
+        tr = trajectories[i]
         steps = tuple((a.controller, tuple(a.objects)) for a in tr.actions[:max_steps])
         out.append(Demo(tuple(tuple(g) for g in tr.goal), steps))
     return out
@@ -147,6 +152,7 @@ class LLMProposer:
         self._seeded = False
         self._completion_tries = 0
         self._iterations = 0
+        self._cold_failures = 0
         self._exhausted = False
         self._stopped = ""
         self._proposed: set[str] = set()
@@ -169,6 +175,9 @@ class LLMProposer:
     def propose(self, context: ProposerContext, history: History) -> list[EffectHypothesis]:
         if self._dom is None:
             self._dom = prompt_domain(context, self.partial, self.config.no_semantics)
+            if not self.demos and context.trajectories:
+                self.demos = demos_from_trajectories(context.trajectories, self.config.demos,
+                                                     self.config.demo_max_steps)
         if self._exhausted or self._stopped:
             return []
         accepted_keys = {e.hypothesis.key for e in history.accepted}
@@ -192,6 +201,8 @@ class LLMProposer:
                 if self._families:
                     return self._stop("every predicate is accepted or out of queries")
                 fresh = self._cold_start(history)
+                if not fresh and self._cold_failures >= self.config.completion_attempts:
+                    return self._stop("the cold start gave no usable predicate")
             else:
                 fresh = self._refine(fam, history)
             if fresh:
@@ -213,7 +224,7 @@ class LLMProposer:
             if res is None:
                 continue
             fresh = self._register(res.hypotheses, history, None)
-            if fresh:
+            if res.hypotheses:
                 self._seeded = True
                 if res.pddl is not None and self.log_path is not None:
                     (self.log_path.parent / "completion.pddl").write_text(res.pddl)
@@ -229,7 +240,9 @@ class LLMProposer:
                                    not self.config.no_feedback, self.config.accept_score)
         res = self._ask("cold_start", msgs, None,
                         lambda text: parse_patterns(text, self._dom, f"llm:cold:{self._iterations}"))
-        return self._register(res.hypotheses, history, None) if res is not None else []
+        fresh = self._register(res.hypotheses, history, None) if res is not None else []
+        self._cold_failures = 0 if fresh else self._cold_failures + 1
+        return fresh
 
     def _refine(self, fam: _Family, history: History) -> list[EffectHypothesis]:
         assert self._dom is not None
@@ -268,7 +281,7 @@ class LLMProposer:
         fresh: list[EffectHypothesis] = []
         for nh in hyps:
             h = nh.hypothesis
-            if h.key in self._proposed or h in history:
+            if h.key in self._proposed:
                 continue
             self._proposed.add(h.key)
             self._names.setdefault(h.key, nh.name)
@@ -279,7 +292,8 @@ class LLMProposer:
                     target = _Family(nh.name, h)
                     self._families.append(target)
             target.keys.append(h.key)
-            fresh.append(h)
+            if h not in history:  # a resumed run re-derives its families from the same answers
+                fresh.append(h)
         if self.events:
             self.events[-1]["proposed"] = [h.describe() for h in fresh]
             if hyps and not fresh:
@@ -326,3 +340,53 @@ class LLMProposer:
         self.log_path.parent.mkdir(parents=True, exist_ok=True)
         with self.log_path.open("a", encoding="utf-8") as f:
             f.write(json.dumps(self.events[-1], sort_keys=True, default=str) + "\n")
+
+
+# -- construction by name (``invention.make_proposer``) -------------------------------------------
+
+_CLIENT_KEYS = ("base_url", "model", "temperature", "api_key_env", "timeout_s", "max_retries", "backoff_s",
+                "max_backoff_s", "max_tokens", "max_calls", "max_total_tokens")
+
+
+def split_options(options: Mapping[str, Any]) -> tuple[dict[str, Any], LLMProposerConfig, dict[str, Any]]:
+    """(client options, proposer config, the rest: ``log_dir``, ``partial_pddl``, ``transcript``)."""
+    own = {f.name for f in fields(LLMProposerConfig)}
+    rest_keys = {"log_dir", "partial_pddl", "transcript"}
+    unknown = set(options) - own - set(_CLIENT_KEYS) - rest_keys
+    if unknown:
+        raise ValueError(f"LLM proposer: unknown options {sorted(unknown)} (known: "
+                         f"{sorted(own | set(_CLIENT_KEYS) | rest_keys)})")
+    client = {k: v for k, v in options.items() if k in _CLIENT_KEYS}
+    cfg = LLMProposerConfig(**{k: v for k, v in options.items() if k in own})
+    return client, cfg, {k: v for k, v in options.items() if k in rest_keys}
+
+
+def _partial(path: Any) -> Domain | None:
+    if not path:
+        return None
+    from unipred_pddl.pddl_io import read_domain
+
+    return read_domain(Path(path))
+
+
+def make_proposer(options: Mapping[str, Any] | None = None) -> LLMProposer:
+    """The ``llm`` proposer: endpoint from ``base_url``/``model`` options or ``UNIPRED_LLM_BASE_URL``
+    / ``UNIPRED_LLM_MODEL``; the API key from the variable ``api_key_env`` names. Every call is
+    recorded in ``<log_dir>/llm_calls.jsonl``; answers already recorded there (a resumed run) are
+    reused instead of asked again."""
+    from unipred_pddl.llm import TRANSCRIPT_NAME, CachingClient, LLMConfig, OpenAICompatibleClient, Recorder
+
+    client_opts, cfg, rest = split_options(options or {})
+    llm_cfg = LLMConfig.from_env(**client_opts)
+    if llm_cfg is None:
+        raise ValueError("no LLM endpoint configured: pass base_url (and model) in the proposer options or set "
+                         "UNIPRED_LLM_BASE_URL / UNIPRED_LLM_MODEL; the 'offline' proposer needs none")
+    if not rest.get("log_dir"):
+        raise ValueError("the llm proposer needs log_dir (the run folder) to record its calls for replay")
+    log_dir = Path(rest["log_dir"])
+    transcript = log_dir / TRANSCRIPT_NAME
+    earlier = transcript if transcript.is_file() else None
+    client: ChatClient = OpenAICompatibleClient(llm_cfg, Recorder(transcript))
+    if earlier is not None:
+        client = CachingClient(client, earlier)
+    return LLMProposer(client, cfg, _partial(rest.get("partial_pddl")), (), log_dir)

@@ -381,6 +381,7 @@ def _completion_from_tree(items: list[Token | SX], dom: PromptDomain, origin: st
     define = items[0]
     val = _Validator(dom, origin)
     decls: dict[str, _PredDecl] = {}
+    dropped: set[str] = set()  # declared, but unusable (the reason is already recorded)
     actions: dict[str, SX] = {}
     given = {p.name: p for p in dom.predicates}
     for part in define[1:]:
@@ -420,6 +421,8 @@ def _completion_from_tree(items: list[Token | SX], dom: PromptDomain, origin: st
                 d = val.check_decl(name, params, res.problems)
                 if d is not None:
                     decls[name] = d
+                else:
+                    dropped.add(name)
         elif h == ":action":
             assert isinstance(part, SX)
             if len(part) < 2 or isinstance(part[1], SX):
@@ -470,7 +473,8 @@ def _completion_from_tree(items: list[Token | SX], dom: PromptDomain, origin: st
                 if pname in given:
                     continue  # given predicates have observed truth values; their effects are learned
                 if pname not in decls:
-                    used_undeclared.setdefault(pname, aname)
+                    if pname not in dropped:
+                        used_undeclared.setdefault(pname, aname)
                     continue
                 renamed = SX([atom[0], *(Token("VAR", rename.get(str(a), str(a))) if not isinstance(a, SX) else a
                                          for a in atom[1:])])
