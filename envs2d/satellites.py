@@ -35,8 +35,9 @@ VIEW_MIN, VIEW_MAX, FOV = 0.8, 3.0, 0.12
 INSTRUMENTS = ("camera", "infrared", "geiger")
 NEEDS = {"camera": "x", "infrared": "y", "geiger": None}
 
-SAT = Type("satellite", ("object",), ("x", "y", "theta", "id", "has_camera", "has_infrared", "has_geiger",
-                                      "shoots_x", "shoots_y", "calib_id", "calibrated"))
+SAT = Type("satellite", ("object",), ("x", "y", "theta", "cos_theta", "sin_theta", "id", "has_camera",
+                                      "has_infrared", "has_geiger", "shoots_x", "shoots_y", "calib_id",
+                                      "calibrated"))
 TGT = Type("target", ("object",), ("x", "y", "id", "has_chem_x", "has_chem_y", "camera_read",
                                    "infrared_read", "geiger_read"))
 
@@ -123,7 +124,9 @@ class SatellitesEnv(Env):
                         "has_chem_y": 0.0, "camera_read": 0.0, "infrared_read": 0.0, "geiger_read": 0.0}
             for i, s in enumerate(sats):
                 inst = INSTRUMENTS[int(rng.integers(3))]
-                w[s] = {"x": float(pts[i][0]), "y": float(pts[i][1]), "theta": float(rng.uniform(-np.pi, np.pi)),
+                th = float(rng.uniform(-np.pi, np.pi))
+                w[s] = {"x": float(pts[i][0]), "y": float(pts[i][1]), "theta": th, "cos_theta": float(np.cos(th)),
+                        "sin_theta": float(np.sin(th)),
                         "id": float(i), **{f"has_{k}": float(k == inst) for k in INSTRUMENTS},
                         "shoots_x": float(rng.random() < 0.5), "shoots_y": float(rng.random() < 0.5),
                         "calib_id": float(rng.integers(n_tgt)), "calibrated": 0.0}
@@ -147,6 +150,7 @@ class SatellitesEnv(Env):
         if c == "move-to":
             self._fly(w, s, float(action.params[0]), float(action.params[1]))
             sv["theta"] = float(np.arctan2(tv["y"] - sv["y"], tv["x"] - sv["x"]))
+            sv["cos_theta"], sv["sin_theta"] = float(np.cos(sv["theta"])), float(np.sin(sv["theta"]))
         elif _sees(w, s, t):
             if c == "calibrate" and round(sv["calib_id"]) == round(tv["id"]):
                 sv["calibrated"] = 1.0

@@ -15,7 +15,8 @@ OBJS = (Object("sat0", ("satellite",)), Object("sat1", ("satellite",)), Object("
 
 
 def _sat(x: float, y: float, inst: str, shoots: str = "", calib: int = 0) -> dict[str, float]:
-    return {"x": x, "y": y, "theta": 0.0, "id": 0.0, "has_camera": float(inst == "camera"),
+    return {"x": x, "y": y, "theta": 0.0, "cos_theta": 1.0, "sin_theta": 0.0, "id": 0.0,
+            "has_camera": float(inst == "camera"),
             "has_infrared": float(inst == "infrared"), "has_geiger": float(inst == "geiger"),
             "shoots_x": float("x" in shoots), "shoots_y": float("y" in shoots), "calib_id": float(calib),
             "calibrated": 0.0}
