@@ -206,3 +206,9 @@ def test_lenient_readings_warn_with_a_location(tmp_path: Path) -> None:
     pf.write_text(PROBLEM.replace("(:domain toys)", "(:domain other)"))
     with pytest.warns(PDDLWarning, match="is for domain 'other'"):
         read_task(df, pf)
+
+
+def test_bytes_are_decoded_and_bad_bytes_located() -> None:
+    assert parse_domain(DOMAIN.encode(), "domain.pddl") == parse_domain(DOMAIN, "domain.pddl")
+    e = _error(parse_domain, b"(define (domain \xc3(x))\n", "b.pddl")
+    assert (e.line, e.column) == (1, 17) and "UTF-8" in e.message

@@ -32,6 +32,7 @@ from __future__ import annotations
 
 from ..logic import Domain, Problem
 from .errors import PDDLError
+from .files import decode as _decode
 from .files import read_domain, read_plan, read_problem, read_task
 from .plans import parse_plan, write_plan
 from .reader import PDDLWarning
@@ -40,14 +41,16 @@ from .reader import read_problem_text as _read_problem_text
 from .writer import write_domain, write_problem
 
 
-def parse_domain(text: str, filename: str = "<string>") -> Domain:
-    """The domain in ``text``; ``filename`` is only used in messages."""
-    return _read_domain_text(text, filename)
+def parse_domain(text: str | bytes, filename: str = "<string>") -> Domain:
+    """The domain in ``text`` (bytes are decoded as UTF-8); ``filename`` is only used in messages."""
+    return _read_domain_text(_decode(text, filename), filename)
 
 
-def parse_problem(text: str, domain: Domain, filename: str = "<string>") -> Problem:
+def parse_problem(text: str | bytes, domain: Domain, filename: str = "<string>") -> Problem:
     """The problem in ``text``; predicates, types and constants are resolved against ``domain``."""
-    return _read_problem_text(text, domain, filename)
+    if not isinstance(domain, Domain):
+        raise TypeError(f"parse_problem needs the problem's Domain, got {type(domain).__name__}")
+    return _read_problem_text(_decode(text, filename), domain, filename)
 
 
 __all__ = [

@@ -19,6 +19,16 @@ def read_text(path: StrPath) -> str:
         data = Path(path).read_bytes()
     except OSError as e:
         raise PDDLError(f"cannot read file: {e.strerror or e}", name, 1, 1) from None
+    return decode(data, name)
+
+
+def decode(data: bytes | str, name: str) -> str:
+    """UTF-8 text of ``data`` (a ``str`` passes through); bad bytes are a located ``PDDLError``."""
+    if isinstance(data, str):
+        return data
+    if not isinstance(data, (bytes, bytearray, memoryview)):
+        raise TypeError(f"expected PDDL text (str or bytes), got {type(data).__name__}")
+    data = bytes(data)
     if data.startswith(b"\xef\xbb\xbf"):
         data = data[3:]
     try:

@@ -13,6 +13,7 @@ from lark import Token
 
 from ..logic import Object, Operator, Task
 from .errors import PDDLError, quote
+from .files import decode
 from .sexpr import SList, parse_sexprs
 
 PlanStep = tuple[Operator, tuple[Object, ...]]
@@ -20,12 +21,13 @@ _TIMESTAMP = re.compile(r"\d+(\.\d*)?:")
 _DURATION = re.compile(r"\[\d+(\.\d*)?\]")
 
 
-def parse_plan(text: str, task: Task, filename: str = "<string>") -> list[PlanStep]:
+def parse_plan(text: str | bytes, task: Task, filename: str = "<string>") -> list[PlanStep]:
     """The steps of a plan for ``task``: operators and the objects they are applied to.
 
     Objects are not type-checked here (a validator reports a wrongly typed argument as a
     failing step); unknown operators or objects and wrong arities are ``PDDLError``s.
     """
+    text = decode(text, filename)
     objects = {o.name: o for o in task.objects}
     ops = {o.name: o for o in task.domain.operators}
     steps: list[PlanStep] = []

@@ -879,4 +879,5 @@ def _guard(fn: Callable[[], _T], filename: str) -> _T:
     except RecursionError:
         raise PDDLError("input nested too deeply", filename, 1, 1) from None
     except (ValueError, KeyError, TypeError, IndexError, AttributeError) as e:
-        raise PDDLError(f"cannot read this file: {e}", filename, 1, 1) from None
+        # a bug of ours, not of the input; still reported the documented way
+        raise PDDLError(f"cannot read this file ({type(e).__name__}: {e})", filename, 1, 1) from None
