@@ -169,10 +169,11 @@ class BlocksEnv(Env):
 
     @staticmethod
     def _tower_xs(k: int, rng: np.random.Generator) -> list[float]:
-        while True:
-            xs = np.sort(rng.uniform(TABLE_X[0] + 0.6, TABLE_X[1] - 0.6, k))
-            if k < 2 or np.min(np.diff(xs)) > SIZE + 0.3:
-                return [float(x) for x in xs]
+        """``k`` tower positions at least 1.3 apart, uniform over such configurations."""
+        gap = SIZE + 0.3
+        lo, hi = TABLE_X[0] + 0.6, TABLE_X[1] - 0.6
+        free = np.sort(rng.uniform(0.0, (hi - lo) - (k - 1) * gap, k))
+        return [float(lo + x + i * gap) for i, x in enumerate(free)]
 
     # -- transition -----------------------------------------------------------------------------
     def step(self, state: State, action: Action) -> State:
