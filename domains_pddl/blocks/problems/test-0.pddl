@@ -11,4 +11,4 @@
     (ontable b4)
     (ontable b5)
     (ontable b6))
-  (:goal (and (on b6 b4) (on b3 b5) (on b2 b0))))
+  (:goal (and (on b1 b2) (on b0 b4) (on b5 b3))))

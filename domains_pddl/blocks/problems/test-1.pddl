@@ -10,4 +10,4 @@
     (ontable b3)
     (ontable b4)
     (ontable b5))
-  (:goal (and (on b1 b4) (on b5 b3) (on b0 b2))))
+  (:goal (and (on b1 b0) (on b4 b2) (on b3 b5))))

@@ -9,4 +9,4 @@
     (ontable b2)
     (ontable b3)
     (ontable b4))
-  (:goal (and (on b3 b1) (on b2 b4))))
+  (:goal (and (on b3 b1) (on b4 b2))))
