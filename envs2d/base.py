@@ -8,7 +8,10 @@ for generating demonstrations and for evaluation only.
 
 States are ``unipred_pddl.data.State``. ``step`` is deterministic: the same state and action give a
 bit-identical next state. An env may keep simulator-only data in ``State.hidden``; ``observe``
-strips it (and, in image modes, adds the rendered scene and crops).
+strips it (and, in image modes, adds the rendered scene and crops). ``step`` raises ``ValueError``
+for an action of the wrong arity or argument types or with parameters outside the controller's
+box (clip samples with ``env.controller(name).params.clip``); an action that is well formed but
+physically infeasible just leaves the world as physics has it.
 """
 
 from __future__ import annotations
