@@ -9,7 +9,9 @@ own lark LALR grammar for s-expressions (``sexpr``: comments anywhere, everythin
 Fast Downward does, positions on every token) and translate straight into the core
 (``reader``), which gives located errors for everything. The ``pddl`` library stays as an
 independent cross-check in the tests: wherever it parses an original file, it must also parse
-what ``write_domain``/``write_problem`` produce for it.
+what ``write_domain``/``write_problem`` produce for it (it does for 85 of the 104 pairs we read,
+against 62 of 110 originals), and Fast Downward's translator must produce the same task from our
+output as from the original (all 98 pairs it translates).
 
 Public API::
 

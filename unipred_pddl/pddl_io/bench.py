@@ -1,6 +1,6 @@
 """Read-time benchmark over the external PDDL benchmarks: ``python -m unipred_pddl.pddl_io.bench``.
 
-Per pair: the best of ``--repeat`` in-process reads of domain + problem (parse and translate),
+Per pair: the best (CPU time) of ``--repeat`` in-process reads of domain + problem (parse and translate),
 and the write + re-read time; then a summary, and the cost of a fresh process importing
 ``unipred_pddl.pddl_io`` (what every ``unipred`` call pays before it reads anything).
 """
@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import argparse
 import csv
+import resource
 import statistics
 import subprocess
 import sys
@@ -26,12 +27,18 @@ def _pairs(bench: Path) -> list[tuple[str, Path, Path]]:
             for r in rows]
 
 
-def _best(fn, repeat: int) -> float:  # type: ignore[no-untyped-def]
+def _children_cpu() -> float:
+    r = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return r.ru_utime + r.ru_stime
+
+
+def _best(fn, repeat: int, clock=time.process_time) -> float:  # type: ignore[no-untyped-def]
+    """Best of ``repeat`` runs; CPU time by default, so other jobs on the machine do not count."""
     best = float("inf")
     for _ in range(repeat):
-        t = time.perf_counter()
+        t = clock()
         fn()
-        best = min(best, time.perf_counter() - t)
+        best = min(best, clock() - t)
     return best
 
 
@@ -71,17 +78,14 @@ def main(argv: list[str] | None = None) -> int:
     small = [r[1] * 1e3 for r in reads if r[2] <= 20_000]
     print(f"pairs read: {len(reads)}, rejected with PDDLError: {rejected}, sweep {elapsed:.1f} s "
           f"(best of {args.repeat} per pair)")
-    print(f"read domain+problem: median {statistics.median(ms):.2f} ms, max {ms[-1]:.2f} ms; "
+    print(f"read domain+problem (CPU): median {statistics.median(ms):.2f} ms, max {ms[-1]:.2f} ms; "
           f"pairs <= 20 KiB: {len(small)}, median {statistics.median(small):.2f} ms, max {max(small):.2f} ms")
     slowest = max(reads, key=lambda r: r[1])
     print(f"slowest: {slowest[0]} ({slowest[2] / 1024:.0f} KiB) {slowest[1] * 1e3:.1f} ms")
-    starts = []
-    for _ in range(args.repeat):
-        t = time.perf_counter()
-        subprocess.run([sys.executable, "-c", "import unipred_pddl.pddl_io"], check=True)
-        starts.append(time.perf_counter() - t)
-    bare = _best(lambda: subprocess.run([sys.executable, "-c", "pass"], check=True), args.repeat)
-    print(f"fresh process importing unipred_pddl.pddl_io: best {min(starts) * 1e3:.0f} ms "
+    start = _best(lambda: subprocess.run([sys.executable, "-c", "import unipred_pddl.pddl_io"], check=True),
+                  args.repeat, _children_cpu)
+    bare = _best(lambda: subprocess.run([sys.executable, "-c", "pass"], check=True), args.repeat, _children_cpu)
+    print(f"fresh process importing unipred_pddl.pddl_io: best {start * 1e3:.0f} ms CPU "
           f"(python alone: {bare * 1e3:.0f} ms)")
     return 0
 
