@@ -92,7 +92,10 @@ def eval_cmd(
     cfg = EvalConfig(split, tasks, seed, BilevelConfig(planner=planner))  # type: ignore[arg-type]
     with Progress(console=Console(stderr=True)) as bar:
         job = bar.add_task(f"eval {split}", total=tasks)
-        res = evaluate_run(run, cfg, progress=lambda k, ok: bar.advance(job))
+        try:
+            res = evaluate_run(run, cfg, progress=lambda k, ok: bar.advance(job))
+        except (ValueError, FileNotFoundError) as e:
+            raise _err(str(e)) from None
     print(markdown_table(res), end="")
 
 
@@ -113,6 +116,10 @@ def export_cmd(
         raise _err(f"{run}: no learned model (run `unipred learn --out {run}` first)")
     model = LearnedModel.load(run / "model")
     env = _env(model.env_name)
+    try:
+        model.check_env(env)
+    except ValueError as e:
+        raise _err(str(e)) from None
     problems = []
     for k in range(tasks):
         t = env.sample_task(split, np.random.default_rng([seed, EVAL_OFFSET + k]))

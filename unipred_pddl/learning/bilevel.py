@@ -73,6 +73,7 @@ class BilevelPlanner:
     gives what the classifiers see, ``env.goal_reached`` checks the given goal classifiers)."""
 
     def __init__(self, model: LearnedModel, env, config: BilevelConfig = BilevelConfig()) -> None:  # type: ignore[no-untyped-def]
+        model.check_env(env)
         self.model = model
         self.env = env
         self.config = config

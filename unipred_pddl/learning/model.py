@@ -101,6 +101,17 @@ class LearnedModel:
     given_classifiers: Mapping[str, Callable[[State, tuple[Object, ...]], bool]] = field(default_factory=dict)
     meta: dict[str, Any] = field(default_factory=dict)
 
+    def check_env(self, env) -> None:  # type: ignore[no-untyped-def]
+        """Raise ``ValueError`` unless ``env`` observes the objects the model was learned on (same
+        types with the same feature names): classifiers and samplers read features by position."""
+        have = {t.name: tuple(t.feature_names) for t in env.types}
+        for t in self.types:
+            if t.name not in have:
+                raise ValueError(f"the model's type {t.name!r} is not a type of environment {env.name}")
+            if have[t.name] != tuple(t.feature_names):
+                raise ValueError(f"type {t.name!r}: the model was learned on features {list(t.feature_names)}, "
+                                 f"environment {env.name} observes {list(have[t.name])}; relearn the model")
+
     # -- grounding ------------------------------------------------------------------------------
     @property
     def hierarchy(self) -> TypeHierarchy:

@@ -48,14 +48,14 @@ class ScoreConfig:
     fail_penalty: float = 50.0
     slack: float = 0.5  # plans up to (1 + slack) * |demo| steps are counted
     extra_steps: int = 2  # ... plus this many
-    count_state_budget: int = 30000  # abstract states visited by the counter per task
+    count_state_budget: int = 5000  # abstract states expanded by the counter per task
     expansion_weight: float = 0.1
     complexity_weight: float = 0.05
     search: str = "astar"
     heuristic: str = "hff"
     node_limit: int = 5000
     time_limit: float = 10.0
-    max_tasks: int = 30  # distinct abstract demonstration tasks scored (first ones)
+    max_tasks: int = 20  # distinct abstract demonstration tasks scored (first ones)
 
 
 @dataclass(frozen=True)
