@@ -15,7 +15,7 @@ from unipred_pddl.logic import PredicateKind
 from unipred_pddl.pddl_io import read_domain, write_problem
 from unipred_pddl.planning import run_val, validate_plan
 
-DOMAINS = ["table_clean", "blocks", "satellites"]
+DOMAINS = ["table_clean", "blocks", "satellites", "tools", "packing"]
 QUICK_SEEDS = range(4)
 
 
