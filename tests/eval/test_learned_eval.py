@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import itertools
 import json
 import sys
 from pathlib import Path
@@ -61,3 +62,13 @@ def test_export_writes_domain_and_problems(run_dir, tmp_path) -> None:  # type: 
     probs = sorted((tmp_path / "pddl" / "problems").glob("*.pddl"))
     assert len(probs) == 2
     assert plan(read_task(dom, probs[0]), time_limit=30).solved
+
+
+def test_selection_curve_plot(run_dir, tmp_path) -> None:  # type: ignore[no-untyped-def]
+    from unipred_pddl.eval.plots import plot_selection_curves, selection_curve
+
+    curve = selection_curve(run_dir)
+    assert curve[0][1] is None and len(curve) >= 2
+    assert all(a[2] > b[2] for a, b in itertools.pairwise(curve))  # J falls with every accepted step
+    out = plot_selection_curves([run_dir], tmp_path / "curve.png")
+    assert out.stat().st_size > 1000
