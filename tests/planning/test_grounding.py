@@ -138,3 +138,36 @@ def test_unreachable_goal_is_detected_when_grounding() -> None:
 def test_grounding_keeps_reference_axioms_usable() -> None:
     # the fixtures' axioms are what the reference closure evaluates; guard against drift
     assert len(reach_axioms) == 2 and clean_ax.predicate.name == "table-clear"
+
+
+BENCH_DERIVED = ["derived/philosophers/p01-phil2.pddl", "derived/pddlgym-derivedblocks/problem0.pddl",
+                 "derived/optical-telegraphs/p01-opt2.pddl",
+                 pytest.param("derived/psr-middle/p01-s17-n2-l2-f30.pddl", marks=pytest.mark.slow)]
+
+
+@pytest.mark.parametrize("pair_id", BENCH_DERIVED)
+def test_compiled_closure_matches_reference_on_benchmark_random_walks(pair_id: str) -> None:
+    from bench_helpers import pair, read_pair
+
+    from unipred_pddl.logic import GroundAtom
+
+    task = read_pair(pair(pair_id))
+    gt = ground(task)
+    preds = {p.name: p for p in task.domain.predicates}
+    objs = {o.name: o for o in task.objects}
+    derived = {ax.predicate.name for ax in task.domain.axioms}
+    static = [a for a in task.init if a.predicate.name not in derived and a.key not in gt.atom_index]
+    names = {i: key for key, i in gt.atom_index.items()}
+    rng = random.Random(1)
+    s = gt.init
+    for _ in range(8 if "phil" in pair_id or "blocks" in pair_id else 3):
+        basic = [GroundAtom(preds[k[0]], tuple(objs[o] for o in k[1:]))
+                 for i, k in names.items() if (s >> i) & 1 and k[0] not in derived]
+        ref = derived_closure([*basic, *static], task.domain.axioms, task.universe)
+        want = sorted(str(a) for a in ref if a.predicate.name in derived)
+        got = sorted(gt.atom_names[i] for i, k in names.items() if (s >> i) & 1 and k[0] in derived)
+        assert got == want
+        succ = gt.applicable(s)
+        if not succ:
+            break
+        s = gt.successor(s, rng.choice(succ))
