@@ -1,0 +1,67 @@
+"""``make bench-learn``: learn every domain (seed 0) and evaluate on train and test tasks.
+
+    python -m unipred_pddl.eval.bench_learn [--domains table_clean,tools] [--tasks 50] [--out runs/bench]
+
+Per domain: a run folder ``OUT/<domain>`` (resumable), ``eval_train.json`` / ``eval_test.json``, and one
+Markdown table ``OUT/bench_learn.md`` with success, τ and its breakdown, and classifier trainings,
+next to the paper's UniPred numbers. A benchmark, not a test: it takes long.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+from pathlib import Path
+
+from unipred_pddl.eval.learned import EvalConfig, evaluate_run
+from unipred_pddl.learning.pipeline import LearnConfig, run_pipeline
+
+# the paper's demonstration counts and UniPred train/test success (%)
+DEMOS = {"satellites": 500, "blocks": 500, "tools": 500, "packing": 50, "table_clean": 50}
+PAPER = {"satellites": (99.6, 95.2), "blocks": (99.2, 81.6), "tools": (100.0, 100.0),
+         "packing": (100.0, 100.0), "table_clean": (96.0, 93.4)}
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--domains", default=",".join(DEMOS))
+    ap.add_argument("--tasks", type=int, default=50)
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--demos", type=int, default=None, help="override the paper's demonstration counts")
+    ap.add_argument("--out", type=Path, default=Path("runs/bench_learn"))
+    args = ap.parse_args()
+    from envs2d.registry import UnknownEnvError, make_env
+
+    rows = ["| domain | demos | train % | test % | paper train/test % | τ s | τ inv / sel / skill s | "
+            "classifier trainings |", "|---|---:|---:|---:|---|---:|---|---:|"]
+    for d in [x for x in args.domains.split(",") if x]:
+        try:
+            env = make_env(d)
+        except (UnknownEnvError, ModuleNotFoundError) as e:
+            rows.append(f"| {d} | - | - | - | - | - | not available: {e} | - |")
+            continue
+        n = args.demos or DEMOS.get(d, 50)
+        run = args.out / d
+        try:
+            run_pipeline(run, LearnConfig(domain=d, demos=n, seed=args.seed), env,
+                         progress=lambda stage, msg, d=d: print(f"[{d}] {stage}: {msg}", flush=True))
+            res = {s: evaluate_run(run, EvalConfig(s, args.tasks, args.seed), env) for s in ("train", "test")}
+        except Exception as e:  # a benchmark row, not a crash: say what failed
+            rows.append(f"| {d} | {n} | - | - | {PAPER.get(d, '-')} | - | failed: {type(e).__name__}: {e} | - |")
+            continue
+        m = json.loads((run / "metrics.json").read_text())
+        p = PAPER.get(d)
+        tr, te = 100 * res["train"]["success_rate"], 100 * res["test"]["success_rate"]
+        taus = " / ".join(f"{m.get(k, 0):.0f}" for k in ("tau_predinv_s", "tau_predsel_s", "tau_skill_s"))
+        paper = f"{p[0]} / {p[1]}" if p else "-"
+        rows.append(f"| {d} | {n} | {tr:.1f} | {te:.1f} | {paper} | {m.get('tau_total_s', 0):.0f} | {taus} "
+                    f"| {m.get('classifier_trainings', 0)} |")
+    table = "\n".join(rows) + "\n"
+    args.out.mkdir(parents=True, exist_ok=True)
+    (args.out / "bench_learn.md").write_text(table)
+    print(table)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
