@@ -63,7 +63,8 @@ DOMAIN_CASES = [
     ("mistyped section", "(:predicates", "(:predicate", 5, 4,
      "expected ':requirements', ':types', ':constants', ':predicates', ':functions', ':derived' or "
      "':action', got ':predicate'"),
-    ("unknown predicate", "(and (on ?t ?x)", "(and (onn ?t ?x)", 8, 25, "unknown predicate 'onn'"),
+    ("unknown predicate", "(and (on ?t ?x)", "(and (onn ?t ?x)", 8, 25,
+     "unknown predicate 'onn': not declared in ':predicates' (did you mean 'on'?)"),
     ("wrong arity", "(not (held ?t)))\n", "(not (held ?t ?x)))\n", 8, 41,
      "predicate 'held' takes 1 argument, got 2"),
     ("undeclared variable", "(and (held ?t)", "(and (held ?z)", 9, 24, "undeclared variable '?z'"),
@@ -182,6 +183,8 @@ def test_plan_errors_are_located() -> None:
     for text, line, col, msg in [
         ("; a plan\n(pick ball)\n", 2, 2, "operator 'pick' takes 2 arguments, got 1"),
         ("(pick ball desk)\n(drop ball)\n", 2, 2, "unknown operator 'drop'"),
+        ("(pick ball dessk)", 1, 12, "unknown object 'dessk': not an object or constant of the task (did you mean "
+                                     "'desk'?)"),
         ("(pick ball sofa)", 1, 12, "unknown object 'sofa'"),
         ("(pick ball desk", 1, 1, "never closed"),
         ("pick ball desk", 1, 1, "expected a plan step"),

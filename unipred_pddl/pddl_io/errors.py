@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+import difflib
+from collections.abc import Iterable
+
 
 class PDDLError(ValueError):
     """Bad PDDL input, with where it is and what was expected there.
@@ -40,6 +43,12 @@ def quote(token: object) -> str:
     if len(text) > 40:
         text = text[:37] + "..."
     return repr(text) if any(ord(c) < 32 or ord(c) == 127 for c in text) else f"'{text}'"
+
+
+def did_you_mean(name: str, known: Iterable[str]) -> str:
+    """`` (did you mean 'x'?)`` for a close known name, else nothing."""
+    close = difflib.get_close_matches(name, list(known), n=1, cutoff=0.75)
+    return f" (did you mean '{close[0]}'?)" if close else ""
 
 
 def alternatives(expected: tuple[str, ...]) -> str:

@@ -12,7 +12,7 @@ from collections.abc import Sequence
 from lark import Token
 
 from ..logic import Object, Operator, Task
-from .errors import PDDLError, quote
+from .errors import PDDLError, did_you_mean, quote
 from .files import decode
 from .sexpr import SList, parse_sexprs
 
@@ -49,8 +49,8 @@ def _step(x: SList, ops: dict[str, Operator], objects: dict[str, Object], filena
     name = str(x[0])
     op = ops.get(name)
     if op is None:
-        raise PDDLError(f"unknown operator {quote(name)}: not an action of the domain", filename, x[0].line,
-                        x[0].column)
+        raise PDDLError(f"unknown operator {quote(name)}: not an action of the domain{did_you_mean(name, ops)}",
+                        filename, x[0].line, x[0].column)
     args = x[1:]
     if len(args) != len(op.parameters):
         raise PDDLError(f"operator {quote(name)} takes {len(op.parameters)} arguments, got {len(args)}",
@@ -59,8 +59,8 @@ def _step(x: SList, ops: dict[str, Operator], objects: dict[str, Object], filena
     for a in args:
         o = objects.get(str(a))
         if o is None:
-            raise PDDLError(f"unknown object {quote(a)}: not an object or constant of the task", filename,
-                            a.line, a.column)
+            raise PDDLError(f"unknown object {quote(a)}: not an object or constant of the task"
+                            f"{did_you_mean(str(a), objects)}", filename, a.line, a.column)
         objs.append(o)
     return op, tuple(objs)
 

@@ -58,7 +58,7 @@ from ..logic import (
     Variable,
 )
 from ..logic.operators import Cost
-from .errors import PDDLError, alternatives, quote
+from .errors import PDDLError, alternatives, did_you_mean, quote
 from .requirements import KNOWN, domain_needs, implied
 from .sexpr import Expr, SList, parse_sexprs
 
@@ -293,14 +293,15 @@ class _Formulas:
             if v is None:
                 if not self.free_variables_ok:
                     raise self.r.error(x, f"undeclared variable {quote(x)}: it is neither a parameter "
-                                          "nor bound by 'forall'/'exists'")
+                                          f"nor bound by 'forall'/'exists'{did_you_mean(str(x), scope)}")
                 name = self.r.variable_name(x, within)
                 v = scope[name] = Variable(name, (OBJECT_TYPE,))
             return v
         name = self.r.object_name(x, within)
         o = self.objects.get(name)
         if o is None:
-            raise self.r.error(x, f"unknown object {quote(name)}: not a declared constant or object")
+            raise self.r.error(x, f"unknown object {quote(name)}: not a declared constant or object"
+                                  f"{did_you_mean(name, self.objects)}")
         return o
 
     def atom_args(self, x: SList, pred: Predicate, scope: dict[str, Variable]) -> tuple[Term, ...]:
@@ -360,7 +361,8 @@ class _Formulas:
         if h.startswith(("?", ":")) or _has_control(h) or h == "-":
             raise self.r.expected(head, (), x, what="a predicate name or 'and', 'or', 'not', 'imply', "
                                                     "'exists', 'forall', '='")
-        raise self.r.error(head, f"unknown predicate {quote(h)}: not declared in ':predicates'")
+        raise self.r.error(head, f"unknown predicate {quote(h)}: not declared in ':predicates'"
+                                 f"{did_you_mean(h, self.predicates)}")
 
     def _arity(self, x: SList, n: int) -> None:
         if len(x) - 1 != n:
@@ -684,7 +686,8 @@ class _DomainReader(_Reader):
             if h in ("or", "imply", "exists"):
                 raise self.error(x[0], f"{quote(h)} is not allowed in an effect",
                                  ("and", "not", "forall", "when"))
-            raise self.error(x[0], f"unknown predicate {quote(h)}: not declared in ':predicates'")
+            raise self.error(x[0], f"unknown predicate {quote(h)}: not declared in ':predicates'"
+                                   f"{did_you_mean(h, self.predicates)}")
         if pred.kind is PredicateKind.DERIVED:
             raise self.error(x[0], f"derived predicate {quote(h)} cannot be changed by an action effect")
         return Atom(pred, forms.atom_args(x, pred, scope))
@@ -706,7 +709,8 @@ class _DomainReader(_Reader):
             fname = str(value[0])
             fn = self.functions.get(fname)
             if fn is None:
-                raise self.error(value[0], f"unknown function {quote(fname)}: not declared in ':functions'",)
+                raise self.error(value[0], f"unknown function {quote(fname)}: not declared in ':functions'"
+                                           f"{did_you_mean(fname, self.functions)}")
             if len(value) - 1 != len(fn.parameters):
                 raise self.error(value[0], f"function {quote(fname)} takes {len(fn.parameters)} arguments, "
                                            f"got {len(value) - 1}")
@@ -853,7 +857,7 @@ class _ProblemReader(_Reader):
         pred = preds.get(h)
         if pred is None:
             raise self.error(a[0], f"unknown predicate {quote(h)}: "
-                                   "not declared in the domain's ':predicates'")
+                                   f"not declared in the domain's ':predicates'{did_you_mean(h, preds)}")
         objs = forms.atom_args(a, pred, {})
         if pred.kind is PredicateKind.DERIVED:
             self.warn(a[0], f"initial facts of derived predicate {quote(h)} are ignored "
