@@ -36,7 +36,7 @@ CURATED = [
 def _check(pair_id: str, tmp_path: Path, time_limit: float = 60.0) -> None:
     p = pair(pair_id)
     task = read_pair(p)
-    res = plan(task, time_limit=time_limit)  # the default: lazy GBFS, hAdd, preferred operators
+    res = plan(task, time_limit=time_limit)  # the default: lazy GBFS, hAdd+hFF lists, preferred ops
     assert res.solved, (pair_id, res.status, res.reason)
     assert res.stats.total_seconds < time_limit
     ours = validate_plan(task, res.plan)

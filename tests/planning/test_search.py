@@ -23,7 +23,7 @@ def _goal_state(gt):  # type: ignore[no-untyped-def]
     return s, res
 
 
-@pytest.mark.parametrize("name", ["goalcount", "hadd", "hff", "blind"])
+@pytest.mark.parametrize("name", ["goalcount", "hadd", "hff", "hadd+hff", "blind"])
 def test_heuristics_are_zero_in_goal_states(name: str) -> None:
     for task in (table_clean_task(2), cells_task(4, (1,))):
         gt = ground(task)
@@ -79,8 +79,8 @@ def test_astar_is_optimal_on_a_tiny_domain(heuristic: str) -> None:
     assert res.stats.expanded > 0 and res.stats.evaluated >= res.stats.expanded
 
 
-@pytest.mark.parametrize("search,heuristic", [("gbfs", "hff"), ("gbfs", "hadd"), ("gbfs", "goalcount"),
-                                              ("astar", "hff"), ("astar", "hadd")])
+@pytest.mark.parametrize("search,heuristic", [("gbfs", "hadd+hff"), ("gbfs", "hff"), ("gbfs", "hadd"),
+                                              ("gbfs", "goalcount"), ("astar", "hff"), ("astar", "hadd")])
 def test_every_search_and_heuristic_solves_and_validates(search: str, heuristic: str) -> None:
     for task in (table_clean_task(3), cells_task(5, (2,), )):
         res = plan(task, search, heuristic)

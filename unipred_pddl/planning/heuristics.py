@@ -305,7 +305,34 @@ class Blind:
         return 0.0 if self.gt.is_goal(s) else self.min_cost
 
 
+class HAddFF(HAdd):
+    """hAdd and hFF from one exploration: ``values == (hadd, hff)``; called, it returns hAdd.
+
+    Searches that understand ``values`` keep one open list per value (Fast Downward's
+    alternation of several heuristics) at the price of a single relaxed exploration.
+    """
+
+    name = "hadd+hff"
+
+    def __init__(self, gt: GroundTask, cost_type: str = "unit") -> None:
+        super().__init__(gt, cost_type)
+        self.values: tuple[float, ...] = (INF, INF)
+
+    def __call__(self, s: int) -> float:
+        h = self.rx.explore(s)
+        if h == INF:
+            self.preferred = []
+            self.values = (INF, INF)
+            return INF
+        plan = self.rx.relaxed_plan()
+        self.preferred = self._preferred(s, plan)
+        oc = self.rx.op_cost
+        self.values = (h, sum(oc[o] for o in plan))
+        return h
+
+
 HEURISTICS: dict[str, Callable[..., Callable[[int], float]]] = {
+    "hadd+hff": HAddFF,
     "blind": lambda gt, cost_type="unit": Blind(gt),
     "goalcount": lambda gt, cost_type="unit": GoalCount(gt),
     "hadd": HAdd,

@@ -66,7 +66,7 @@ class PlanResult:
 @dataclass(frozen=True)
 class SearchConfig:
     search: Literal["gbfs", "astar"] = "gbfs"
-    heuristic: str = "hadd"
+    heuristic: str = "hadd+hff"
     time_limit: float | None = 60.0
     node_limit: int | None = None
     preferred: bool = True  # GBFS with hFF: a second open list for preferred successors
@@ -77,7 +77,7 @@ class SearchConfig:
 def plan(
     task: Task,
     search: Literal["gbfs", "astar"] = "gbfs",
-    heuristic: str = "hadd",
+    heuristic: str = "hadd+hff",
     time_limit: float | None = 60.0,
     node_limit: int | None = None,
     preferred: bool = True,
@@ -85,10 +85,11 @@ def plan(
 ) -> PlanResult:
     """Ground ``task`` and search it; the time limit covers grounding and search.
 
-    The default, lazy GBFS with hAdd and preferred operators (Fast Downward's
-    ``lazy_greedy([add()], preferred=[add()])``), solved all 90 small benchmark pairs in 14-22 s
-    in total on the shared 2-core machine; with hFF instead it missed two of them within 20 s each
-    (tidybot p02, optical-telegraphs p03) and took 69 s in total.
+    The default is lazy GBFS alternating hAdd and hFF open lists (both from one relaxed
+    exploration) with preferred operators. On the 90 small benchmark pairs, 20 s limit each:
+    ``hadd+hff`` 90 solved (20 s in all), ``hadd`` 90 (14-22 s), ``hff`` 88 (69 s; misses tidybot
+    p02 and optical-telegraphs p03); ``hadd+hff`` also solves optical-telegraphs p04/p05 and
+    termes p03, which ``hadd`` does not within 60 s.
     """
     t0 = time.perf_counter()
     gt = ground(task)
@@ -229,17 +230,21 @@ class _Alternation:
 def _lazy_gbfs(gt: GroundTask, h: Callable[[int], float], config: SearchConfig, stats: SearchStats,
                deadline: float | None) -> PlanResult:
     """Lazy GBFS: successors enter the open lists with their parent's value and are generated and
-    evaluated only when popped; preferred successors go first and into a second, boosted list."""
+    evaluated only when popped; preferred successors go first and into boosted preferred lists.
+    A heuristic with several ``values`` (``hadd+hff``) gets one regular and one preferred list
+    per value, alternated."""
     ops = gt.operators
     op_pos = {id(op): i for i, op in enumerate(ops)}
     use_pref = config.preferred and isinstance(h, HAdd)
+    multi = hasattr(h, "values")
+    k = len(h.values) if multi else 1  # type: ignore[attr-defined]
     s0 = gt.init
     parents: dict[int, tuple[int, int]] = {}
     if gt.is_goal(s0):
         return PlanResult("solved", (), 0, stats)
-    open_ = _Alternation(2 if use_pref else 1)
+    open_ = _Alternation(2 * k if use_pref else k)
     open_.push(0, (0.0, 0, s0, -1))
-    best_h = math.inf
+    best = [math.inf] * k
     tick = 0
     while True:
         why = _budget(stats, config, deadline)
@@ -267,10 +272,15 @@ def _lazy_gbfs(gt: GroundTask, h: Callable[[int], float], config: SearchConfig, 
         if ht == math.inf:
             continue
         stats.expanded += 1
-        if ht < best_h:
-            best_h = ht
-            if use_pref:
-                open_.boost(1, config.boost)
+        vals = h.values if multi else (ht,)  # type: ignore[attr-defined]
+        progress = False
+        for i, v in enumerate(vals):
+            if v < best[i]:
+                best[i] = v
+                progress = True
+        if progress and use_pref:
+            for i in range(k, 2 * k):
+                open_.boost(i, config.boost)
         pref = set(h.preferred) if use_pref else ()  # type: ignore[attr-defined]
         succ = gt.applicable(t)
         if pref:
@@ -278,10 +288,11 @@ def _lazy_gbfs(gt: GroundTask, h: Callable[[int], float], config: SearchConfig, 
         for op in succ:
             j = op_pos[id(op)]
             tick += 1
-            open_.push(0, (ht, tick, t, j))
-            if j in pref:
-                open_.push(1, (ht, tick, t, j))
-    if stats.evaluated == 1 and best_h == math.inf:
+            for i, v in enumerate(vals):
+                open_.push(i, (v, tick, t, j))
+                if j in pref:
+                    open_.push(k + i, (v, tick, t, j))
+    if stats.evaluated == 1 and best[0] == math.inf:
         return PlanResult("unsolvable", None, None, stats, "the goal is unreachable even in the relaxation")
     return PlanResult("unsolvable", None, None, stats, "search space exhausted")
 
