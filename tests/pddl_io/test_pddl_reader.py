@@ -177,3 +177,18 @@ def test_undeclared_total_cost_is_accepted() -> None:
     p = parse_problem("(define (problem q) (:domain c) (:init (= (total-cost) 0)) (:goal (p)))", d)
     assert p.numeric_init == ((FunctionTerm("total-cost"), 0),)
     assert parse_domain(write_domain(d)) == d
+
+
+def test_undeclared_derived_predicates_are_declared_from_their_heads() -> None:
+    text = """(define (domain u) (:requirements :derived-predicates)
+      (:predicates (edge ?a ?b))
+      (:derived (path ?a ?b) (or (edge ?a ?b) (exists (?c) (and (edge ?a ?c) (path2 ?c ?b)))))
+      (:derived (path2 ?a ?b) (path ?a ?b)))"""
+    with pytest.warns(PDDLWarning) as rec:
+        d = parse_domain(text)
+    assert sorted(str(w.message) for w in rec) == [
+        "<string>:3:17: warning: derived predicate 'path' is not declared in ':predicates'",
+        "<string>:4:17: warning: derived predicate 'path2' is not declared in ':predicates'"]
+    assert [(p.name, p.kind, p.arity) for p in d.predicates] == [
+        ("edge", PredicateKind.STATIC, 2), ("path", PredicateKind.DERIVED, 2), ("path2", PredicateKind.DERIVED, 2)]
+    assert parse_domain(write_domain(d)) == d

@@ -430,6 +430,13 @@ class _DomainReader(_Reader):
                     PredicateKind.BASIC if pname in changed else PredicateKind.STATIC)
             self.predicates[pname] = Predicate(pname, params, kind)
 
+        for s in sections.get(":derived", []):  # undeclared axiom heads, before any body uses them
+            head = s[1] if len(s) > 1 else None
+            if isinstance(head, SList) and head and isinstance(head[0], Token) and head[0] not in self.predicates:
+                pname = self.name(head[0], "a derived predicate name", head)
+                self.warn(head, f"derived predicate {quote(pname)} is not declared in ':predicates'")
+                self.predicates[pname] = Predicate(pname, self.variables(_rest(head), self.resolve_type),
+                                                   PredicateKind.DERIVED)
         axioms = tuple(ax for s in sections.get(":derived", []) for ax in self._axiom(s))
         operators: list[Operator] = []
         seen_ops: set[str] = set()
@@ -571,10 +578,7 @@ class _DomainReader(_Reader):
         head = self.slist(s[1], "an axiom head '(name ?x - type ...)'", s)
         pname = self.name(head[0] if head else None, "a derived predicate name", head)
         params = self.variables(_rest(head), self.resolve_type)
-        pred = self.predicates.get(pname)
-        if pred is None:
-            self.warn(head, f"derived predicate {quote(pname)} is not declared in ':predicates'")
-            pred = self.predicates[pname] = Predicate(pname, params, PredicateKind.DERIVED)
+        pred = self.predicates[pname]  # declared, or added from the head before the bodies are read
         if len(params) != pred.arity:
             raise self.error(head[0], f"predicate {quote(pname)} takes {pred.arity} arguments, "
                                       f"got {len(params)}")
