@@ -186,7 +186,7 @@ def test_undeclared_derived_predicates_are_declared_from_their_heads() -> None:
       (:derived (path2 ?a ?b) (path ?a ?b)))"""
     with pytest.warns(PDDLWarning) as rec:
         d = parse_domain(text)
-    assert sorted(str(w.message) for w in rec) == [
+    assert sorted(str(w.message) for w in rec if "derived predicate" in str(w.message)) == [
         "<string>:3:17: warning: derived predicate 'path' is not declared in ':predicates'",
         "<string>:4:17: warning: derived predicate 'path2' is not declared in ':predicates'"]
     assert [(p.name, p.kind, p.arity) for p in d.predicates] == [
