@@ -15,8 +15,10 @@ alternatives in place (no ``_expr`` helper rule) saves a fifth of the parse time
 
 from __future__ import annotations
 
+import os
 import re
 
+import lark
 from lark import Lark, Token, Transformer, UnexpectedInput
 from lark.exceptions import UnexpectedCharacters, UnexpectedEOF, UnexpectedToken
 
@@ -61,11 +63,25 @@ class _Build(Transformer):  # type: ignore[type-arg]
         return children
 
 
-# cache=True keeps lark's grammar analysis in the temp dir (keyed by a hash of grammar, options
-# and lark version): building the parser drops from ~25 ms to ~2 ms per process, which matters
-# for a CLI that must beat Fast Downward end to end. A missing or bad cache is rebuilt silently.
+def _cache_file() -> str | bool:
+    """Where lark may keep its grammar analysis: building the parser drops from ~25 ms to ~2 ms
+    per process, which matters for a CLI that must beat Fast Downward end to end. The cache is a
+    pickle, so it lives in the user's own cache directory, never in the shared temp dir (lark's
+    default), where another user could plant one. No usable directory: no cache. lark checks a
+    hash of grammar and options in the file and rebuilds a stale or broken one silently."""
+    base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
+    folder = os.path.join(base, "unipred_pddl")
+    try:
+        os.makedirs(folder, mode=0o700, exist_ok=True)
+    except OSError:
+        return False
+    if not os.access(folder, os.W_OK):
+        return False
+    return os.path.join(folder, f"sexpr-grammar-lark-{lark.__version__}.cache")
+
+
 _PARSER = Lark(_GRAMMAR, parser="lalr", lexer="basic", transformer=_Build(), propagate_positions=False,
-               cache=True)
+               cache=_cache_file())
 
 _PAREN_OR_COMMENT = re.compile(r"[()]|;[^\n]*")
 
