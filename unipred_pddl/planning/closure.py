@@ -7,9 +7,10 @@ in one of two ways, chosen when grounding:
 
 - *ordered*: the positive dependencies among the stratum's atoms are acyclic, so one pass over
   the rules in topological order of their heads reaches the fixpoint;
-- *counting* (recursive axioms, e.g. psr's ``upstream``): semi-naive propagation. Rules whose
-  lower-stratum conditions hold get a counter of unsatisfied same-stratum atoms; each newly
-  derived atom decrements the counters of the rules that wait for it, a rule fires at zero.
+- *counting* (recursive axioms, e.g. psr's ``upstream``): semi-naive propagation. Rules without
+  same-stratum atoms fire first; each newly derived atom then decrements a counter of the rules
+  that wait for it (their lower-stratum conditions are checked once, at the first touch), and a
+  rule fires when its counter reaches zero.
 
 The closure always starts from the basic atoms only (all derived bits cleared), so a derived
 atom whose support disappeared after an action is gone in the successor state.
@@ -32,6 +33,7 @@ class Stratum:
     n_internal: list[int] = field(default_factory=list)
     watchers: dict[int, list[int]] = field(default_factory=dict)
     cyclic_atoms: set[int] = field(default_factory=set)
+    base_rules: list[int] = field(default_factory=list)  # counting mode: rules with no same-stratum atom
 
     def finalize(self) -> None:
         """Choose ordered or counting evaluation; find atoms on positive cycles."""
@@ -64,6 +66,8 @@ class Stratum:
             self.ext_pos.append(ext)
             self.negs.append(neg)
             self.n_internal.append(len(ins))
+            if not ins:
+                self.base_rules.append(ri)
             for a in ins:
                 self.watchers.setdefault(a, []).append(ri)
 
@@ -75,24 +79,29 @@ class Stratum:
             return s
         heads, ext_pos, negs = self.heads, self.ext_pos, self.negs
         n_int, watchers = self.n_internal, self.watchers
-        count: dict[int, int] = {}
         queue: list[int] = []
-        for ri in range(len(heads)):
+        for ri in self.base_rules:
             ext = ext_pos[ri]
             if s & ext == ext and not s & negs[ri]:
-                n = n_int[ri]
-                if n:
-                    count[ri] = n
-                else:
-                    h = heads[ri]
-                    if not (s >> h) & 1:
-                        s |= 1 << h
-                        queue.append(h)
+                h = heads[ri]
+                if not (s >> h) & 1:
+                    s |= 1 << h
+                    queue.append(h)
+        # rules waiting for same-stratum atoms are looked at only when one of those atoms is
+        # derived; their other conditions are fixed within the stratum, so checking them once
+        # at that first touch is enough (count -1: they cannot fire in this state)
+        count: dict[int, int] = {}
         while queue:
             a = queue.pop()
             for ri in watchers.get(a, ()):
                 c = count.get(ri)
                 if c is None:
+                    ext = ext_pos[ri]
+                    if s & ext != ext or s & negs[ri]:
+                        count[ri] = -1
+                        continue
+                    c = n_int[ri]
+                elif c < 0:
                     continue
                 c -= 1
                 count[ri] = c

@@ -136,6 +136,7 @@ class RelaxedExploration:
         self.goal_facts = lits(gt.goal_pos, gt.goal_neg)
         pre.append(self.goal_facts), eff.append((self.goal_fact,)), cost.append(0.0), opid.append(-1)
         self.n_facts = n_facts
+        pre, eff, cost, opid = _relevant_rules(n_facts, self.goal_fact, pre, eff, cost, opid)
         self.pre, self.eff, self.cost, self.opid = pre, eff, cost, opid
         self.pre_count = [len(p) for p in pre]
         self.free_rules = [r for r, p in enumerate(pre) if not p]
@@ -346,6 +347,35 @@ def make_heuristic(name: str, gt: GroundTask, cost_type: str = "unit") -> Callab
     except KeyError:
         raise ValueError(f"unknown heuristic {name!r}; choose one of {', '.join(HEURISTICS)}") from None
     return factory(gt, cost_type)
+
+
+def _relevant_rules(
+    n_facts: int, goal: int, pre: list[tuple[int, ...]], eff: list[tuple[int, ...]], cost: list[float],
+    opid: list[int],
+) -> tuple[list[tuple[int, ...]], list[tuple[int, ...]], list[float], list[int]]:
+    """Only rules that can contribute to the goal: backward relevance from the goal fact; each
+    kept rule's effects are trimmed to relevant facts (values are unchanged, work is not)."""
+    achievers: list[list[int]] = [[] for _ in range(n_facts)]
+    for r, es in enumerate(eff):
+        for e in es:
+            achievers[e].append(r)
+    relevant = bytearray(n_facts)
+    relevant[goal] = 1
+    stack = [goal]
+    used = bytearray(len(pre))
+    while stack:
+        f = stack.pop()
+        for r in achievers[f]:
+            if used[r]:
+                continue
+            used[r] = 1
+            for q in pre[r]:
+                if not relevant[q]:
+                    relevant[q] = 1
+                    stack.append(q)
+    keep = [r for r in range(len(pre)) if used[r]]
+    return ([pre[r] for r in keep], [tuple(e for e in eff[r] if relevant[e]) for r in keep],
+            [cost[r] for r in keep], [opid[r] for r in keep])
 
 
 def _mask(atoms: set[int]) -> int:
