@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import csv
 import warnings
 from functools import cache
 from pathlib import Path
@@ -69,3 +70,26 @@ def test_pair_fd_rejects_reads_or_raises_located_error(pair) -> None:  # type: i
 
 def test_benchmark_folder_is_the_shared_one() -> None:
     assert (BENCH / "REFERENCE_RESULTS.tsv").exists()
+
+
+def _notes() -> dict[str, str]:
+    with open(BENCH / "REFERENCE_RESULTS.tsv", newline="") as f:
+        return {f"{r['dir']}/{r['problem']}": r["note"] for r in csv.DictReader(f, delimiter="\t")}
+
+
+def test_we_reject_exactly_the_fluent_pairs_fd_rejects() -> None:
+    """Of the 12 pairs FD rejects we read the 6 that only trip FD (a type named 'number', a
+    missing :init) and reject, located, the 6 that use numeric or object fluents."""
+    notes = _notes()
+    rejected, read = [], []
+    for pair in PAIRS:
+        if pair.fd_translates:
+            continue
+        try:
+            _read(pair)
+            read.append(pair.id)
+        except PDDLError:
+            rejected.append(pair.id)
+    assert len(rejected) == 6 and len(read) == 6
+    assert all("fluents" in notes[i] for i in rejected)
+    assert not any("fluents" in notes[i] for i in read)
