@@ -104,6 +104,7 @@ def _check(name: str, text: str, domain_path: Path | None) -> None:
                 assert parse_problem(write_problem(p), dom) == p
         except PDDLError as e:
             assert e.file == name and e.message
+            assert "cannot read this file (" not in e.message, "an internal error, caught by the last-resort guard"
             assert 1 <= e.line <= text.count("\n") + 1 and e.column >= 1
 
 
