@@ -32,7 +32,7 @@ from torch import nn
 from torch.func import functional_call, stack_module_state, vmap
 
 from unipred_pddl.data import State
-from unipred_pddl.logic import Object
+from unipred_pddl.logic import GroundAtom, Object, Predicate, PredicateKind, Variable
 
 from .effects import EffectHypothesis
 from .encoders import EncoderConfig, FeatureExtractor, build_extractor, empty_extractor, raw_inputs, to_tensors
@@ -329,6 +329,7 @@ class LearnedClassifier:
         self.feature_dims = dict(feature_dims)
         self.hidden = tuple(hidden)
         self.threshold = threshold
+        self.predicate: Predicate | None = None  # set when the classifier joins a predicate pool
 
     # -- inference --------------------------------------------------------------------------
     def _objects(self, state: State, t: str) -> list[Object]:
@@ -361,6 +362,9 @@ class LearnedClassifier:
                             raise ValueError(f"classifier needs a crop for {o.name}")
                         crops.append(c)
             k = len(states[0].feature_names.get(t, ())) if states else 0
+            if self.encoders[t].kind == "vector" and k != self.feature_dims.get(t, k):
+                raise ValueError(f"classifier over {self.types}: objects of type {t} have {k} features "
+                                 f"{tuple(states[0].feature_names[t])}, it was trained on {self.feature_dims[t]}")
             f = np.stack(feats).astype(np.float32) if feats else np.zeros((0, k), np.float32)
             p_arr = np.stack(pts) if pts else None
             c_arr = np.stack(crops) if crops else None
@@ -403,13 +407,25 @@ class LearnedClassifier:
 
     __call__ = holds
 
+    def ground_states(self, states: Sequence[State]) -> list[frozenset[GroundAtom]]:
+        """The true atoms of ``self.predicate`` in each state (batched; a ``StateGrounder``)."""
+        if self.predicate is None:
+            raise ValueError("ground_states needs the classifier's predicate (set .predicate)")
+        pred = self.predicate
+        out = []
+        for s in range(0, len(states), 256):
+            for g, p in self.probabilities_batch(states[s:s + 256]):
+                out.append(frozenset(GroundAtom(pred, c) for c, x in zip(g, p, strict=True) if x >= self.threshold))
+        return out
+
     # -- save / load ------------------------------------------------------------------------
     def meta(self) -> dict[str, Any]:
         return {"types": list(self.types), "arg_types": list(self.arg_types),
                 "encoders": {t: e.to_json() for t, e in sorted(self.encoders.items())},
                 "num_points": dict(sorted(self.num_points.items())),
                 "feature_dims": dict(sorted(self.feature_dims.items())), "hidden": list(self.hidden),
-                "threshold": self.threshold}
+                "threshold": self.threshold,
+                "predicate": None if self.predicate is None else self.predicate.name}
 
     def save(self, path: Path | str) -> None:
         """``path`` (a ``.pt`` state dict) and ``path.json`` (what is needed to rebuild the net)."""
@@ -425,5 +441,9 @@ class LearnedClassifier:
         ex = {t: empty_extractor(encs[t], int(m["feature_dims"][t])) for t in set(m["arg_types"])}
         net = PredicateNet(m["arg_types"], ex, m["hidden"])
         net.load_state_dict(torch.load(path, map_location="cpu", weights_only=True))
-        return LearnedClassifier(m["types"], m["arg_types"], net, encs, m["num_points"], m["feature_dims"],
-                                 m["hidden"], float(m.get("threshold", 0.5)))
+        clf = LearnedClassifier(m["types"], m["arg_types"], net, encs, m["num_points"], m["feature_dims"],
+                                m["hidden"], float(m.get("threshold", 0.5)))
+        if m.get("predicate"):
+            params = tuple(Variable(f"?x{i}", (t,)) for i, t in enumerate(m["types"]))
+            clf.predicate = Predicate(m["predicate"], params, PredicateKind.BASIC)
+        return clf

@@ -1,0 +1,41 @@
+"""Evaluation only: how well a learned classifier agrees with the best-matching oracle predicate.
+
+Reads the oracle (domain predicates + classifiers) — never used by learning itself.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+from unipred_pddl.data import State
+from unipred_pddl.pddl_io import read_domain
+
+
+def best_oracle_match(env, classifier, states: Sequence[State]) -> tuple[str, float]:  # type: ignore[no-untyped-def]
+    """(oracle predicate, possibly "not ..."-prefixed, agreement on every grounding of ``states``),
+    matching parameter types up to argument order."""
+    oracle = env.oracle()
+    dom = read_domain(oracle.domain_path)
+    res = classifier.probabilities_batch(list(states))
+    best = ("", 0.0)
+    for p in dom.predicates:
+        if p.name not in oracle.classifiers:
+            continue
+        ptypes = [v.type for v in p.parameters]
+        if sorted(ptypes) != sorted(classifier.types):
+            continue
+        # the order of the learned arguments that gives the oracle's types
+        perm = []
+        for t in ptypes:
+            perm.append(next(i for i, u in enumerate(classifier.types) if u == t and i not in perm))
+        agree = total = 0
+        fn = oracle.classifiers[p.name]
+        for s, (groundings, probs) in zip(states, res, strict=True):
+            for objs, pr in zip(groundings, probs, strict=True):
+                agree += int((pr >= 0.5) == fn(s, tuple(objs[i] for i in perm)))
+                total += 1
+        if total:
+            for name, frac in ((p.name, agree / total), ("not " + p.name, 1 - agree / total)):
+                if frac > best[1]:
+                    best = (name, frac)
+    return best

@@ -1,0 +1,327 @@
+"""Predicate invention: propose → train (stacked) → validation loss → score → feedback, repeated.
+
+``invent_predicates`` runs the loop until ``target`` complete hypotheses are accepted (validation
+loss below ``accept_threshold``), the proposer has nothing more, or an iteration / training cap is
+hit. It returns the basic predicate pool: per accepted hypothesis a core ``Predicate(kind=BASIC)``,
+its trained ``LearnedClassifier``, the hypothesis and its losses — plus the full history and the
+metrics ``classifier_trainings`` and ``tau_predinv_s``.
+
+With a checkpoint folder the loop saves after every iteration (JSON history + one state dict per
+accepted classifier, written atomically) and a restarted call resumes from it: the proposer gets
+the stored history, so nothing trained before is trained again.
+
+Learning reads only the dataset, the types, the controllers and the given predicates.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import os
+import time
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass, field, fields
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from unipred_pddl.data import Dataset, State
+from unipred_pddl.logic import GroundAtom, Predicate
+
+from .classifiers import LearnedClassifier, TrainConfig, Trainer, train_hypotheses
+from .effects import EffectHypothesis
+from .encoders import EncoderConfig
+from .grounding_index import DatasetIndex
+from .loss import score_from_loss
+from .proposers.base import History, HistoryEntry, Proposer, ProposerContext, build_context
+
+CHECKPOINT = "invention.json"
+
+
+@dataclass(frozen=True)
+class InventionConfig:
+    accept_threshold: float = 0.005  # the paper's threshold on the validation loss
+    target: int | None = None  # stop once this many are accepted (None: until the proposer is done)
+    max_iterations: int = 10_000
+    max_trainings: int | None = None
+    train: TrainConfig = field(default_factory=TrainConfig)
+    score_best: float = 5e-4  # validation loss that scores 100
+    score_worst: float = 1.0  # validation loss that scores 0
+    # skip an accepted hypothesis whose classifier gives the same truth values as a pool member of the
+    # same signature on the dataset's states (and, with dedupe_negations, the opposite ones)
+    dedupe_equivalent: bool = True
+    dedupe_negations: bool = False
+    dedupe_agreement: float = 0.995
+    dedupe_states: int = 400
+
+    def score(self, loss: float) -> float:
+        return score_from_loss(loss, self.score_best, self.score_worst)
+
+    def to_json(self) -> dict[str, Any]:
+        return {"accept_threshold": self.accept_threshold, "target": self.target,
+                "max_iterations": self.max_iterations, "max_trainings": self.max_trainings,
+                "train": self.train.to_json(), "score_best": self.score_best, "score_worst": self.score_worst,
+                "dedupe_equivalent": self.dedupe_equivalent, "dedupe_negations": self.dedupe_negations,
+                "dedupe_agreement": self.dedupe_agreement, "dedupe_states": self.dedupe_states}
+
+    @staticmethod
+    def from_dict(d: Mapping[str, Any]) -> InventionConfig:
+        """From loose options (e.g. a CLI/pipeline dict): keys of this class, ``train`` as a dict of
+        ``TrainConfig`` fields (``encoders`` as ``{type: EncoderConfig fields}``), or flat
+        ``TrainConfig`` keys such as ``epochs``."""
+        own = {f.name for f in fields(InventionConfig)}
+        tkeys = {f.name for f in fields(TrainConfig)}
+        top = {k: v for k, v in d.items() if k in own and k != "train"}
+        tr = dict(d.get("train") or {})
+        tr.update({k: v for k, v in d.items() if k in tkeys})
+        unknown = set(d) - own - tkeys
+        if unknown:
+            raise ValueError(f"invention config: unknown options {sorted(unknown)}")
+        if "encoders" in tr:
+            tr["encoders"] = {t: e if isinstance(e, EncoderConfig) else EncoderConfig(**e)
+                              for t, e in tr["encoders"].items()}
+        if "hidden" in tr:
+            tr["hidden"] = tuple(tr["hidden"])
+        return InventionConfig(**top, train=TrainConfig(**tr))
+
+
+@dataclass
+class PoolEntry:
+    """One accepted basic predicate."""
+
+    predicate: Predicate
+    classifier: LearnedClassifier
+    hypothesis: EffectHypothesis
+    val_loss: float
+    train_loss: float = math.nan
+    score: float = math.nan
+
+    @property
+    def name(self) -> str:
+        return self.predicate.name
+
+    def ground(self, states: Sequence[State]) -> list[frozenset[GroundAtom]]:
+        return self.classifier.ground_states(states)
+
+
+@dataclass
+class PredicatePool:
+    entries: list[PoolEntry]
+    history: History
+    metrics: dict[str, Any]
+
+    def __len__(self) -> int:
+        return len(self.entries)
+
+    @property
+    def predicates(self) -> tuple[Predicate, ...]:
+        return tuple(e.predicate for e in self.entries)
+
+    def entry(self, name: str) -> PoolEntry:
+        for e in self.entries:
+            if e.name == name:
+                return e
+        raise KeyError(f"no predicate {name} in the pool")
+
+    # -- disk -----------------------------------------------------------------------------
+    def save(self, folder: Path | str, config: InventionConfig | None = None) -> Path:
+        folder = Path(folder)
+        (folder / "classifiers").mkdir(parents=True, exist_ok=True)
+        pool = []
+        for e in self.entries:
+            f = folder / "classifiers" / f"{e.name}.pt"
+            if not f.exists():
+                e.classifier.save(f)
+            pool.append({"name": e.name, "hypothesis": e.hypothesis.to_json(), "val_loss": e.val_loss,
+                         "train_loss": e.train_loss, "score": e.score, "file": f"classifiers/{e.name}.pt"})
+        doc = {"format": "unipred-invention", "version": 1, "pool": pool, "history": self.history.to_json(),
+               "metrics": self.metrics, "config": None if config is None else config.to_json()}
+        tmp = folder / (CHECKPOINT + ".tmp")
+        tmp.write_text(json.dumps(doc, indent=1, sort_keys=True) + "\n")
+        os.replace(tmp, folder / CHECKPOINT)
+        return folder
+
+    @staticmethod
+    def load(folder: Path | str) -> PredicatePool:
+        folder = Path(folder)
+        path = folder / CHECKPOINT
+        try:
+            doc = json.loads(path.read_text())
+        except (OSError, json.JSONDecodeError) as e:
+            raise ValueError(f"{path}: cannot read the invention checkpoint ({e})") from None
+        entries = []
+        for p in doc["pool"]:
+            h = EffectHypothesis.from_json(p["hypothesis"])
+            pred = h.predicate(p["name"])
+            clf = LearnedClassifier.load(folder / p["file"])
+            clf.predicate = pred
+            entries.append(PoolEntry(pred, clf, h, float(p["val_loss"]), float(p.get("train_loss", math.nan)),
+                                     float(p.get("score", math.nan))))
+        return PredicatePool(entries, History.from_json(doc["history"]), dict(doc.get("metrics") or {}))
+
+    @staticmethod
+    def exists(folder: Path | str) -> bool:
+        return (Path(folder) / CHECKPOINT).is_file()
+
+
+def invent_predicates(
+    dataset: Dataset,
+    proposer: Proposer,
+    given_predicates: Sequence[Predicate] = (),
+    config: InventionConfig = InventionConfig(),
+    checkpoint: Path | str | None = None,
+    progress: Callable[[str], None] | None = None,
+    context: ProposerContext | None = None,
+    index: DatasetIndex | None = None,
+) -> PredicatePool:
+    """Run the invention loop (resuming from ``checkpoint`` when it holds a saved run)."""
+    say = progress or (lambda msg: None)
+    t_start = time.perf_counter()
+    ctx = context or build_context(dataset, given_predicates)
+    index = index or DatasetIndex(dataset)
+    trainer = Trainer(index, config.train)
+    if checkpoint is not None and PredicatePool.exists(checkpoint):
+        pool = PredicatePool.load(checkpoint)
+        say(f"resumed: {len(pool.history)} hypotheses tried, {len(pool)} accepted")
+    else:
+        pool = PredicatePool([], History(), {"classifier_trainings": 0, "tau_predinv_s": 0.0, "iterations": 0})
+    m = pool.metrics
+    m.setdefault("classifier_trainings", 0)
+    m.setdefault("tau_predinv_s", 0.0)
+    m.setdefault("iterations", 0)
+    m.setdefault("accepted_per_iteration", [])
+    base_tau = float(m["tau_predinv_s"])
+    m["resumed_seconds"] = base_tau
+    names = {e.name for e in pool.entries}
+    accepted_canon = {e.hypothesis.canonical().key for e in pool.entries}
+    given_names = {p.name for p in given_predicates}
+    probe = _probe_states(dataset, config.dedupe_states)
+    truth: dict[str, np.ndarray] = {}
+
+    def equivalent_to(clf: LearnedClassifier, types: tuple[str, ...]) -> str | None:
+        if not (config.dedupe_equivalent or config.dedupe_negations):
+            return None
+        mine = _truth_values(clf, probe)
+        for e in pool.entries:
+            if e.hypothesis.types != types:
+                continue
+            if e.name not in truth:
+                truth[e.name] = _truth_values(e.classifier, probe)
+            agree = float(np.mean(truth[e.name] == mine)) if mine.size else 1.0
+            if config.dedupe_equivalent and agree >= config.dedupe_agreement:
+                return e.name
+            if config.dedupe_negations and 1.0 - agree >= config.dedupe_agreement:
+                return "not " + e.name
+        return None
+    stop = "proposer exhausted"
+    while True:
+        if config.target is not None and len(pool) >= config.target:
+            stop = "target reached"
+            break
+        if m["iterations"] >= config.max_iterations:
+            stop = "iteration cap"
+            break
+        if config.max_trainings is not None and m["classifier_trainings"] >= config.max_trainings:
+            stop = "training cap"
+            break
+        proposals = proposer.propose(ctx, pool.history)
+        fresh: list[EffectHypothesis] = []
+        keys: set[str] = set()
+        for h in proposals:
+            if h.is_trivial or h in pool.history or h.key in keys:
+                continue
+            keys.add(h.key)
+            fresh.append(h)
+        if config.max_trainings is not None:
+            fresh = fresh[: max(0, config.max_trainings - int(m["classifier_trainings"]))]
+        if not fresh:
+            break
+        results = train_hypotheses(trainer, fresh)
+        m["iterations"] = int(m["iterations"]) + 1
+        m["classifier_trainings"] = int(m["classifier_trainings"]) + len(results)
+        new_acc = 0
+        for r in results:
+            score = config.score(r.val_loss)
+            ok = (r.hypothesis.is_complete and r.val_loss < config.accept_threshold
+                  and r.hypothesis.canonical().key not in accepted_canon)
+            name = ""
+            same = equivalent_to(r.classifier, r.hypothesis.types) if ok else None
+            if same is not None:
+                ok = False
+                name = f"={same}"
+            if ok:
+                name = r.hypothesis.default_name()
+                while name in names or name in given_names:
+                    name += "x"
+                pred = r.hypothesis.predicate(name)
+                r.classifier.predicate = pred
+                pool.entries.append(PoolEntry(pred, r.classifier, r.hypothesis, r.val_loss, r.train_loss, score))
+                names.add(name)
+                accepted_canon.add(r.hypothesis.canonical().key)
+                new_acc += 1
+            pool.history.add(HistoryEntry(r.hypothesis, r.val_loss, score, ok, r.train_loss, int(m["iterations"]),
+                                          name))
+        m["accepted_per_iteration"] = [*m["accepted_per_iteration"], new_acc]
+        m["tau_predinv_s"] = base_tau + time.perf_counter() - t_start
+        m["accepted"] = len(pool)
+        say(f"iteration {m['iterations']}: trained {len(results)} ({results[0].hypothesis.types}), "
+            f"accepted {new_acc}, pool {len(pool)}, trainings {m['classifier_trainings']}")
+        if checkpoint is not None:
+            pool.save(checkpoint, config)
+    m["tau_predinv_s"] = base_tau + time.perf_counter() - t_start
+    m["accepted"] = len(pool)
+    m["stop"] = stop
+    if checkpoint is not None:
+        pool.save(checkpoint, config)
+    return pool
+
+
+def _probe_states(dataset: Dataset, n: int) -> list[State]:
+    """Up to ``n`` dataset states, evenly spread (deterministic), for equivalence checks."""
+    states = [s for tr in dataset.trajectories for s in tr.states]
+    if len(states) <= n:
+        return states
+    idx = np.linspace(0, len(states) - 1, n).round().astype(int)
+    return [states[i] for i in idx]
+
+
+def _truth_values(clf: LearnedClassifier, states: Sequence[State]) -> np.ndarray:
+    res = clf.probabilities_batch(states)
+    return np.concatenate([p >= clf.threshold for _, p in res]) if res else np.zeros(0, bool)
+
+
+def make_proposer(name: str, options: Mapping[str, Any] | None = None) -> Proposer:
+    """A proposer by name (``enumerate`` here; others register as their modules land)."""
+    opts = dict(options or {})
+    if name == "enumerate":
+        from .proposers.enumerate import EnumerateConfig, EnumerateProposer
+
+        return EnumerateProposer(EnumerateConfig(**opts))
+    try:
+        import importlib
+
+        mod = importlib.import_module(f"unipred_pddl.learning.proposers.{name}")
+    except ImportError:
+        raise ValueError(f"unknown proposer {name!r}") from None
+    factory = getattr(mod, "make_proposer", None)
+    if factory is None:
+        raise ValueError(f"proposer module {name!r} has no make_proposer(options)")
+    return factory(opts)  # type: ignore[no-any-return]
+
+
+def run_for_pipeline(dataset: Dataset, env: Any, config: Any, checkpoint: Path,
+                     say: Callable[[str], None]) -> tuple[list[Any], dict[str, Any]]:
+    """The pipeline's invention stage: ``config`` is its ``LearnConfig`` (``proposer``, ``seed`` and
+    the ``invention`` dict: ``InventionConfig`` / ``TrainConfig`` keys plus ``proposer_options``).
+    Given predicates come from ``env.given_predicates`` (goal and static only)."""
+    from .model import LearnedPredicate
+
+    opts = dict(getattr(config, "invention", {}) or {})
+    popts = opts.pop("proposer_options", {})
+    opts.setdefault("seed", int(getattr(config, "seed", 0)))
+    icfg = InventionConfig.from_dict(opts)
+    proposer = make_proposer(str(getattr(config, "proposer", "enumerate")), popts)
+    pool = invent_predicates(dataset, proposer, tuple(env.given_predicates), icfg, checkpoint, say)
+    out = [LearnedPredicate(e.predicate, e.hypothesis, e.classifier, e.val_loss) for e in pool.entries]
+    return out, dict(pool.metrics)

@@ -1,0 +1,144 @@
+"""``enumerate``: bottom-up tree expansion over effect vectors guided by the loss (the IVNTR baseline).
+
+For every predicate signature (parameter types, up to ``max_arity``), each controller has options:
+no effect, or add / delete under each injective mapping of the predicate's parameters to its
+type-compatible arguments. Data prune: an effect is impossible when none of the mapped objects ever
+changes its observation under that controller (a classifier reads only its arguments, so their
+atom cannot change either); controllers left with the single option "no effect" are *fixed*.
+
+The remaining (*branching*) controllers are assigned one per tree level. A node with the first i
+branching controllers assigned is the partial hypothesis whose scope is the fixed controllers plus
+those i; its loss is computed on their transitions only. Any classifier consistent with a complete
+effect vector is consistent with each of its prefixes, so a prefix whose validation loss exceeds
+``expand_threshold`` is pruned with its whole subtree; nodes with no effect yet are satisfied by a
+constant classifier and expand without training. Leaves (every controller assigned) are complete
+hypotheses — the invention loop accepts those below its threshold. Among the nodes ready to train,
+the proposer returns those whose parent had the lowest loss first (best-first), from one signature
+per call so they train as one stacked model.
+
+The proposer keeps no state: the tree is re-derived from the history on every call, so a resumed
+run continues exactly where it stopped.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+from ..effects import ControllerEffect, EffectHypothesis, EffectKind, arg_maps
+from .base import History, HistoryEntry, ProposerContext
+
+Choice = tuple[EffectKind, tuple[int, ...]] | None
+
+
+@dataclass(frozen=True)
+class EnumerateConfig:
+    max_arity: int = 2
+    expand_threshold: float = 0.02  # prune partial hypotheses whose validation loss is above this
+    batch_size: int = 64  # hypotheses per proposal (trained as one stacked model)
+    min_change_fraction: float = 0.0  # prune an effect when its objects change in no more than this
+    dedupe_negations: bool = False  # keep only one of ψ / ¬ψ (the one whose first effect is an add)
+    signatures: tuple[tuple[str, ...], ...] | None = None  # restrict to these (default: all)
+
+
+@dataclass(frozen=True)
+class _Signature:
+    types: tuple[str, ...]
+    fixed: tuple[str, ...]
+    branching: tuple[str, ...]
+    options: tuple[tuple[Choice, ...], ...]  # per branching controller; options[i][0] is None
+
+
+class EnumerateProposer:
+    name = "enumerate"
+
+    def __init__(self, config: EnumerateConfig = EnumerateConfig()) -> None:
+        self.config = config
+
+    # -- the search space -----------------------------------------------------------------------
+    def signatures(self, context: ProposerContext) -> list[_Signature]:
+        hier = context.hierarchy
+        present = [t for t, n in context.stats.objects_per_type.items() if n > 0]
+        acted = sorted({t for t in present
+                        if any(hier.is_subtype(t, a) for c in context.controllers for a in c.arg_types)})
+        if self.config.signatures is not None:
+            cands = [tuple(s) for s in self.config.signatures]
+        else:
+            cands = []
+            for k in range(1, self.config.max_arity + 1):
+                for combo in itertools.combinations_with_replacement(acted, k):
+                    need = {t: combo.count(t) for t in combo}
+                    if all(context.stats.objects_per_type.get(t, 0) >= n for t, n in need.items()):
+                        cands.append(combo)
+        out = []
+        for types in cands:
+            fixed, branching, options = [], [], []
+            for c in context.controllers:
+                st = context.stats.controllers.get(c.name)
+                opts: list[Choice] = [None]
+                for m in arg_maps(types, c, hier):
+                    if st is None or not st.changes(m, self.config.min_change_fraction):
+                        continue
+                    opts += [(EffectKind.ADD, m), (EffectKind.DELETE, m)]
+                if len(opts) == 1:
+                    fixed.append(c.name)
+                else:
+                    branching.append(c.name)
+                    options.append(tuple(opts))
+            if branching:
+                out.append(_Signature(types, tuple(fixed), tuple(branching), tuple(options)))
+        return out
+
+    @staticmethod
+    def hypothesis(sig: _Signature, prefix: Sequence[Choice]) -> EffectHypothesis:
+        effects = tuple(ControllerEffect(c, ch[0], ch[1])
+                        for c, ch in zip(sig.branching, prefix, strict=False) if ch is not None)
+        complete = len(prefix) == len(sig.branching)
+        scope = None if complete else (*sig.fixed, *sig.branching[:len(prefix)])
+        return EffectHypothesis(sig.types, effects, scope, origin="enumerate")
+
+    def tree_size(self, context: ProposerContext) -> int:
+        """Number of complete effect vectors without loss pruning (for reports)."""
+        return sum(math.prod(len(o) for o in s.options) - 1 for s in self.signatures(context))
+
+    # -- proposing ----------------------------------------------------------------------------
+    def propose(self, context: ProposerContext, history: History) -> list[EffectHypothesis]:
+        canon: dict[str, HistoryEntry] = {}
+        for e in history:
+            canon.setdefault(e.hypothesis.canonical().key, e)
+        ready: list[tuple[float, int, int, EffectHypothesis]] = []  # (parent loss, sig, order, hyp)
+        seen: set[str] = set()
+        order = 0
+        for si, sig in enumerate(self.signatures(context)):
+            stack: list[tuple[tuple[Choice, ...], float]] = [((), 0.0)]
+            while stack:
+                prefix, loss = stack.pop()
+                if len(prefix) == len(sig.branching):
+                    continue
+                for ch in sig.options[len(prefix)]:
+                    child = (*prefix, ch)
+                    if (self.config.dedupe_negations and ch is not None and ch[0] is EffectKind.DELETE
+                            and all(c is None for c in prefix)):
+                        continue
+                    h = self.hypothesis(sig, child)
+                    if h.is_trivial:
+                        stack.append((child, 0.0))
+                        continue
+                    key = h.canonical().key
+                    got = canon.get(key)
+                    if got is not None:
+                        if got.val_loss <= self.config.expand_threshold:
+                            stack.append((child, got.val_loss))
+                        continue
+                    if key in seen:
+                        continue
+                    seen.add(key)
+                    ready.append((loss, si, order, h))
+                    order += 1
+        if not ready:
+            return []
+        ready.sort(key=lambda r: (r[0], r[1], r[2]))
+        best_sig = ready[0][1]
+        return [r[3] for r in ready if r[1] == best_sig][: self.config.batch_size]

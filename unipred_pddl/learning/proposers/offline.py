@@ -1,0 +1,367 @@
+"""``offline``: the default top-down proposer when no LLM endpoint is configured.
+
+It needs no network and no hand-written domain knowledge. It reads the partial domain's structure
+(types and controller signatures), the demonstrations' ground controller sequences and which
+objects' observations change at every step, and the loss feedback of the invention loop. In the
+role the paper gives the LLM's PDDL completion, it derives effect hypotheses that are *consistent
+with the demonstrations as symbol sequences*, ranks them by how well the data supports them, and
+trains them best first, tier by tier, until the loss feedback says the remaining ones are not
+worth training.
+
+1. **Candidate effects.** An add or delete of ``ψ(args[map])`` under controller C is possible only
+   if one of the mapped objects changes its observation in (almost) every transition of C (a
+   classifier reads only its arguments' observations, so their atom cannot flip otherwise).
+2. **Sequence consistency.** Along each demonstration every ground atom's adds and deletes must
+   alternate (an add needs the atom false before, so two adds need a delete between them). A
+   depth-first search assigns one option per controller and prunes a partial assignment as soon
+   as two same-kind events of an atom have no unassigned controller touching that atom between
+   them — exact, so no consistent hypothesis is lost.
+3. **Interaction.** A hypothesis whose effects split into two groups that never touch the same
+   ground atom is the union of two independent predicates (both candidates themselves) and is
+   dropped; one of ψ / ¬ψ is kept (selection forms negations), and argument orders are canonical.
+4. **Screen.** Each hypothesis fixes the truth value of every atom it touches in every state of a
+   demonstration (before its first event, between events, after the last). The leave-one-out
+   nearest-neighbour disagreement of these labels over the atom's standardised features measures
+   whether the labels are a function of the observations at all — a statistic of how features and
+   the hypothesised changes co-occur, computed without training anything.
+5. **Feedback.** Each signature's candidates are ranked (screen tier, then the number of events
+   they explain) and trained in chunks, all open signatures in the same round (the invention loop
+   stacks each signature). A signature stays open while the lowest-ranked member of its
+   last chunk was accepted; otherwise (``patience`` chunks) it is closed: the loss feedback says
+   the ranking has passed the useful hypotheses.
+
+The proposer is a pure function of (context, history), so a resumed run continues exactly.
+"""
+
+from __future__ import annotations
+
+import itertools
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import asdict, dataclass
+from typing import Any
+
+import numpy as np
+
+from ..effects import ControllerEffect, EffectHypothesis, EffectKind, arg_maps
+from .base import History, ProposerContext, _observation_changed
+
+Option = tuple[EffectKind, tuple[int, ...]]
+
+
+@dataclass(frozen=True)
+class OfflineConfig:
+    max_arity: int = 2
+    min_change_fraction: float = 0.95  # mapped objects must change in at least this share of C's steps
+    first_tier: float = 0.01  # screen error of the first tier (relative to the best candidate)
+    tier_width: float = 0.02  # candidates are ranked by tier, then by how many events they explain
+    max_screen: float = 0.25  # never train candidates whose labels disagree more than this
+    chunk: int = 4  # candidates of one signature per round
+    patience: int = 1  # chunks whose last member was rejected before a signature is closed
+    max_batch: int = 256
+    screen_samples: int = 1000  # labelled states per screen (subsampled, seeded)
+    require_interaction: bool = True
+    keep_negations: bool = False
+    max_nodes: int = 200_000  # depth-first search nodes per signature
+    seed: int = 0
+
+    def to_json(self) -> dict[str, Any]:
+        return asdict(self)
+
+
+@dataclass(frozen=True)
+class Candidate:
+    hypothesis: EffectHypothesis
+    support: int  # effect events in the demonstrations
+    screen: float  # nearest-neighbour label disagreement (0: labels are a function of features)
+    labelled: int  # distinct labelled feature vectors behind the screen
+    tier: int = 0
+
+
+class _Sequences:
+    """Ground controller steps of the demonstrations with the objects that changed."""
+
+    def __init__(self, context: ProposerContext) -> None:
+        self.trajs = list(context.trajectories)
+        self.steps: list[list[tuple[str, tuple[str, ...], frozenset[str]]]] = []
+        for tr in self.trajs:
+            seq = []
+            for s0, a, s1 in tr.transitions():
+                ch = frozenset(n for n in a.objects if _observation_changed(s0, s1, n, 1e-6))
+                seq.append((a.controller, tuple(a.objects), ch))
+            self.steps.append(seq)
+
+
+class OfflineProposer:
+    name = "offline"
+
+    def __init__(self, config: OfflineConfig = OfflineConfig()) -> None:
+        self.config = config
+        self._cache: tuple[int, list[Candidate]] | None = None
+        self.stop_reason = ""
+
+    # -- public ---------------------------------------------------------------------------------
+    def candidates(self, context: ProposerContext) -> list[Candidate]:
+        """Every ranked candidate (computed once per context)."""
+        if self._cache is not None and self._cache[0] == id(context):
+            return self._cache[1]
+        if not context.trajectories:
+            raise ValueError("the offline proposer reads the demonstrations: build the context with "
+                             "build_context(dataset, ...)")
+        seqs = _Sequences(context)
+        rng = np.random.default_rng(self.config.seed)
+        out: list[Candidate] = []
+        for types in self._signatures(context):
+            out += self._signature_candidates(context, seqs, types, rng)
+        if out:
+            best = min(c.screen for c in out)
+            out = [Candidate(c.hypothesis, c.support, c.screen, c.labelled, self._tier(c.screen - best)) for c in out]
+        out.sort(key=lambda c: (c.tier, -c.support, c.screen, c.hypothesis.key))
+        self._cache = (id(context), out)
+        return out
+
+    def metrics(self) -> dict[str, Any]:
+        n = len(self._cache[1]) if self._cache else 0
+        return {"offline_candidates": n, "offline_stop_reason": self.stop_reason}
+
+    def propose(self, context: ProposerContext, history: History) -> list[EffectHypothesis]:
+        """Per signature, the next chunk of its ranked candidates while the signature stays open."""
+        cands = self.candidates(context)
+        accepted = {e.hypothesis.canonical().key for e in history.accepted}
+        tried = {e.hypothesis.canonical().key for e in history}
+        by_sig: dict[tuple[str, ...], list[Candidate]] = {}
+        for c in cands:
+            if c.screen <= self.config.max_screen:
+                by_sig.setdefault(c.hypothesis.types, []).append(c)
+        out: list[EffectHypothesis] = []
+        closed = 0
+        for sig in sorted(by_sig, key=lambda t: (len(t), t)):
+            members = by_sig[sig]
+            dry = 0
+            for start in range(0, len(members), self.config.chunk):
+                chunk = members[start:start + self.config.chunk]
+                todo = [c.hypothesis for c in chunk if c.hypothesis.key not in tried]
+                if todo:
+                    if dry < self.config.patience:
+                        out += todo
+                    else:
+                        closed += 1
+                    break
+                # the ranking is best first: when even the chunk's lowest-ranked member was accepted
+                # the next chunk may hold more; otherwise the ranking has passed the useful ones
+                dry = 0 if chunk[-1].hypothesis.key in accepted else dry + 1
+        if not out:
+            self.stop_reason = (f"{closed} signature(s) closed by loss feedback, the others exhausted" if closed
+                                else "every candidate was tried")
+        return out[: self.config.max_batch]
+
+    # -- construction ---------------------------------------------------------------------------
+    def _tier(self, rel: float) -> int:
+        if rel <= self.config.first_tier:
+            return 0
+        return 1 + math.floor((rel - self.config.first_tier) / self.config.tier_width)
+
+    def _signatures(self, context: ProposerContext) -> list[tuple[str, ...]]:
+        hier = context.hierarchy
+        present = [t for t, n in context.stats.objects_per_type.items() if n > 0]
+        acted = sorted({t for t in present
+                        if any(hier.is_subtype(t, a) for c in context.controllers for a in c.arg_types)})
+        out = []
+        for k in range(1, self.config.max_arity + 1):
+            for combo in itertools.combinations_with_replacement(acted, k):
+                need = {t: combo.count(t) for t in combo}
+                if all(context.stats.objects_per_type.get(t, 0) >= n for t, n in need.items()):
+                    out.append(combo)
+        return out
+
+    def _options(self, context: ProposerContext, types: tuple[str, ...]) -> dict[str, list[Option]]:
+        out: dict[str, list[Option]] = {}
+        for c in context.controllers:
+            st = context.stats.controllers.get(c.name)
+            if st is None or st.transitions == 0:
+                continue
+            opts: list[Option] = []
+            for m in arg_maps(types, c, context.hierarchy):
+                if st.change_fraction.get(tuple(sorted(set(m))), 0.0) >= self.config.min_change_fraction:
+                    opts += [(EffectKind.ADD, m), (EffectKind.DELETE, m)]
+            if opts:
+                out[c.name] = opts
+        return out
+
+    def _signature_candidates(self, context: ProposerContext, seqs: _Sequences, types: tuple[str, ...],
+                              rng: np.random.Generator) -> list[Candidate]:
+        options = self._options(context, types)
+        if not options:
+            return []
+        count = {c: sum(1 for s in seqs.steps for x in s if x[0] == c) for c in options}
+        ctrls = sorted(options, key=lambda c: (-count[c], c))
+        # events[c][o] = [(traj, step, atom)] for option o of controller c (atoms whose objects changed)
+        events: dict[str, list[list[tuple[int, int, tuple[str, ...]]]]] = {}
+        touch: dict[str, dict[tuple[int, tuple[str, ...]], list[int]]] = {}
+        for c in ctrls:
+            per_opt = []
+            t_c: dict[tuple[int, tuple[str, ...]], list[int]] = {}
+            for kind, m in options[c]:
+                ev = []
+                for ti, seq in enumerate(seqs.steps):
+                    for k, (name, args, ch) in enumerate(seq):
+                        if name != c:
+                            continue
+                        atom = tuple(args[i] for i in m)
+                        if ch.intersection(atom):
+                            ev.append((ti, k, atom))
+                        if kind is EffectKind.ADD:
+                            t_c.setdefault((ti, atom), []).append(k)
+                per_opt.append(ev)
+            events[c] = per_opt
+            touch[c] = t_c
+        steps_of = count
+        found: list[dict[str, Option]] = []
+        nodes = 0
+
+        def blocked(state: dict[tuple[int, tuple[str, ...]], list[tuple[int, int]]],
+                    keys: set[tuple[int, tuple[str, ...]]], rest: Sequence[str]) -> bool:
+            for key in keys:
+                evs = state[key]
+                for (i, a), (j, b) in itertools.pairwise(evs):
+                    if a == b and not any(any(i < s < j for s in touch[r].get(key, ())) for r in rest):
+                        return True
+            return False
+
+        def dfs(level: int, chosen: dict[str, Option],
+                state: dict[tuple[int, tuple[str, ...]], list[tuple[int, int]]]) -> None:
+            nonlocal nodes
+            nodes += 1
+            if nodes > self.config.max_nodes:
+                return
+            if level == len(ctrls):
+                if chosen:
+                    found.append(dict(chosen))
+                return
+            c = ctrls[level]
+            rest = ctrls[level + 1:]
+            dfs(level + 1, chosen, state)  # no effect under c
+            for oi, opt in enumerate(options[c]):
+                ev = events[c][oi]
+                if len(ev) < steps_of[c] * self.config.min_change_fraction:
+                    continue
+                new = {k: list(v) for k, v in state.items()}
+                keys: set[tuple[int, tuple[str, ...]]] = set()
+                for ti, k, atom in ev:
+                    key = (ti, atom)
+                    new.setdefault(key, []).append((k, int(opt[0])))
+                    keys.add(key)
+                for key in keys:
+                    new[key].sort()
+                if blocked(new, keys, rest):
+                    continue
+                chosen[c] = opt
+                dfs(level + 1, chosen, new)
+                del chosen[c]
+
+        dfs(0, {}, {})
+        out: list[Candidate] = []
+        seen: set[str] = set()
+        for eff in found:
+            h = EffectHypothesis(types, tuple(ControllerEffect(c, k, m) for c, (k, m) in eff.items()),
+                                 origin="offline")
+            if not self.config.keep_negations and _prefer_negation(h):
+                h = h.negated()
+            key = h.canonical().key
+            if key in seen:
+                continue
+            seen.add(key)
+            per_atom = _atom_events(h, seqs)
+            if self.config.require_interaction and not _interacting(h, per_atom):
+                continue
+            support = sum(len(v) for v in per_atom.values())
+            err, n = self._screen(per_atom, seqs, rng)
+            out.append(Candidate(h.canonical(), support, err, n))
+        return out
+
+    def _screen(self, per_atom: Mapping[tuple[int, tuple[str, ...]], list[tuple[int, int, str]]], seqs: _Sequences,
+                rng: np.random.Generator) -> tuple[float, int]:
+        rows: list[np.ndarray] = []
+        labels: list[int] = []
+        group: list[int] = []
+        segment = 0
+        for (ti, atom), evs in per_atom.items():
+            tr = seqs.trajs[ti]
+            value = 0 if evs[0][1] > 0 else 1
+            j = 0
+            segment += 1
+            for t, s in enumerate(tr.states):
+                while j < len(evs) and evs[j][0] < t:  # event at step k sets the value of state k+1
+                    value = 1 if evs[j][1] > 0 else 0
+                    j += 1
+                    segment += 1
+                rows.append(np.concatenate([np.asarray(s.features[o], np.float64).ravel() for o in atom]))
+                labels.append(value)
+                group.append(segment)
+        if not rows:
+            return 1.0, 0
+        x = np.round(np.stack(rows), 6)
+        y = np.asarray(labels)
+        g = np.asarray(group)
+        _, idx = np.unique(np.column_stack([x, g]), axis=0, return_index=True)
+        x, y, g = x[idx], y[idx], g[idx]
+        if len(y) > self.config.screen_samples:
+            sel = np.sort(rng.choice(len(y), self.config.screen_samples, replace=False))
+            x, y, g = x[sel], y[sel], g[sel]
+        if len(np.unique(g)) < 2 or y.min() == y.max():
+            return (0.0 if len(y) >= 2 else 1.0), len(y)
+        sd = x.std(0)
+        sd[sd < 1e-9] = 1.0
+        z = (x - x.mean(0)) / sd
+        sq = (z * z).sum(1)
+        d = sq[:, None] + sq[None, :] - 2.0 * (z @ z.T)
+        # the nearest neighbour from another segment (a stretch of one atom's history between two of
+        # its events, where the label is constant by construction): labels must agree across
+        # segments, within a demonstration and across demonstrations
+        d[g[:, None] == g[None, :]] = np.inf
+        np.fill_diagonal(d, np.inf)
+        nn = d.argmin(1)
+        return float((y[nn] != y).mean()), len(y)
+
+
+def _prefer_negation(h: EffectHypothesis) -> bool:
+    """Keep the form with more adds (ties: the first effect is an add)."""
+    adds = sum(1 for e in h.effects if e.kind is EffectKind.ADD)
+    dels = len(h.effects) - adds
+    return dels > adds or (dels == adds and h.effects[0].kind is EffectKind.DELETE)
+
+
+def _atom_events(h: EffectHypothesis,
+                 seqs: _Sequences) -> dict[tuple[int, tuple[str, ...]], list[tuple[int, int, str]]]:
+    """(trajectory, atom) -> [(step, +1 | -1, controller)] of the hypothesis' effects, in order."""
+    out: dict[tuple[int, tuple[str, ...]], list[tuple[int, int, str]]] = {}
+    by_ctrl = {e.controller: e for e in h.effects}
+    for ti, seq in enumerate(seqs.steps):
+        for k, (name, args, _) in enumerate(seq):
+            e = by_ctrl.get(name)
+            if e is not None:
+                out.setdefault((ti, tuple(args[i] for i in e.arg_map)), []).append((k, int(e.kind), name))
+    return out
+
+
+def _interacting(h: EffectHypothesis, per_atom: Mapping[Any, list[tuple[int, int, str]]]) -> bool:
+    """Whether the effects' controllers are connected through atoms that get events from several."""
+    ctrls = [e.controller for e in h.effects]
+    parent = {c: c for c in ctrls}
+
+    def find(c: str) -> str:
+        while parent[c] != c:
+            parent[c] = parent[parent[c]]
+            c = parent[c]
+        return c
+
+    for evs in per_atom.values():
+        names = sorted({n for _, _, n in evs})
+        for n in names[1:]:
+            parent[find(n)] = find(names[0])
+    return len({find(c) for c in ctrls}) == 1
+
+
+def make_proposer(options: Mapping[str, Any] | None = None) -> OfflineProposer:
+    """``invention.make_proposer('offline', options)``: options are ``OfflineConfig`` fields."""
+    return OfflineProposer(OfflineConfig(**dict(options or {})))
