@@ -215,3 +215,23 @@ def test_bytes_are_decoded_and_bad_bytes_located() -> None:
     assert parse_domain(DOMAIN.encode(), "domain.pddl") == parse_domain(DOMAIN, "domain.pddl")
     e = _error(parse_domain, b"(define (domain \xc3(x))\n", "b.pddl")
     assert (e.line, e.column) == (1, 17) and "UTF-8" in e.message
+
+
+@pytest.mark.parametrize("cut", [1, 25, 60, 100, len(PROBLEM) - 3])
+def test_truncated_problem_is_located(cut: int) -> None:
+    d = parse_domain(DOMAIN, "domain.pddl")
+    e = _error(parse_problem, PROBLEM[:cut], d, "problem.pddl")
+    assert e.file == "problem.pddl" and "never closed" in e.message
+    assert 1 <= e.line <= PROBLEM[:cut].count("\n") + 1
+
+
+@pytest.mark.parametrize("text", ["", "(define (problem))", "(define (problem p) (:domain))",
+                                  "(define (problem p) (:domain toys) (:goal))",
+                                  "(define (problem p) (:domain toys) (:init (on)) (:goal (held ball)))",
+                                  "(define (problem p) (:domain toys) (:init (= (f) 1)) (:goal (and)))",
+                                  "(define (problem p) (:domain toys) (:goal (and)) (:metric sideways (c)))",
+                                  "(define (problem p) (:domain toys) (:objects a - ) (:goal (and)))"])
+def test_nonsense_problem_is_a_located_error(text: str) -> None:
+    d = parse_domain(DOMAIN, "domain.pddl")
+    e = _error(parse_problem, text, d, "problem.pddl")
+    assert e.file == "problem.pddl" and e.line == 1 and e.column >= 1 and "cannot read this file (" not in e.message
