@@ -263,7 +263,8 @@ def _header(reader: _Reader, top: SList, kind: str) -> tuple[str, SList]:
                                         f"is this a {other} file?", (f"({kind}",))
         raise reader.expected(head, (), top, what=f"'({kind} NAME)'")
     if len(head) != 2:
-        raise reader.expected(head[2] if len(head) > 2 else None, (), head, what=f"one {kind} name")
+        raise reader.expected(head[2] if len(head) > 2 else None, (), head,
+                              what=f"')' after the {kind} name" if len(head) > 2 else f"a {kind} name")
     return reader.name(head[1], f"a {kind} name", head), head
 
 
@@ -761,7 +762,8 @@ class _ProblemReader(_Reader):
             raise self.error(top, "the problem has no '(:domain NAME)'", ("(:domain",))
         dsec = sections[":domain"]
         if len(dsec) != 2:
-            raise self.expected(dsec[2] if len(dsec) > 2 else None, (), dsec, what="one domain name")
+            raise self.expected(dsec[2] if len(dsec) > 2 else None, (), dsec,
+                                what="')' after the domain name" if len(dsec) > 2 else "a domain name")
         domain_name = self.name(dsec[1], "a domain name", dsec)
         if domain_name != domain.name:
             self.warn(dsec[1], f"the problem is for domain {quote(domain_name)} but the domain is "
@@ -817,7 +819,8 @@ class _ProblemReader(_Reader):
             raise self.error(top, "the problem has no '(:goal ...)'", ("(:goal",))
         g = sections[":goal"]
         if len(g) != 2:
-            raise self.expected(g[2] if len(g) > 2 else None, (), g, what="one goal formula")
+            raise self.expected(g[2] if len(g) > 2 else None, (), g,
+                                what="')' after the goal formula" if len(g) > 2 else "a goal formula")
         goal = forms.formula(g[1], {}, g)
         metric: tuple[str, FunctionTerm] | None = None
         if ":metric" in sections:
