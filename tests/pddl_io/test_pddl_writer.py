@@ -96,8 +96,8 @@ def test_numbers_and_objects_of_the_problem_are_written_back() -> None:
     p = dataclasses.replace(parse_problem(PROBLEM, d), numeric_init=(
         (FunctionTerm("dist", (Object("p1", ("place",)), Object("p2", ("place",)))), 2.5),))
     assert parse_problem(write_problem(p), d) == p
-    with pytest.raises(ValueError):
-        write_problem(dataclasses.replace(p, domain_name="other"), d)
+    other = dataclasses.replace(p, domain_name="other")
+    assert "(:domain features)" in write_problem(other, d) and "(:domain other)" in write_problem(other)
 
 
 def test_plans_round_trip_with_cost_line() -> None:

@@ -246,11 +246,11 @@ def write_domain(domain: Domain) -> str:
 
 
 def write_problem(problem: Problem, domain: Domain | None = None) -> str:
-    """The problem as PDDL text. ``domain`` is accepted for symmetry with reading and checked
-    only for its name when given (the text names ``problem.domain_name``)."""
-    if domain is not None and domain.name != problem.domain_name:
-        raise ValueError(f"problem {problem.name} is for domain {problem.domain_name}, not {domain.name}")
-    out = [f"(define (problem {_token(problem.name)})", f"  (:domain {_token(problem.domain_name)})"]
+    """The problem as PDDL text. With ``domain``, the problem is written for that domain: its name
+    goes into ``(:domain ...)`` (Fast Downward rejects a mismatch; a learned domain may be named
+    differently from the one the problem was first read with). Without, ``problem.domain_name``."""
+    domain_name = domain.name if domain is not None else problem.domain_name
+    out = [f"(define (problem {_token(problem.name)})", f"  (:domain {_token(domain_name)})"]
     if problem.requirements:
         out.append(_fill(":requirements", list(problem.requirements)))
     if problem.objects:
