@@ -268,11 +268,16 @@ class _Grounder:
     def _reachability(self) -> Fixpoint:
         rb = RuleBuilder(self.universe, self.static)
         rules: list[Rule] = []
+        projections: dict[object, list[tuple[object, tuple[int | str, ...]]]] = {}
         for i, op in enumerate(self.domain.operators):
             rules += rb.rules(("op", i), op.parameters, op.parameters, op.precondition)
             for e in op.effects:
                 for a in e.add:
                     if a.predicate.name in self.derived:
+                        continue
+                    sp = _specs(_terms(a), op.parameters) if e.is_unconditional else None
+                    if sp is not None:  # a plain add effect: a projection of the operator fact
+                        projections.setdefault(("op", i), []).append((a.predicate.name, sp))
                         continue
                     rules += rb.rules(a.predicate.name, _terms(a), (*op.parameters, *e.variables), e.condition,
                                       extra_atoms=[(("op", i), op.parameters)])
@@ -289,7 +294,7 @@ class _Grounder:
             if name in self.static:
                 self.static_facts.add((name, *tup))
             initial.append((name, tup))
-        fp = Fixpoint(rules)
+        fp = Fixpoint(rules, projections)
         fp.run(sorted(initial))
         return fp
 
@@ -423,10 +428,18 @@ class _Grounder:
                    for ft, v in self.task.problem.numeric_values.items()}
         uses_costs = self.domain.uses_action_costs
         for i, op in enumerate(self.domain.operators):
+            flat = _flat_literals(op.precondition, op.parameters)
+            simple = _simple_effects(op)
             for b in sorted(fp.facts.get(("op", i), ())):
                 env = {v: self.objects[o] for v, o in zip(op.parameters, b, strict=True)}
-                pre = self.compile(self.instantiate(op.precondition, env), last)
+                pre = self._flat_masks(flat, b) if flat is not None else \
+                    self.compile(self.instantiate(op.precondition, env), last)
                 if pre is None:
+                    continue
+                if simple is not None:
+                    add, delete = self._simple_masks(simple, b)
+                    cost = self._cost(op.cost, env, numeric, uses_costs, op.name, b)
+                    out.append(GroundOperator(op.name, b, pre[0], pre[1], add, delete, (), cost))
                     continue
                 add = delete = 0
                 conds: list[CondEffect] = []
@@ -457,6 +470,49 @@ class _Grounder:
                 out.append(GroundOperator(op.name, b, pre[0], pre[1], add, delete, tuple(conds), cost))
         return out
 
+    def _flat_masks(self, flat: list[tuple], b: tuple[str, ...]) -> tuple[int, int] | None:
+        """Masks of a precompiled conjunction of literals under parameter tuple ``b``."""
+        pos = neg = 0
+        static, index, facts = self.static, self.atom_index, self.static_facts
+        for kind, negated, name, specs in flat:
+            vals = tuple(b[x] if isinstance(x, int) else x for x in specs)
+            if kind == "eq":
+                if (vals[0] == vals[1]) == negated:
+                    return None
+                continue
+            key = (name, *vals)
+            if name in static:
+                if (key in facts) == negated:
+                    return None
+                continue
+            j = index.get(key)
+            if j is None:
+                if not negated:
+                    return None
+                continue
+            if negated:
+                neg |= 1 << j
+            else:
+                pos |= 1 << j
+        if pos & neg:
+            return None
+        return pos, neg
+
+    def _simple_masks(self, simple: tuple[list, list], b: tuple[str, ...]) -> tuple[int, int]:
+        add = delete = 0
+        index = self.atom_index
+        for name, specs in simple[0]:
+            key = (name, *(b[x] if isinstance(x, int) else x for x in specs))
+            j = index.get(key)
+            if j is None:
+                raise RuntimeError(f"grounding bug: reachable add effect {key} has no index")
+            add |= 1 << j
+        for name, specs in simple[1]:
+            j = index.get((name, *(b[x] if isinstance(x, int) else x for x in specs)))
+            if j is not None:
+                delete |= 1 << j
+        return add, delete
+
     @staticmethod
     def _cost(cost: object, env: dict[Variable, Object], numeric: dict, uses_costs: bool,
               name: str, b: tuple[str, ...]) -> float:
@@ -474,6 +530,62 @@ class _Grounder:
         else:
             v = cost
         return int(v) if float(v).is_integer() else float(v)
+
+
+def _specs(terms: tuple, params: tuple[Variable, ...]) -> tuple[int | str, ...] | None:
+    out: list[int | str] = []
+    for t in terms:
+        if isinstance(t, Variable):
+            if t not in params:
+                return None
+            out.append(params.index(t))
+        else:
+            out.append(t.name)
+    return tuple(out)
+
+
+def _flat_literals(f: Formula, params: tuple[Variable, ...]) -> list[tuple] | None:
+    """A conjunction of (negated) atoms and equalities over the parameters, precompiled as
+    ``(kind, negated, predicate, specs)``; None when ``f`` is anything else."""
+    parts = f.parts if isinstance(f, And) else (f,)
+    out: list[tuple] = []
+    for p in parts:
+        negated = isinstance(p, Not)
+        g = p.body if negated else p
+        if isinstance(g, (Atom, GroundAtom)):
+            sp = _specs(_terms(g), params)
+            if sp is None:
+                return None
+            out.append(("atom", negated, g.predicate.name, sp))
+        elif isinstance(g, Equals):
+            sp = _specs((g.left, g.right), params)
+            if sp is None:
+                return None
+            out.append(("eq", negated, "=", sp))
+        else:
+            return None
+    return out
+
+
+def _simple_effects(op: object) -> tuple[list, list] | None:
+    """Unconditional, quantifier-free effects as (add specs, delete specs); None otherwise."""
+    adds: list = []
+    dels: list = []
+    params = op.parameters  # type: ignore[attr-defined]
+    for e in op.effects:  # type: ignore[attr-defined]
+        if not e.is_unconditional:
+            return None
+        for a in e.add:
+            sp = _specs(_terms(a), params)
+            if sp is None:
+                return None
+            adds.append((a.predicate.name, sp))
+        for a in e.delete:
+            sp = _specs(_terms(a), params)
+            if sp is None:
+                return None
+            dels.append((a.predicate.name, sp))
+    return adds, dels
 
 
 def _terms(a: Atom | GroundAtom) -> tuple:

@@ -230,9 +230,13 @@ def _plan(rule: Rule) -> None:
 class Fixpoint:
     """Facts per relation, hash indexes, and the worklist evaluation of rules."""
 
-    def __init__(self, rules: list[Rule]) -> None:
+    def __init__(self, rules: list[Rule],
+                 projections: dict[RelKey, list[tuple[RelKey, tuple[Spec, ...]]]] | None = None) -> None:
         self.rules = rules
-        self.facts: dict[RelKey, set[tuple[str, ...]]] = {}
+        # rel -> heads derived from each of its facts alone (e.g. an operator's plain add effects)
+        self.projections = projections or {}
+        self.facts: dict[RelKey, set[tuple[str, ...]]] = {}  # processed facts (what joins see)
+        self.known: dict[RelKey, set[tuple[str, ...]]] = {}  # processed or queued
         self.indexes: dict[RelKey, list[tuple[tuple[int, ...], dict[tuple[str, ...], list]]]] = {}
         self.index_by: dict[tuple[RelKey, tuple[int, ...]], dict[tuple[str, ...], list]] = {}
         self.watch: dict[RelKey, list[tuple[Rule, int]]] = {}
@@ -243,11 +247,20 @@ class Fixpoint:
                 self.watch.setdefault(rel, []).append((r, i))
 
     def add(self, rel: RelKey, tup: tuple[str, ...]) -> None:
+        k = self.known.get(rel)
+        if k is None:
+            k = self.known[rel] = set()
+        if tup in k:
+            return
+        k.add(tup)
+        self.queue.append((rel, tup))
+
+    def _process(self, rel: RelKey, tup: tuple[str, ...]) -> None:
+        """Make a queued fact visible to joins (each derivation is then found exactly once:
+        when the last of its body facts is processed)."""
         s = self.facts.get(rel)
         if s is None:
             s = self.facts[rel] = set()
-        if tup in s:
-            return
         s.add(tup)
         for bpos, d in self.indexes.get(rel, ()):
             key = tuple(tup[p] for p in bpos)
@@ -256,7 +269,6 @@ class Fixpoint:
                 d[key] = [tup]
             else:
                 lst.append(tup)
-        self.queue.append((rel, tup))
 
     def _index(self, rel: RelKey, bpos: tuple[int, ...]) -> dict[tuple[str, ...], list]:
         got = self.index_by.get((rel, bpos))
@@ -277,6 +289,9 @@ class Fixpoint:
         q = self.queue
         while q:
             rel, tup = q.pop()
+            self._process(rel, tup)
+            for hrel, specs in self.projections.get(rel, ()):
+                self.add(hrel, tuple(tup[x] if isinstance(x, int) else x for x in specs))
             for rule, pos in self.watch.get(rel, ()):
                 b: list[str | None] = [None] * len(rule.variables)
                 if self._unify(rule, rule.atoms[pos][1], tup, b):
@@ -375,7 +390,7 @@ class Fixpoint:
             if val(x) == val(y):
                 return
         for rel, specs in rule.neg_static:
-            if tuple(val(s) for s in specs) in self.facts.get(rel, ()):
+            if tuple(val(s) for s in specs) in self.known.get(rel, ()):
                 return
         if rule.record:
             self.recorded.setdefault(rule.tag, []).append((rule, tuple(b)))
