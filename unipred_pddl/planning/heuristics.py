@@ -137,6 +137,10 @@ class RelaxedExploration:
         pre.append(self.goal_facts), eff.append((self.goal_fact,)), cost.append(0.0), opid.append(-1)
         self.n_facts = n_facts
         pre, eff, cost, opid = _relevant_rules(n_facts, self.goal_fact, pre, eff, cost, opid)
+        self.int_costs = all(float(c).is_integer() for c in cost)
+        if self.int_costs:
+            cost = [int(c) for c in cost]
+            self.op_cost = [int(c) for c in self.op_cost]
         self.pre, self.eff, self.cost, self.opid = pre, eff, cost, opid
         self.pre_count = [len(p) for p in pre]
         self.free_rules = [r for r, p in enumerate(pre) if not p]
@@ -163,7 +167,7 @@ class RelaxedExploration:
         best = [-1] * nf
         closed = bytearray(nf)
         cnt = self.pre_count[:]
-        acc = [0.0] * len(cnt)
+        acc = [0] * len(cnt)
         rcost, reff, watch = self.cost, self.eff, self.watch
         zero: list[int] = []
         bs = bin(s)[:1:-1]
@@ -210,6 +214,8 @@ class RelaxedExploration:
                                 zero.append(e)
                             else:
                                 push(heap, (nc, e))
+        if self.int_costs:
+            return self._buckets(heap, fcost, best, closed, cnt, acc)
         while heap:
             c, f = pop(heap)
             if closed[f]:
@@ -228,6 +234,42 @@ class RelaxedExploration:
                             fcost[e] = nc
                             best[e] = r
                             push(heap, (nc, e))
+        self.fcost, self.best = fcost, best
+        return fcost[goal]
+
+    def _buckets(self, heap: list[tuple[float, int]], fcost: list[float], best: list[int],
+                 closed: bytearray, cnt: list[int], acc: list[float]) -> float:
+        """The costly phase with integer costs: a bucket queue instead of the heap."""
+        rcost, reff, watch, goal = self.cost, self.eff, self.watch, self.goal_fact
+        buckets: list[list[int]] = [[]]
+        for c, f in heap:
+            c = int(c)
+            while len(buckets) <= c:
+                buckets.append([])
+            buckets[c].append(f)
+        c = 0
+        while c < len(buckets):
+            for f in buckets[c]:  # may grow while iterating (zero-cost rules)
+                if closed[f] or fcost[f] < c:
+                    continue
+                closed[f] = 1
+                if f == goal:
+                    self.fcost, self.best = fcost, best
+                    return fcost[goal]
+                for r in watch[f]:
+                    acc[r] += c
+                    k = cnt[r] - 1
+                    cnt[r] = k
+                    if k == 0:
+                        nc = acc[r] + rcost[r]
+                        for e in reff[r]:
+                            if nc < fcost[e]:
+                                fcost[e] = nc
+                                best[e] = r
+                                while len(buckets) <= nc:
+                                    buckets.append([])
+                                buckets[nc].append(e)
+            c += 1
         self.fcost, self.best = fcost, best
         return fcost[goal]
 
