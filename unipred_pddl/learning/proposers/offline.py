@@ -16,14 +16,18 @@ worth training.
    depth-first search assigns one option per controller and prunes a partial assignment as soon
    as two same-kind events of an atom have no unassigned controller touching that atom between
    them — exact, so no consistent hypothesis is lost.
-3. **Interaction.** A hypothesis whose effects split into two groups that never touch the same
-   ground atom is the union of two independent predicates (both candidates themselves) and is
-   dropped; one of ψ / ¬ψ is kept (selection forms negations), and argument orders are canonical.
+3. **Interaction and equivalence.** A hypothesis whose effects split into two groups that never
+   touch the same ground atom is the union of two independent predicates (both candidates
+   themselves) and is dropped; one of ψ / ¬ψ is kept (selection forms negations); argument
+   orders are canonical; a hypothesis whose events fall on atoms exactly as those of one with
+   fewer parameters over some of its types (``holding(r, b)`` against ``held(b)`` when one robot
+   does everything) is dropped.
 4. **Screen.** Each hypothesis fixes the truth value of every atom it touches in every state of a
-   demonstration (before its first event, between events, after the last). The leave-one-out
-   nearest-neighbour disagreement of these labels over the atom's standardised features measures
-   whether the labels are a function of the observations at all — a statistic of how features and
-   the hypothesised changes co-occur, computed without training anything.
+   demonstration (before its first event, between events, after the last). How far these labels
+   are from a function of the atom's observations is measured without training anything: the
+   smaller of the nearest-neighbour disagreement (over standardised features, the neighbour taken
+   from another stretch of constant label) and the error of the best one-feature threshold — a
+   statistic of how features and the hypothesised changes co-occur.
 5. **Feedback.** Each signature's candidates are ranked (screen tier, then the number of events
    they explain) and trained in chunks, all open signatures in the same round (the invention loop
    stacks each signature). A signature stays open while the lowest-ranked member of its
@@ -61,6 +65,7 @@ class OfflineConfig:
     max_batch: int = 256
     screen_samples: int = 1000  # labelled states per screen (subsampled, seeded)
     require_interaction: bool = True
+    merge_equivalent: bool = True  # drop candidates subsumed by an equivalent one with fewer parameters
     keep_negations: bool = False
     max_nodes: int = 200_000  # depth-first search nodes per signature
     seed: int = 0
@@ -76,6 +81,7 @@ class Candidate:
     screen: float  # nearest-neighbour label disagreement (0: labels are a function of features)
     labelled: int  # distinct labelled feature vectors behind the screen
     tier: int = 0
+    partition: frozenset = frozenset()  # the events grouped by ground atom (see ``_partition``)
 
 
 class _Sequences:
@@ -113,9 +119,12 @@ class OfflineProposer:
         out: list[Candidate] = []
         for types in self._signatures(context):
             out += self._signature_candidates(context, seqs, types, rng)
+        if self.config.merge_equivalent:
+            out = _merge_equivalent(out)
         if out:
             best = min(c.screen for c in out)
-            out = [Candidate(c.hypothesis, c.support, c.screen, c.labelled, self._tier(c.screen - best)) for c in out]
+            out = [Candidate(c.hypothesis, c.support, c.screen, c.labelled, self._tier(c.screen - best), c.partition)
+                   for c in out]
         out.sort(key=lambda c: (c.tier, -c.support, c.screen, c.hypothesis.key))
         self._cache = (id(context), out)
         return out
@@ -276,7 +285,7 @@ class OfflineProposer:
                 continue
             support = sum(len(v) for v in per_atom.values())
             err, n = self._screen(per_atom, seqs, rng)
-            out.append(Candidate(h.canonical(), support, err, n))
+            out.append(Candidate(h.canonical(), support, err, n, 0, _partition(per_atom)))
         return out
 
     def _screen(self, per_atom: Mapping[tuple[int, tuple[str, ...]], list[tuple[int, int, str]]], seqs: _Sequences,
@@ -321,7 +330,26 @@ class OfflineProposer:
         d[g[:, None] == g[None, :]] = np.inf
         np.fill_diagonal(d, np.inf)
         nn = d.argmin(1)
-        return float((y[nn] != y).mean()), len(y)
+        return min(float((y[nn] != y).mean()), _stump_error(x, y)), len(y)
+
+
+def _stump_error(x: np.ndarray, y: np.ndarray) -> float:
+    """Training error of the best one-feature threshold rule (either polarity): labels that one
+    observed quantity (a flag, a height) separates, which the neighbour statistic over all
+    standardised features can miss when that quantity is one of many."""
+    n = len(y)
+    best = 1.0
+    for j in range(x.shape[1]):
+        order = np.argsort(x[:, j], kind="stable")
+        v, lab = x[order, j], y[order]
+        ones_left = np.concatenate([[0], np.cumsum(lab)])  # positives among the first i
+        i = np.arange(n + 1)
+        cut = np.concatenate([[True], v[1:] != v[:-1], [True]])  # thresholds between distinct values
+        # rule "1 above the cut": errors = positives left + negatives right
+        err_hi = ones_left + ((n - i) - (ones_left[-1] - ones_left))
+        err = np.minimum(err_hi, n - err_hi)[cut]
+        best = min(best, float(err.min()) / n)
+    return best
 
 
 def _prefer_negation(h: EffectHypothesis) -> bool:
@@ -360,6 +388,36 @@ def _interacting(h: EffectHypothesis, per_atom: Mapping[Any, list[tuple[int, int
         for n in names[1:]:
             parent[find(n)] = find(names[0])
     return len({find(c) for c in ctrls}) == 1
+
+
+def _partition(per_atom: Mapping[tuple[int, tuple[str, ...]], list[tuple[int, int, str]]]) -> frozenset:
+    """The hypothesis' events as a set of per-atom event sets (atom names left out)."""
+    return frozenset((ti, frozenset((k, kind) for k, kind, _ in evs)) for (ti, _), evs in per_atom.items())
+
+
+def _merge_equivalent(cands: Sequence[Candidate]) -> list[Candidate]:
+    """Drop a candidate when one with fewer parameters, over a sub-multiset of its types, has its
+    events fall on atoms in exactly the same way: the extra parameters carry no information in the
+    demonstrations (``holding(r, b)`` against ``held(b)`` when one robot does everything)."""
+    by_part: dict[frozenset, list[Candidate]] = {}
+    for c in cands:
+        by_part.setdefault(c.partition, []).append(c)
+
+    def sub(small: tuple[str, ...], big: tuple[str, ...]) -> bool:
+        rest = list(big)
+        for t in small:
+            if t not in rest:
+                return False
+            rest.remove(t)
+        return True
+
+    out = []
+    for c in cands:
+        peers = by_part[c.partition]
+        if not any(p.hypothesis.arity < c.hypothesis.arity and sub(p.hypothesis.types, c.hypothesis.types)
+                   for p in peers):
+            out.append(c)
+    return out
 
 
 def make_proposer(options: Mapping[str, Any] | None = None) -> OfflineProposer:

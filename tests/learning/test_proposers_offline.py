@@ -1,0 +1,90 @@
+"""The offline proposer: sequence-consistent candidates, the screen, loss feedback, purity, and
+fewer trainings than ``enumerate`` for the same accepted predicates (toy world)."""
+
+from __future__ import annotations
+
+import time
+
+import pytest
+import torch
+from toyworld import make_dataset
+
+from unipred_pddl.learning.classifiers import TrainConfig
+from unipred_pddl.learning.effects import ControllerEffect, EffectHypothesis, EffectKind
+from unipred_pddl.learning.invention import InventionConfig, invent_predicates, make_proposer
+from unipred_pddl.learning.proposers import History, HistoryEntry, build_context
+from unipred_pddl.learning.proposers.enumerate import EnumerateProposer
+from unipred_pddl.learning.proposers.offline import OfflineConfig, OfflineProposer
+
+A, D = EffectKind.ADD, EffectKind.DELETE
+HELD = EffectHypothesis(("ball",), (ControllerEffect("pick", A, (1,)), ControllerEffect("place", D, (1,))))
+BUSY = EffectHypothesis(("robot",), (ControllerEffect("pick", A, (0,)), ControllerEffect("place", D, (0,))))
+
+
+def effects(h: EffectHypothesis) -> frozenset:
+    return frozenset((e.controller, int(e.kind), e.arg_map) for e in h.effects)
+
+
+@pytest.fixture(scope="module")
+def ctx():  # type: ignore[no-untyped-def]
+    return build_context(make_dataset(n_traj=16))
+
+
+def test_candidates_are_sequence_consistent_and_ranked(ctx) -> None:  # type: ignore[no-untyped-def]
+    cands = OfflineProposer().candidates(ctx)
+    got = [effects(c.hypothesis) for c in cands]
+    assert effects(HELD) in got and effects(BUSY) in got
+    assert got.index(effects(HELD)) < 4 and cands[got.index(effects(HELD))].screen == 0.0
+    for c in cands:
+        # move never toggles anything: the robot moves again and again, two adds in a row
+        assert all(e.controller != "move" for e in c.hypothesis.effects), c.hypothesis.describe()
+        # one of psi / not psi is kept: the form with more adds
+        assert sum(e.kind is A for e in c.hypothesis.effects) >= sum(e.kind is D for e in c.hypothesis.effects)
+    # holding(r, b) says nothing held(b) does not (one robot): only the smaller one is kept
+    assert not any(c.hypothesis.types == ("ball", "robot") and effects(c.hypothesis) ==
+                   {("pick", 1, (1, 0)), ("place", -1, (1, 0))} for c in cands)
+    keep_all = OfflineProposer(OfflineConfig(merge_equivalent=False)).candidates(ctx)
+    assert len(keep_all) > len(cands)
+
+
+def test_propose_is_pure_and_uses_loss_feedback(ctx) -> None:  # type: ignore[no-untyped-def]
+    p = OfflineProposer(OfflineConfig(chunk=1))
+    first = p.propose(ctx, History())
+    assert first == OfflineProposer(OfflineConfig(chunk=1)).propose(ctx, History())
+    assert len({h.types for h in first}) == len({c.hypothesis.types for c in p.candidates(ctx)})
+    # everything rejected: every signature closes after its first chunk
+    hist = History([HistoryEntry(h, 0.5, 10.0, False) for h in first])
+    assert p.propose(ctx, hist) == [] and "closed" in p.stop_reason
+    # the last of a signature's chunk accepted: that signature continues with its next chunk
+    sig = first[0].types
+    chunk = [h for h in first if h.types == sig]
+    rest = [c.hypothesis for c in p.candidates(ctx) if c.hypothesis.types == sig][len(chunk):]
+    hist2 = History([HistoryEntry(h, 0.001 if h == chunk[-1] else 0.5, 90.0, h == chunk[-1]) for h in first])
+    nxt = p.propose(ctx, hist2)
+    assert rest and rest[0] in nxt and all(h.types != sig or h == rest[0] for h in nxt)
+
+
+def test_needs_fewer_trainings_than_enumerate_for_the_same_predicates() -> None:
+    torch.set_num_threads(1)
+    ds = make_dataset(n_traj=16)
+    cfg = InventionConfig(accept_threshold=0.02, train=TrainConfig(epochs=40, seed=0))
+    t0 = time.perf_counter()
+    off = invent_predicates(ds, make_proposer("offline"), (), cfg)
+    t_off = time.perf_counter() - t0
+    enum = invent_predicates(ds, EnumerateProposer(), (), cfg)
+    n_off, n_enum = off.metrics["classifier_trainings"], enum.metrics["classifier_trainings"]
+    assert n_off * 2 <= n_enum, (n_off, n_enum)
+    assert t_off < enum.metrics["tau_predinv_s"]
+
+    def canon(pool) -> set:  # type: ignore[no-untyped-def]
+        # up to negation and the robot argument (one robot): what the predicates say about the data
+        out = set()
+        for e in pool.entries:
+            h = e.hypothesis
+            f = {(x.controller, int(x.kind)) for x in h.effects}
+            out.add(min(frozenset(f), frozenset((c, -k) for c, k in f), key=sorted))
+        return out
+
+    assert canon(off) and canon(off) <= canon(enum)
+    assert {("pick", 1), ("place", -1)} in {frozenset(x) for x in canon(off)} or \
+        {("pick", -1), ("place", 1)} in {frozenset(x) for x in canon(off)}
