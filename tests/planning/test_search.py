@@ -122,3 +122,13 @@ def test_forall_goal_with_typed_variable() -> None:
     task = table_clean_task(2, goal=Forall((t,), Not(held(t))))
     res = plan(task, "gbfs", "hff")
     assert res.solved and len(res) == 0
+
+
+def test_importing_the_planner_stays_light() -> None:
+    import subprocess
+    import sys
+
+    code = ("import sys, unipred_pddl.planning as p; p.plan; p.validate_plan; p.run_val; "
+            "print(sorted(m for m in ('torch', 'pymunk', 'matplotlib') if m in sys.modules))")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
+    assert out.strip() == "[]"

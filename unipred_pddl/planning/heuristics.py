@@ -24,6 +24,8 @@ In a state the initial facts are the true atoms (derived ones included: states a
 summed precondition costs; hFF extracts a relaxed plan from hAdd's best supporters and counts its
 distinct operators (preferred operators: those of the relaxed plan applicable in the state).
 Goal-count counts unsatisfied goal literals (an auxiliary goal atom for a disjunction counts 1).
+``hadd+hff`` returns hAdd and exposes both values (one exploration) for searches that keep one
+open list per value. Only rules backward-relevant to the goal are kept (values are unchanged).
 """
 
 from __future__ import annotations
