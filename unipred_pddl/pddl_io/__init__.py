@@ -42,6 +42,8 @@ from .reader import read_domain_text as _read_domain_text
 from .reader import read_problem_text as _read_problem_text
 from .writer import write_domain, write_problem
 
+PDDLError.__module__ = PDDLWarning.__module__ = __name__  # shown (and pickled) as unipred_pddl.pddl_io.X
+
 
 def parse_domain(text: str | bytes, filename: str = "<string>") -> Domain:
     """The domain in ``text`` (bytes are decoded as UTF-8); ``filename`` is only used in messages."""
