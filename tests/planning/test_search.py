@@ -23,7 +23,7 @@ def _goal_state(gt):  # type: ignore[no-untyped-def]
     return s, res
 
 
-@pytest.mark.parametrize("name", ["goalcount", "hadd", "hff", "hadd+hff", "blind"])
+@pytest.mark.parametrize("name", ["goalcount", "hadd", "hff", "hadd+hff", "hmax", "blind"])
 def test_heuristics_are_zero_in_goal_states(name: str) -> None:
     for task in (table_clean_task(2), cells_task(4, (1,))):
         gt = ground(task)
@@ -71,7 +71,7 @@ def test_dead_end_detection_is_sound_with_recursive_axioms() -> None:
     assert res.solved and res.cost == 2 + 3 + 4 + 5
 
 
-@pytest.mark.parametrize("heuristic", ["goalcount", "blind"])
+@pytest.mark.parametrize("heuristic", ["goalcount", "blind", "hmax"])
 def test_astar_is_optimal_on_a_tiny_domain(heuristic: str) -> None:
     # table clean with 3 toys: 3 x (pick, place elsewhere) + wipe = 7 steps, unit costs
     res = plan(table_clean_task(3), "astar", heuristic)
@@ -132,3 +132,16 @@ def test_importing_the_planner_stays_light() -> None:
             "print(sorted(m for m in ('torch', 'pymunk', 'matplotlib') if m in sys.modules))")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
     assert out.strip() == "[]"
+
+
+@pytest.mark.parametrize("pair_id", ["strips/gripper/prob01.pddl", "derived/psr-middle/p02-s23-n2-l3-f70.pddl",
+                                     "strips/sokoban-opt08-strips/p03.pddl"])
+def test_astar_with_hmax_matches_uniform_cost_search(pair_id: str) -> None:
+    from bench_helpers import pair, read_pair
+
+    gt = ground(read_pair(pair(pair_id)))
+    blind = search_ground(gt, SearchConfig("astar", "blind"))
+    hmax = search_ground(gt, SearchConfig("astar", "hmax"))
+    assert blind.solved and hmax.solved and hmax.cost == blind.cost
+    assert hmax.stats.expanded <= blind.stats.expanded
+    assert make_heuristic("hmax", gt)(gt.init) <= blind.cost

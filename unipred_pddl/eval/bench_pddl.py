@@ -6,7 +6,7 @@ with VAL, and print one table row; totals at the end. Pairs the reader refuses (
 object fluents, ...) are listed with the reader's located message.
 
     python -m unipred_pddl.eval.bench_pddl [--time-limit 60] [--only SUBSTRING] [--small]
-        [--search gbfs|astar] [--heuristic hadd+hff|hadd|hff|goalcount|blind] [--no-val] [--json FILE]
+        [--search gbfs|astar] [--heuristic hadd+hff|hadd|hff|hmax|goalcount|blind] [--no-val] [--json FILE]
 """
 
 from __future__ import annotations
@@ -116,7 +116,8 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--only", default="", help="only pairs whose dir/problem contains this")
     ap.add_argument("--small", action="store_true", help="only small pairs (FD solved, plan <= 60 steps)")
     ap.add_argument("--search", default="gbfs", choices=["gbfs", "astar"])
-    ap.add_argument("--heuristic", default="hadd+hff", choices=["hadd+hff", "hadd", "hff", "goalcount", "blind"])
+    ap.add_argument("--heuristic", default="hadd+hff",
+                    choices=["hadd+hff", "hadd", "hff", "hmax", "goalcount", "blind"])
     ap.add_argument("--no-val", action="store_true", help="skip VAL")
     ap.add_argument("--json", type=Path, help="also write the rows as JSON")
     args = ap.parse_args(argv)

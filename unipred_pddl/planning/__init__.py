@@ -3,7 +3,7 @@
 Public API (imports are lazy, so ``import unipred_pddl.planning`` stays cheap; no torch)::
 
     ground(task) -> GroundTask            # lifted reachability, bitset states, compiled axioms
-    plan(task, search="gbfs"|"astar", heuristic="hadd+hff"|"hadd"|"hff"|"goalcount"|"blind",
+    plan(task, search="gbfs"|"astar", heuristic="hadd+hff"|"hadd"|"hff"|"hmax"|"goalcount"|"blind",
          time_limit=60.0, node_limit=None, preferred=True, lazy=True) -> PlanResult
     search_ground(gt, SearchConfig(...)) -> PlanResult   # search an already grounded task
     make_heuristic(name, gt, cost_type="unit"|"cost"|"plusone") -> callable(state) -> float

@@ -139,6 +139,7 @@ class RelaxedExploration:
         pre.append(self.goal_facts), eff.append((self.goal_fact,)), cost.append(0.0), opid.append(-1)
         self.n_facts = n_facts
         pre, eff, cost, opid = _relevant_rules(n_facts, self.goal_fact, pre, eff, cost, opid)
+        self.hmax = False  # True: max instead of sum over preconditions (facts pop in cost order)
         self.int_costs = all(float(c).is_integer() for c in cost)
         if self.int_costs:
             cost = [int(c) for c in cost]
@@ -218,6 +219,7 @@ class RelaxedExploration:
                                 push(heap, (nc, e))
         if self.int_costs:
             return self._buckets(heap, fcost, best, closed, cnt, acc)
+        hmax = self.hmax
         while heap:
             c, f = pop(heap)
             if closed[f]:
@@ -230,7 +232,7 @@ class RelaxedExploration:
                 k = cnt[r] - 1
                 cnt[r] = k
                 if k == 0:
-                    nc = acc[r] + rcost[r]
+                    nc = (c if hmax else acc[r]) + rcost[r]
                     for e in reff[r]:
                         if nc < fcost[e]:
                             fcost[e] = nc
@@ -243,6 +245,7 @@ class RelaxedExploration:
                  closed: bytearray, cnt: list[int], acc: list[float]) -> float:
         """The costly phase with integer costs: a bucket queue instead of the heap."""
         rcost, reff, watch, goal = self.cost, self.eff, self.watch, self.goal_fact
+        hmax = self.hmax
         buckets: list[list[int]] = [[]]
         for c, f in heap:
             c = int(c)
@@ -263,7 +266,7 @@ class RelaxedExploration:
                     k = cnt[r] - 1
                     cnt[r] = k
                     if k == 0:
-                        nc = acc[r] + rcost[r]
+                        nc = (c if hmax else acc[r]) + rcost[r]
                         for e in reff[r]:
                             if nc < fcost[e]:
                                 fcost[e] = nc
@@ -334,6 +337,19 @@ class HFF(HAdd):
         return sum(oc[o] for o in plan)
 
 
+class HMax:
+    """hmax: admissible (the relaxation over-approximates, axioms cost 0), for optimal A*."""
+
+    name = "hmax"
+
+    def __init__(self, gt: GroundTask, cost_type: str = "unit") -> None:
+        self.rx = RelaxedExploration(gt, cost_type)
+        self.rx.hmax = True
+
+    def __call__(self, s: int) -> float:
+        return self.rx.explore(s)
+
+
 class Blind:
     """0 in goal states, else the cheapest action cost (A* with it is uniform-cost search)."""
 
@@ -382,6 +398,7 @@ HEURISTICS: dict[str, Callable[..., Callable[[int], float]]] = {
     "goalcount": lambda gt, cost_type="unit": GoalCount(gt),
     "hadd": HAdd,
     "hff": HFF,
+    "hmax": HMax,
 }
 
 
