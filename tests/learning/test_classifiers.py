@@ -82,3 +82,15 @@ def test_classifier_save_load_roundtrip(toy: tuple, tmp_path) -> None:
     assert back(s, g1[0]) == bool(p1[0] >= 0.5)
     batch = back.probabilities_batch(ds.trajectories[0].states[:4])
     assert np.allclose(batch[2][1], back.probabilities(ds.trajectories[0].states[2])[1], atol=1e-6)
+
+
+def test_training_is_deterministic_in_the_seed(toy: tuple) -> None:
+    _, index = toy
+    a = train_hypotheses(Trainer(index, TrainConfig(epochs=3, seed=5)), [HOLDING, WRONG])
+    b = train_hypotheses(Trainer(index, TrainConfig(epochs=3, seed=5)), [HOLDING, WRONG])
+    c = train_hypotheses(Trainer(index, TrainConfig(epochs=3, seed=6)), [HOLDING, WRONG])
+    for x, y in zip(a, b, strict=True):
+        assert x.val_loss == y.val_loss
+        sx, sy = x.classifier.net.state_dict(), y.classifier.net.state_dict()
+        assert all(bool((sx[k] == sy[k]).all()) for k in sx)
+    assert a[0].val_loss != c[0].val_loss

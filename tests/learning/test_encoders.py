@@ -73,3 +73,10 @@ def test_dino_adapter_errors_are_clear(tmp_path) -> None:
         DinoFeatureAdapter(tmp_path / "bad.pth")
     with pytest.raises(ValueError, match="dino_path"):
         EncoderConfig("dino")
+
+
+def test_auto_encoders_follow_the_data(rich: DatasetIndex) -> None:
+    from unipred_pddl.learning.encoders import auto_encoders
+
+    enc = auto_encoders(rich.tables)
+    assert enc["ball"].kind == "pointnet" and enc["robot"].kind == "vector"

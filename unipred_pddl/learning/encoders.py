@@ -331,3 +331,17 @@ def empty_extractor(config: EncoderConfig, feature_dim: int) -> FeatureExtractor
     if config.kind == "pointnet":
         return PointNetEncoder(np.zeros(2), np.ones(2), config.hidden, config.out_dim, *feats)
     return CropCNNEncoder(config.hidden, config.out_dim, *feats)
+
+
+def auto_encoders(tables: Mapping[str, Any]) -> dict[str, EncoderConfig]:
+    """A default per type from what the data holds: ``pointnet`` where every object of the type has a
+    point set, ``cnn`` where it has a crop, else ``vector`` (features are always concatenated)."""
+    out: dict[str, EncoderConfig] = {}
+    for t, tab in sorted(tables.items()):
+        if getattr(tab, "points", None) is not None:
+            out[t] = EncoderConfig("pointnet")
+        elif getattr(tab, "crops", None) is not None:
+            out[t] = EncoderConfig("cnn")
+        else:
+            out[t] = EncoderConfig("vector")
+    return out

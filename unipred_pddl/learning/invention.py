@@ -20,7 +20,7 @@ import math
 import os
 import time
 from collections.abc import Callable, Mapping, Sequence
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, field, fields, replace
 from pathlib import Path
 from typing import Any
 
@@ -31,7 +31,7 @@ from unipred_pddl.logic import GroundAtom, Predicate
 
 from .classifiers import LearnedClassifier, TrainConfig, Trainer, train_hypotheses
 from .effects import EffectHypothesis
-from .encoders import EncoderConfig
+from .encoders import EncoderConfig, auto_encoders
 from .grounding_index import DatasetIndex
 from .loss import score_from_loss
 from .proposers.base import History, HistoryEntry, Proposer, ProposerContext, build_context
@@ -54,6 +54,9 @@ class InventionConfig:
     dedupe_negations: bool = False
     dedupe_agreement: float = 0.995
     dedupe_states: int = 400
+    # per-type encoders chosen from the data (pointnet for point sets, cnn for crops) unless
+    # train.encoders names the type
+    auto_encoders: bool = False
 
     def score(self, loss: float) -> float:
         return score_from_loss(loss, self.score_best, self.score_worst)
@@ -63,7 +66,8 @@ class InventionConfig:
                 "max_iterations": self.max_iterations, "max_trainings": self.max_trainings,
                 "train": self.train.to_json(), "score_best": self.score_best, "score_worst": self.score_worst,
                 "dedupe_equivalent": self.dedupe_equivalent, "dedupe_negations": self.dedupe_negations,
-                "dedupe_agreement": self.dedupe_agreement, "dedupe_states": self.dedupe_states}
+                "dedupe_agreement": self.dedupe_agreement, "dedupe_states": self.dedupe_states,
+                "auto_encoders": self.auto_encoders}
 
     @staticmethod
     def from_dict(d: Mapping[str, Any]) -> InventionConfig:
@@ -180,7 +184,10 @@ def invent_predicates(
     t_start = time.perf_counter()
     ctx = context or build_context(dataset, given_predicates)
     index = index or DatasetIndex(dataset)
-    trainer = Trainer(index, config.train)
+    tcfg = config.train
+    if config.auto_encoders:
+        tcfg = replace(tcfg, encoders={**auto_encoders(index.tables), **dict(tcfg.encoders)})
+    trainer = Trainer(index, tcfg)
     if checkpoint is not None and PredicatePool.exists(checkpoint):
         pool = PredicatePool.load(checkpoint)
         say(f"resumed: {len(pool.history)} hypotheses tried, {len(pool)} accepted")
