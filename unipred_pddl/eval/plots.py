@@ -1,37 +1,131 @@
-"""Plots of a run: the selection score J per hill-climbing step (matplotlib, imported lazily)."""
+"""``unipred plot RUN [RUN ...]``: the learning-dynamics figures of a run, with matplotlib (Agg).
+
+- ``valid_predicates.png``: cumulative accepted (valid) predicates per invention iteration (the
+  paper's learning-dynamics figure; one line per run, so proposers can be compared);
+- ``selection_score.png``: the hill-climbing score J per selection step (the paper's
+  hill-climbing figure).
+
+The numbers come from the run folder: ``stages/invention.json`` (``stats.accepted_per_iteration``)
+or the invention checkpoint, and ``metrics.json`` (``selection_curve``). matplotlib is imported only
+when a figure is drawn.
+"""
 
 from __future__ import annotations
 
 import json
 from collections.abc import Sequence
 from pathlib import Path
+from typing import Any
 
 
-def selection_curve(run_dir: Path | str) -> list[tuple[int, str | None, float]]:
-    """``(step, added predicate, J)`` per step; step 0 is the empty dynamic set."""
-    m = json.loads((Path(run_dir) / "metrics.json").read_text())
-    return [(int(s["step"]), s["added"], float(s["J"])) for s in m.get("selection_curve", [])]
+def _read(path: Path) -> dict[str, Any]:
+    try:
+        return json.loads(path.read_text())  # type: ignore[no-any-return]
+    except (OSError, json.JSONDecodeError):
+        return {}
 
 
-def plot_selection_curves(runs: Sequence[Path | str], out: Path | str, labels: Sequence[str] | None = None) -> Path:
-    """One line per run (e.g. derived-aware vs the ablation), annotated with the added predicates."""
+def accepted_per_iteration(run: Path | str) -> list[int]:
+    """Accepted predicates per invention iteration of a run (empty when it has none yet)."""
+    run = Path(run)
+    for src in (_read(run / "stages" / "invention.json").get("stats", {}), _read(run / "metrics.json"),
+                _read(run / "stages" / "invention_partial" / "invention.json").get("metrics", {})):
+        got = src.get("accepted_per_iteration")
+        if isinstance(got, list):
+            return [int(x) for x in got]
+    return []
+
+
+def cumulative(counts: Sequence[int]) -> list[int]:
+    out, total = [], 0
+    for c in counts:
+        total += int(c)
+        out.append(total)
+    return out
+
+
+def selection_curve(run: Path | str) -> list[tuple[int, float, str | None]]:
+    """(step, J, added predicate) of the hill climbing, step 0 being the empty set."""
+    rows = _read(Path(run) / "metrics.json").get("selection_curve") or []
+    return [(int(r["step"]), float(r["J"]), r.get("added")) for r in rows]
+
+
+def _label(run: Path) -> str:
+    cfg = _read(run / "config.json")
+    return f"{cfg.get('proposer', run.name)} ({run.name})" if cfg else run.name
+
+
+def plot_runs(runs: Sequence[Path | str], out: Path | str, labels: Sequence[str] | None = None,
+              target: int | None = None) -> list[Path]:
+    """Draw both figures for ``runs`` into folder ``out``; returns the files written. ``target``
+    draws the dashed "target set" line of the paper's figure."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
-    fig, ax = plt.subplots(figsize=(7, 4))
-    for i, run in enumerate(runs):
-        curve = selection_curve(run)
-        label = labels[i] if labels else Path(run).name
-        ax.plot([c[0] for c in curve], [c[2] for c in curve], marker="o", label=label)
-        for step, added, j in curve[1:]:
-            ax.annotate(str(added), (step, j), fontsize=6, rotation=30, xytext=(3, 3), textcoords="offset points")
-    ax.set_xlabel("selection step")
-    ax.set_ylabel("J (lower is better)")
-    ax.legend()
-    fig.tight_layout()
+    paths = [Path(r) for r in runs]
+    names = list(labels) if labels is not None else [_label(p) for p in paths]
     out = Path(out)
-    fig.savefig(out, dpi=120)
+    out.mkdir(parents=True, exist_ok=True)
+    written: list[Path] = []
+
+    fig, ax = plt.subplots(figsize=(5.5, 3.6))
+    drawn = False
+    for p, name in zip(paths, names, strict=True):
+        cum = cumulative(accepted_per_iteration(p))
+        if cum:
+            ax.step(range(1, len(cum) + 1), cum, where="post", marker="o", ms=3, label=name)
+            drawn = True
+    if target is not None:
+        ax.axhline(target, ls="--", color="grey", lw=1, label="target")
+    ax.set_xlabel("invention iteration")
+    ax.set_ylabel("valid predicates (cumulative)")
+    ax.set_title("Predicate invention")
+    if drawn or target is not None:
+        ax.legend(fontsize=8)
+    else:
+        ax.text(0.5, 0.5, "no invention iterations recorded", ha="center", va="center", transform=ax.transAxes)
+    fig.tight_layout()
+    f = out / "valid_predicates.png"
+    fig.savefig(f, dpi=120)
     plt.close(fig)
-    return out
+    written.append(f)
+
+    fig, ax = plt.subplots(figsize=(5.5, 3.6))
+    drawn = False
+    for p, name in zip(paths, names, strict=True):
+        curve = selection_curve(p)
+        if curve:
+            ax.plot([s for s, _, _ in curve], [j for _, j, _ in curve], marker="o", ms=3, label=name)
+            drawn = True
+    ax.set_xlabel("hill-climbing step")
+    ax.set_ylabel("selection score J (lower is better)")
+    ax.set_title("Derived-aware predicate selection")
+    if drawn:
+        ax.legend(fontsize=8)
+    else:
+        ax.text(0.5, 0.5, "no selection steps recorded", ha="center", va="center", transform=ax.transAxes)
+    fig.tight_layout()
+    f = out / "selection_score.png"
+    fig.savefig(f, dpi=120)
+    plt.close(fig)
+    written.append(f)
+    return written
+
+
+def plot_cmd(runs: list[Path], out: Path | None = None, target: int | None = None) -> None:
+    """Draw valid_predicates.png and selection_score.png (into OUT, default the first RUN)."""
+    missing = [r for r in runs if not (r / "config.json").is_file()]
+    if missing:
+        import typer
+
+        print(f"error: not a run folder (no config.json): {', '.join(map(str, missing))}")
+        raise typer.Exit(2)
+    for f in plot_runs(runs, out or runs[0], target=target):
+        print(f)
+
+
+def register(app: Any) -> None:
+    """Add ``unipred plot RUN [RUN ...] [--out DIR] [--target N]`` to the typer app."""
+    app.command("plot")(plot_cmd)
