@@ -145,3 +145,20 @@ def test_astar_with_hmax_matches_uniform_cost_search(pair_id: str) -> None:
     assert blind.solved and hmax.solved and hmax.cost == blind.cost
     assert hmax.stats.expanded <= blind.stats.expanded
     assert make_heuristic("hmax", gt)(gt.init) <= blind.cost
+
+
+def test_plans_do_not_depend_on_the_hash_seed() -> None:
+    import os
+    import subprocess
+    import sys
+
+    from bench_helpers import pair
+
+    p = pair("derived/optical-telegraphs/p01-opt2.pddl")
+    code = ("import sys, warnings; warnings.simplefilter('ignore')\n"
+            "from unipred_pddl.pddl_io import read_task\nfrom unipred_pddl.planning import plan\n"
+            f"r = plan(read_task({str(p.domain_path)!r}, {str(p.problem_path)!r}))\n"
+            "print(r.stats.expanded, ' '.join(map(str, r.plan)))")
+    outs = {subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True,
+                           env={**os.environ, "PYTHONHASHSEED": seed}).stdout for seed in ("1", "2")}
+    assert len(outs) == 1 and "(" in outs.pop()

@@ -397,8 +397,11 @@ class _Grounder:
     def _ground_axioms(self, fp: Fixpoint) -> int:
         n = 0
         seen: set[tuple[int, int, int]] = set()
+        rule_pos = {id(r): j for j, r in enumerate(fp.rules)}
         for k, ax in enumerate(self.domain.axioms):
-            recorded = fp.recorded.get(("ax", k), [])
+            # sorted: rule order (and so aux numbering and heuristic tie-breaking) must not
+            # depend on the order in which the fixpoint happened to derive the bindings
+            recorded = sorted(fp.recorded.get(("ax", k), []), key=lambda rb: (rule_pos[id(rb[0])], rb[1]))
             stratum = self.stratum_of[ax.predicate.name]
             done: set[tuple[int, tuple[str, ...]]] = set()
             for rule, b in recorded:
