@@ -137,12 +137,37 @@ def _false_parts(f: Formula, gt: GroundTask, s: int, binding: dict[Variable, Obj
             return bool((s >> i) & 1)
         return k in static
 
-    parts = f.parts if isinstance(f, And) else (f,)
-    out = []
-    for p in parts:
-        if not evaluate(p, holds, gt.task.universe, binding):
-            out.append(to_pddl(p, binding))
+    universe = gt.task.universe
+    out: list[str] = []
+
+    def explain(g: Formula, b: dict[Variable, Object]) -> None:
+        parts = g.parts if isinstance(g, And) else (g,)
+        for p in parts:
+            if evaluate(p, holds, universe, b):
+                continue
+            if isinstance(p, And):
+                explain(p, b)
+            elif isinstance(p, Forall):
+                # name the first counterexample: "(forall ...) fails for ?b = x: <why>"
+                for ext in universe.bindings(p.variables):
+                    b2 = {**b, **ext}
+                    if not evaluate(p.body, holds, universe, b2):
+                        inner: list[str] = []
+                        sub = _false_parts_of(p.body, b2, holds, universe)
+                        inner.extend(sub)
+                        who = ", ".join(f"{v.name} = {o.name}" for v, o in ext.items())
+                        out.append(f"{to_pddl(p, b)} fails for {who}" + (": " + "; ".join(inner) if inner else ""))
+                        break
+            else:
+                out.append(to_pddl(p, b))
+
+    explain(f, binding)
     return out
+
+
+def _false_parts_of(f: Formula, b: dict[Variable, Object], holds: object, universe: object) -> list[str]:
+    parts = f.parts if isinstance(f, And) else (f,)
+    return [to_pddl(p, b) for p in parts if not evaluate(p, holds, universe, b)]  # type: ignore[arg-type]
 
 
 def to_pddl(f: Formula, binding: dict[Variable, Object] | None = None) -> str:
