@@ -111,7 +111,10 @@ def test_bad_steps_are_located() -> None:
         assert not rep.valid and rep.kind == kind and rep.failed_step == len(steps) - 1, rep
     rep = validate_plan(task, [("pick", ("toy0", "tab")), ("wipe", ("tab",))])
     assert rep.kind == "precondition" and rep.failed_step == 1
-    assert "(table-clear tab)" in rep.failed_parts and "(hand-empty)" in rep.failed_parts
+    assert "(hand-empty)" in rep.failed_parts
+    # a false derived atom is explained through its axiom, down to the toy still on the table
+    (clear,) = [p for p in rep.failed_parts if p.startswith("(table-clear tab)")]
+    assert "(derived; false because (forall (?t - toy) (not (on ?t tab))) fails for ?t = toy1" in clear
     rep = validate_plan(task, [("pick", ("toy0", "tab"))])
     assert rep.kind == "goal" and rep.failed_step is None and rep.failed_parts == ("(wiped tab)",)
 

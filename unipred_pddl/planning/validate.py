@@ -127,8 +127,14 @@ def _as_names(step: object) -> tuple[str, tuple[str, ...]]:
 
 
 def _false_parts(f: Formula, gt: GroundTask, s: int, binding: dict[Variable, Object]) -> list[str]:
-    """The top-level conjuncts of ``f`` that are false in state ``s``, as ground PDDL."""
+    """The top-level conjuncts of ``f`` that are false in state ``s``, as ground PDDL; a false
+    ``forall`` names its first counterexample, a false derived atom the failing parts of its
+    axiom body (when it has a single axiom without extra variables)."""
     index, static = gt.atom_index, gt.static_atoms
+    universe = gt.task.universe
+    axioms: dict[str, list] = {}
+    for ax in gt.task.domain.axioms:
+        axioms.setdefault(ax.predicate.name, []).append(ax)
 
     def holds(a: GroundAtom) -> bool:
         k = a.key
@@ -137,37 +143,40 @@ def _false_parts(f: Formula, gt: GroundTask, s: int, binding: dict[Variable, Obj
             return bool((s >> i) & 1)
         return k in static
 
-    universe = gt.task.universe
-    out: list[str] = []
-
-    def explain(g: Formula, b: dict[Variable, Object]) -> None:
-        parts = g.parts if isinstance(g, And) else (g,)
-        for p in parts:
+    def explain(g: Formula, b: dict[Variable, Object], depth: int) -> list[str]:
+        out: list[str] = []
+        for p in g.parts if isinstance(g, And) else (g,):
             if evaluate(p, holds, universe, b):
                 continue
-            if isinstance(p, And):
-                explain(p, b)
+            text = to_pddl(p, b)
+            if depth > 3:
+                out.append(text)
+            elif isinstance(p, And):
+                out.extend(explain(p, b, depth + 1))
             elif isinstance(p, Forall):
-                # name the first counterexample: "(forall ...) fails for ?b = x: <why>"
                 for ext in universe.bindings(p.variables):
                     b2 = {**b, **ext}
                     if not evaluate(p.body, holds, universe, b2):
-                        inner: list[str] = []
-                        sub = _false_parts_of(p.body, b2, holds, universe)
-                        inner.extend(sub)
                         who = ", ".join(f"{v.name} = {o.name}" for v, o in ext.items())
-                        out.append(f"{to_pddl(p, b)} fails for {who}" + (": " + "; ".join(inner) if inner else ""))
+                        inner = explain(p.body, b2, depth + 1)
+                        out.append(f"{text} fails for {who}" + (": " + "; ".join(inner) if inner else ""))
                         break
+            elif isinstance(p, (Atom, GroundAtom)) and p.predicate.name in axioms:
+                axs = axioms[p.predicate.name]
+                if len(axs) == 1 and not axs[0].free_body_variables:
+                    ax = axs[0]
+                    terms = p.terms if isinstance(p, Atom) else p.objects
+                    hb = {v: (b[t] if isinstance(t, Variable) else t)
+                          for v, t in zip(ax.head_variables, terms, strict=True)}
+                    inner = explain(ax.body, hb, depth + 1)
+                    out.append(f"{text} (derived; false because {'; '.join(inner)})" if inner else text)
+                else:
+                    out.append(text + " (derived)")
             else:
-                out.append(to_pddl(p, b))
+                out.append(text)
+        return out
 
-    explain(f, binding)
-    return out
-
-
-def _false_parts_of(f: Formula, b: dict[Variable, Object], holds: object, universe: object) -> list[str]:
-    parts = f.parts if isinstance(f, And) else (f,)
-    return [to_pddl(p, b) for p in parts if not evaluate(p, holds, universe, b)]  # type: ignore[arg-type]
+    return explain(f, binding, 0)
 
 
 def to_pddl(f: Formula, binding: dict[Variable, Object] | None = None) -> str:
