@@ -279,6 +279,9 @@ def invent_predicates(
     m["tau_predinv_s"] = base_tau + time.perf_counter() - t_start
     m["accepted"] = len(pool)
     m["stop"] = stop
+    extra = getattr(proposer, "metrics", None)  # e.g. LLM calls and tokens of the llm proposer
+    if callable(extra):
+        m.update(extra())
     if checkpoint is not None:
         pool.save(checkpoint, config)
     return pool
@@ -325,7 +328,11 @@ def run_for_pipeline(dataset: Dataset, env: Any, config: Any, checkpoint: Path,
     from .model import LearnedPredicate
 
     opts = dict(getattr(config, "invention", {}) or {})
-    popts = opts.pop("proposer_options", {})
+    popts = dict(opts.pop("proposer_options", {}))
+    if str(getattr(config, "proposer", "")) in ("llm", "replay"):  # transcript and log beside the checkpoint
+        popts.setdefault("log_dir", str(checkpoint))
+        if getattr(env, "partial_pddl_path", None) is not None and Path(env.partial_pddl_path).is_file():
+            popts.setdefault("partial_pddl", str(env.partial_pddl_path))
     opts.setdefault("seed", int(getattr(config, "seed", 0)))
     icfg = InventionConfig.from_dict(opts)
     proposer = make_proposer(str(getattr(config, "proposer", "enumerate")), popts)

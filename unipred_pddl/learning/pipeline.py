@@ -232,6 +232,8 @@ def run_pipeline(folder: Path | str, config: LearnConfig, env=None,  # type: ign
                                               for b in pool], "stats": stats, "seconds": tau}, pool)
         metrics.update(classifier_trainings=int(stats.get("classifier_trainings", 0)), tau_predinv_s=tau,
                        pool_size=len(pool))
+        metrics.update({k: v for k, v in stats.items()  # LLM calls/tokens, accepted per iteration
+                        if k.startswith(("llm_", "offline_")) or k == "accepted_per_iteration"})
         run.write_metrics(metrics)
     _, pool = run.load_stage("invention")
     say("invention", f"basic pool: {len(pool)} predicates")
