@@ -83,10 +83,11 @@ def test_astar_is_optimal_on_a_tiny_domain(heuristic: str) -> None:
                                               ("gbfs", "goalcount"), ("astar", "hff"), ("astar", "hadd")])
 def test_every_search_and_heuristic_solves_and_validates(search: str, heuristic: str) -> None:
     for task in (table_clean_task(3), cells_task(5, (2,), )):
-        res = plan(task, search, heuristic)
-        assert res.solved, (search, heuristic, res.reason)
-        rep = validate_plan(task, res.plan)
-        assert rep.valid and rep.cost == res.cost
+        for lazy in ((True, False) if search == "gbfs" else (True,)):
+            res = plan(task, search, heuristic, lazy=lazy)
+            assert res.solved, (search, heuristic, lazy, res.reason)
+            rep = validate_plan(task, res.plan)
+            assert rep.valid and rep.cost == res.cost
 
 
 def test_budgets_and_unsolvable() -> None:
