@@ -169,7 +169,8 @@ class LLMProposer:
     def metrics(self) -> dict[str, Any]:
         bad = sum(1 for e in self.events if e.get("outcome") == "bad_answer")
         errs = sum(1 for e in self.events if e.get("outcome") == "llm_error")
-        return {**self.client.budget.to_json(), "llm_queries": len(self.events), "llm_bad_answers": bad,
+        queries = sum(1 for e in self.events if e.get("kind") != "stop")
+        return {**self.client.budget.to_json(), "llm_queries": queries, "llm_bad_answers": bad,
                 "llm_errors": errs, "llm_seed_predicates": len(self._families), "llm_stop_reason": self._stopped}
 
     def propose(self, context: ProposerContext, history: History) -> list[EffectHypothesis]:
