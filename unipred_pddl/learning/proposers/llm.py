@@ -107,11 +107,14 @@ def demos_from_trajectories(trajectories: Sequence[Trajectory], k: int = 3, max_
         cands.append((i, {a.controller for a in tr.actions}, tr))
     chosen: list[int] = []
     covered: set[str] = set()
+    shown: set[tuple] = set()
     while cands and len(chosen) < k:
-        best = max(cands, key=lambda c: (len(c[1] - covered), -len(c[2].actions) if len(c[1] - covered) else 0,
+        fresh = [c for c in cands if _skeleton(c[2]) not in shown] or cands  # no repeated sequences
+        best = max(fresh, key=lambda c: (len(c[1] - covered), -len(c[2].actions) if len(c[1] - covered) else 0,
                                          -c[0]))
         chosen.append(best[0])
         covered |= best[1]
+        shown.add(_skeleton(best[2]))
         cands.remove(best)
     out = []
     for i in sorted(chosen):
@@ -119,6 +122,10 @@ def demos_from_trajectories(trajectories: Sequence[Trajectory], k: int = 3, max_
         steps = tuple((a.controller, tuple(a.objects)) for a in tr.actions[:max_steps])
         out.append(Demo(tuple(tuple(g) for g in tr.goal), steps))
     return out
+
+
+def _skeleton(tr: Trajectory) -> tuple:
+    return tuple((a.controller, tuple(a.objects)) for a in tr.actions)
 
 
 @dataclass
