@@ -52,7 +52,10 @@ def selection_curve(run: Path | str) -> list[tuple[int, float, str | None]]:
 
 def _label(run: Path) -> str:
     cfg = _read(run / "config.json")
-    return f"{cfg.get('proposer', run.name)} ({run.name})" if cfg else run.name
+    if not cfg:
+        return run.name
+    parts = [str(cfg[k]) for k in ("domain", "proposer") if cfg.get(k)]
+    return " / ".join(parts) or run.name
 
 
 def plot_runs(runs: Sequence[Path | str], out: Path | str, labels: Sequence[str] | None = None,
