@@ -34,6 +34,7 @@ class Stratum:
     watchers: dict[int, list[int]] = field(default_factory=dict)
     cyclic_atoms: set[int] = field(default_factory=set)
     base_rules: list[int] = field(default_factory=list)  # counting mode: rules with no same-stratum atom
+    watch_list: list[tuple[int, ...]] = field(default_factory=list)  # watchers by atom index
 
     def finalize(self) -> None:
         """Choose ordered or counting evaluation; find atoms on positive cycles."""
@@ -70,6 +71,8 @@ class Stratum:
                 self.base_rules.append(ri)
             for a in ins:
                 self.watchers.setdefault(a, []).append(ri)
+        top = max(self.atoms, default=-1) + 1
+        self.watch_list = [tuple(self.watchers.get(a, ())) for a in range(top)]
 
     def close(self, s: int) -> int:
         if self.ordered is not None:
@@ -78,7 +81,7 @@ class Stratum:
                     s |= hb
             return s
         heads, ext_pos, negs = self.heads, self.ext_pos, self.negs
-        n_int, watchers = self.n_internal, self.watchers
+        n_int, watchers = self.n_internal, self.watch_list
         queue: list[int] = []
         for ri in self.base_rules:
             ext = ext_pos[ri]
@@ -90,12 +93,12 @@ class Stratum:
         # rules waiting for same-stratum atoms are looked at only when one of those atoms is
         # derived; their other conditions are fixed within the stratum, so checking them once
         # at that first touch is enough (count -1: they cannot fire in this state)
-        count: dict[int, int] = {}
+        count = [-2] * len(heads)  # -2 untouched, -1 cannot fire here, else atoms still missing
         while queue:
             a = queue.pop()
-            for ri in watchers.get(a, ()):
-                c = count.get(ri)
-                if c is None:
+            for ri in watchers[a]:
+                c = count[ri]
+                if c == -2:
                     ext = ext_pos[ri]
                     if s & ext != ext or s & negs[ri]:
                         count[ri] = -1
