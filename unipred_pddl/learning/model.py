@@ -6,9 +6,10 @@ the ``derived_aware=False`` ablation, the selected derived candidates from their
 are plain predicates there). Derived atoms of a derived-aware model are left to the planners'
 closure (``ground(state, closure=True)`` adds them, for inspection).
 
-On disk (``save``): ``model.json`` (readable summary: predicates, hypotheses, derived forms, operators
-as PDDL, samplers' weights), ``model.pkl`` (the domain and the classifiers, pickled) and
-``domain.pddl``. The given classifiers are not stored: ``load`` takes them from the environment.
+On disk (``save``): ``model.json`` (readable summary: predicates, hypotheses, derived forms, operator
+names, samplers' weights), ``classifiers/`` (the basic predicates' classifiers through their own
+``save``/``load``), ``model.pkl`` (the core domain and signatures, pickled) and ``domain.pddl``.
+The given classifiers are not stored: ``load`` takes them from the environment.
 """
 
 from __future__ import annotations
@@ -80,6 +81,62 @@ class LearnedPredicate:
     @property
     def name(self) -> str:
         return self.predicate.name
+
+
+def save_predicates(preds: Sequence[LearnedPredicate], folder: Path | str) -> Path:
+    """Write basic predicates to ``folder``: ``predicates.json`` (signatures, hypotheses, losses) and
+    one classifier file each — through the classifier's own ``save``/``load`` (state dicts, robust to
+    code changes) where it has them, pickled otherwise."""
+    folder = Path(folder)
+    folder.mkdir(parents=True, exist_ok=True)
+    entries = []
+    for i, b in enumerate(preds):
+        clf = b.classifier
+        cls = type(clf)
+        stem = f"{i:03d}-{b.name}"
+        if callable(getattr(clf, "save", None)) and callable(getattr(cls, "load", None)):
+            clf.save(folder / f"{stem}.pt")
+            how = {"kind": "saved", "class": f"{cls.__module__}:{cls.__qualname__}", "file": f"{stem}.pt"}
+        else:
+            with open(folder / f"{stem}.pkl", "wb") as fh:
+                pickle.dump(clf, fh, protocol=4)
+            how = {"kind": "pickle", "file": f"{stem}.pkl"}
+        entries.append({"name": b.name, "parameters": [[v.name, list(v.types)] for v in b.predicate.parameters],
+                        "hypothesis": b.hypothesis.to_json(),
+                        "val_loss": None if math.isnan(b.val_loss) else b.val_loss, "classifier": how})
+    (folder / "predicates.json").write_text(json.dumps(entries, indent=1) + "\n")
+    return folder
+
+
+def load_predicates(folder: Path | str) -> list[LearnedPredicate]:
+    import importlib
+
+    from unipred_pddl.logic import PredicateKind, Variable
+
+    folder = Path(folder)
+    path = folder / "predicates.json"
+    if not path.is_file():
+        raise FileNotFoundError(f"{folder}: no predicates.json")
+    out = []
+    for k, e in enumerate(json.loads(path.read_text())):
+        how = e["classifier"]
+        try:
+            if how["kind"] == "saved":
+                mod, _, qual = how["class"].partition(":")
+                cls = getattr(importlib.import_module(mod), qual)
+                clf = cls.load(folder / how["file"])
+            else:
+                with open(folder / how["file"], "rb") as fh:
+                    clf = pickle.load(fh)
+        except Exception as err:  # a file of another code version: say which one
+            raise ValueError(f"{path}: entry {k} ({e['name']}): cannot load its classifier "
+                             f"{how['file']} ({type(err).__name__}: {err})") from None
+        pred = Predicate(e["name"], tuple(Variable(n, tuple(t)) for n, t in e["parameters"]), PredicateKind.BASIC)
+        if getattr(clf, "predicate", "absent") is None:
+            clf.predicate = pred
+        out.append(LearnedPredicate(pred, EffectHypothesis.from_json(e["hypothesis"]), clf,
+                                    math.nan if e["val_loss"] is None else float(e["val_loss"])))
+    return out
 
 
 def _pddl_name(s: str) -> str:
@@ -211,8 +268,9 @@ class LearnedModel:
         folder = Path(folder)
         folder.mkdir(parents=True, exist_ok=True)
         (folder / "model.json").write_text(json.dumps(self.summary(), indent=1, sort_keys=True) + "\n")
+        save_predicates(self.basics, folder / "classifiers")
         payload = {"env_name": self.env_name, "types": self.types, "controllers": self.controllers,
-                   "given": self.given, "basics": self.basics, "derived": self.derived,
+                   "given": self.given, "derived": self.derived,
                    "derived_aware": self.derived_aware, "domain": self.domain, "meta": self.meta}
         with open(folder / "model.pkl", "wb") as fh:
             pickle.dump(payload, fh, protocol=4)
@@ -230,8 +288,13 @@ class LearnedModel:
         summary = json.loads(js.read_text())
         if summary.get("format") != MODEL_FORMAT or summary.get("format_version") != MODEL_VERSION:
             raise ValueError(f"{js}: field 'format': expected {MODEL_FORMAT} version {MODEL_VERSION}")
-        with open(folder / "model.pkl", "rb") as fh:
-            d = pickle.load(fh)
+        try:
+            with open(folder / "model.pkl", "rb") as fh:
+                d = pickle.load(fh)
+        except Exception as err:
+            raise ValueError(f"{folder / 'model.pkl'}: cannot be read ({type(err).__name__}: {err}); "
+                             "was it written by another version? relearn the model") from None
+        d["basics"] = load_predicates(folder / "classifiers")
         by_name = {c.name: c for c in d["controllers"]}
         samplers = {k: ParamSampler.from_json(v, by_name[k]) for k, v in summary["samplers"].items()}
         if given_classifiers is None:

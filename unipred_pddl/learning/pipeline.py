@@ -7,6 +7,7 @@ Run folder layout::
     RUN/log.txt               one line per event, appended
     RUN/data/                 the demonstrations (dataset format), unless --data was given
     RUN/stages/<stage>.json   a finished stage's summary; stages/<stage>.pkl its result
+    RUN/stages/invention_pool the basic pool (classifiers saved through their own save/load)
     RUN/model/                the LearnedModel (model.json, model.pkl, domain.pddl)
     RUN/metrics.json          classifier_trainings, tau_predinv_s, tau_predsel_s, tau_skill_s, ...
 
@@ -31,7 +32,7 @@ from typing import Any
 from unipred_pddl.data import Dataset, load_dataset
 from unipred_pddl.logic import Predicate, TypeHierarchy
 
-from .model import LearnedModel, LearnedPredicate, as_grounder
+from .model import LearnedModel, LearnedPredicate, as_grounder, load_predicates, save_predicates
 from .operators import AbstractDemos, classifier_grounder
 from .samplers import SamplerConfig, learn_samplers
 from .score import ScoreConfig
@@ -163,8 +164,12 @@ class Run:
         pkl = self.folder / "stages" / f"{stage}.pkl"
         result = None
         if pkl.is_file():
-            with open(pkl, "rb") as fh:
-                result = pickle.load(fh)
+            try:
+                with open(pkl, "rb") as fh:
+                    result = pickle.load(fh)
+            except Exception as err:
+                raise ValueError(f"{pkl}: the checkpoint of stage {stage} cannot be read ({type(err).__name__}: "
+                                 f"{err}); delete {pkl.parent / stage}.* to recompute the stage") from None
         return summary, result
 
     @property
@@ -227,15 +232,16 @@ def run_pipeline(folder: Path | str, config: LearnConfig, env=None,  # type: ign
         fn = invent or _default_invent
         pool, stats = fn(ds, env, config, ckpt, lambda msg: say("invention", msg))
         tau = time.perf_counter() - t0 + float(stats.get("resumed_seconds", 0.0))
+        save_predicates(pool, run.folder / "stages" / "invention_pool")
         run.save_stage("invention", {"pool": [{"name": b.name, "hypothesis": b.hypothesis.to_json(),
                                                "val_loss": None if math.isnan(b.val_loss) else b.val_loss}
-                                              for b in pool], "stats": stats, "seconds": tau}, pool)
+                                              for b in pool], "stats": stats, "seconds": tau})
         metrics.update(classifier_trainings=int(stats.get("classifier_trainings", 0)), tau_predinv_s=tau,
                        pool_size=len(pool))
         metrics.update({k: v for k, v in stats.items()  # LLM calls/tokens, accepted per iteration
                         if k.startswith(("llm_", "offline_")) or k == "accepted_per_iteration"})
         run.write_metrics(metrics)
-    _, pool = run.load_stage("invention")
+    pool = load_predicates(run.folder / "stages" / "invention_pool")
     say("invention", f"basic pool: {len(pool)} predicates")
 
     # 3. selection

@@ -33,8 +33,21 @@ class SamplerConfig:
     seed: int = 0
 
 
+def _object_features(state: State, o: Object | str) -> np.ndarray:
+    """An object's feature vector, plus a summary of its point set when it has one (centroid and
+    extent relative to its first two features, its pose: where on a tool a grasp can land)."""
+    name = o if isinstance(o, str) else o.name
+    v = state.vector(name)
+    pts = state.points.get(name)
+    if pts is None or len(pts) == 0:
+        return v
+    ref = v[:2] if v.shape[0] >= 2 else np.zeros(2, np.float32)
+    rel = np.asarray(pts, np.float32) - ref
+    return np.concatenate([v, rel.mean(0), rel.min(0), rel.max(0)])
+
+
 def _features(state: State, objects: Sequence[Object | str]) -> np.ndarray:
-    return np.concatenate([state.vector(o) for o in objects]).astype(np.float32) if objects else \
+    return np.concatenate([_object_features(state, o) for o in objects]).astype(np.float32) if objects else \
         np.zeros(0, np.float32)
 
 
@@ -42,13 +55,15 @@ class ParamSampler:
     """The learned sampler of one controller (numpy at sampling time: no torch call per draw)."""
 
     def __init__(self, spec: ControllerSpec, config: SamplerConfig, weights: Mapping[str, np.ndarray],
-                 x_mean: np.ndarray, x_std: np.ndarray, n_train: int) -> None:
+                 x_mean: np.ndarray, x_std: np.ndarray, n_train: int, std_floor: np.ndarray | None = None) -> None:
         self.spec = spec
         self.config = config
         self.weights = {k: np.asarray(v, np.float64) for k, v in weights.items()}
         self.x_mean = np.asarray(x_mean, np.float64)
         self.x_std = np.asarray(x_std, np.float64)
         self.n_train = n_train
+        d = spec.params.dim
+        self.std_floor = np.full(d, config.min_std) if std_floor is None else np.asarray(std_floor, np.float64)
         self._low = np.asarray(spec.params.low, np.float64)
         self._high = np.asarray(spec.params.high, np.float64)
 
@@ -60,7 +75,7 @@ class ParamSampler:
         out = h @ w["out.weight"].T + w["out.bias"]
         d = self.spec.params.dim
         mean = np.tanh(out[..., :d])
-        std = np.exp(np.clip(out[..., d:], np.log(self.config.min_std), 0.0))
+        std = np.maximum(np.exp(np.clip(out[..., d:], np.log(self.config.min_std), 0.0)), self.std_floor)
         return mean, std
 
     def _unscale(self, u: np.ndarray) -> np.ndarray:
@@ -84,12 +99,14 @@ class ParamSampler:
     def to_json(self) -> dict[str, Any]:
         return {"controller": self.spec.name, "config": asdict(self.config),
                 "weights": {k: v.tolist() for k, v in self.weights.items()},
-                "x_mean": self.x_mean.tolist(), "x_std": self.x_std.tolist(), "n_train": self.n_train}
+                "x_mean": self.x_mean.tolist(), "x_std": self.x_std.tolist(), "n_train": self.n_train,
+                "std_floor": self.std_floor.tolist()}
 
     @staticmethod
     def from_json(d: Mapping[str, Any], spec: ControllerSpec) -> ParamSampler:
         return ParamSampler(spec, SamplerConfig(**d["config"]), {k: np.asarray(v) for k, v in d["weights"].items()},
-                            np.asarray(d["x_mean"]), np.asarray(d["x_std"]), int(d["n_train"]))
+                            np.asarray(d["x_mean"]), np.asarray(d["x_std"]), int(d["n_train"]),
+                            np.asarray(d["std_floor"]) if "std_floor" in d else None)
 
 
 def training_pairs(dataset: Dataset, controller: str) -> tuple[np.ndarray, np.ndarray]:
@@ -103,17 +120,10 @@ def training_pairs(dataset: Dataset, controller: str) -> tuple[np.ndarray, np.nd
     return np.stack(xs), np.stack(ys)
 
 
-def fit_sampler(spec: ControllerSpec, x: np.ndarray, y: np.ndarray, config: SamplerConfig) -> ParamSampler:
-    """Fit one controller's sampler by Gaussian NLL (full batch, Adam, one torch thread)."""
+def _train_net(x: np.ndarray, u: np.ndarray, d: int, config: SamplerConfig):  # type: ignore[no-untyped-def]
     import torch
 
-    torch.set_num_threads(1)
-    d = spec.params.dim
-    n, k = x.shape
-    x_mean = x.mean(0).astype(np.float64)
-    x_std = (x.std(0) + 1e-3).astype(np.float64)
-    low, high = np.asarray(spec.params.low), np.asarray(spec.params.high)
-    u = np.clip(2.0 * (y - low) / np.maximum(high - low, 1e-9) - 1.0, -0.999, 0.999)
+    k = x.shape[1]
     g = torch.Generator().manual_seed(config.seed)
     net = torch.nn.ModuleDict({
         "l1": torch.nn.Linear(k, config.hidden), "l2": torch.nn.Linear(config.hidden, config.hidden),
@@ -121,7 +131,7 @@ def fit_sampler(spec: ControllerSpec, x: np.ndarray, y: np.ndarray, config: Samp
     with torch.no_grad():
         for p in net.parameters():
             p.copy_(torch.empty_like(p).uniform_(-1.0, 1.0, generator=g) / np.sqrt(max(p.shape[-1], 1)))
-    xt = torch.as_tensor((x - x_mean) / x_std, dtype=torch.float32)
+    xt = torch.as_tensor(x, dtype=torch.float32)
     ut = torch.as_tensor(u, dtype=torch.float32)
     opt = torch.optim.Adam(net.parameters(), lr=config.lr, weight_decay=config.weight_decay)
     log_min = float(np.log(config.min_std))
@@ -135,9 +145,39 @@ def fit_sampler(spec: ControllerSpec, x: np.ndarray, y: np.ndarray, config: Samp
         opt.zero_grad()
         nll.backward()
         opt.step()
-    weights = {f"{m}.{p}": t.detach().numpy().astype(np.float64) for m in ("l1", "l2", "out")
-               for p, t in net[m].named_parameters()}
-    return ParamSampler(spec, config, weights, x_mean, x_std, n)
+    return {f"{m}.{p}": t.detach().numpy().astype(np.float64) for m in ("l1", "l2", "out")
+            for p, t in net[m].named_parameters()}
+
+
+def fit_sampler(spec: ControllerSpec, x: np.ndarray, y: np.ndarray, config: SamplerConfig) -> ParamSampler:
+    """Fit one controller's sampler by Gaussian NLL (full batch, Adam, one torch thread).
+
+    A fifth of the pairs (at least 5 pairs in all) is held out first: the RMS residual of the mean on
+    them becomes a floor under the predicted standard deviation, so a net that memorises a handful
+    of demonstrations still samples as widely as its real error. Then the net is refit on all pairs.
+    """
+    import torch
+
+    torch.set_num_threads(1)
+    d = spec.params.dim
+    n = x.shape[0]
+    x_mean = x.mean(0).astype(np.float64)
+    x_std = x.std(0).astype(np.float64)
+    x_std = np.where(x_std < 1e-3, 1.0, x_std)  # constant in the data: do not blow up a change
+    low, high = np.asarray(spec.params.low), np.asarray(spec.params.high)
+    u = np.clip(2.0 * (y - low) / np.maximum(high - low, 1e-9) - 1.0, -0.999, 0.999)
+    xs = (x - x_mean) / x_std
+    floor = np.full(d, config.min_std)
+    if n >= 5:
+        perm = np.random.default_rng(config.seed).permutation(n)
+        n_val = max(1, n // 5)
+        val, tr = perm[:n_val], perm[n_val:]
+        w = _train_net(xs[tr], u[tr], d, config)
+        probe = ParamSampler(spec, config, w, np.zeros(xs.shape[1]), np.ones(xs.shape[1]), len(tr))
+        m, _ = probe._forward(xs[val].astype(np.float64))
+        floor = np.maximum(floor, np.sqrt(((m - u[val]) ** 2).mean(0)))
+    weights = _train_net(xs, u, d, config)
+    return ParamSampler(spec, config, weights, x_mean, x_std, n, floor)
 
 
 def learn_samplers(dataset: Dataset, controllers: Sequence[ControllerSpec],
