@@ -171,3 +171,20 @@ def test_compiled_closure_matches_reference_on_benchmark_random_walks(pair_id: s
         if not succ:
             break
         s = gt.successor(s, rng.choice(succ))
+
+
+@pytest.mark.parametrize("pair_id", ["derived/psr-middle/p01-s17-n2-l2-f30.pddl", "derived/philosophers/p01-phil2.pddl",
+                                     "derived/optical-telegraphs/p01-opt2.pddl", "adl/miconic-fulladl/f1-2.pddl"])
+def test_incremental_successor_closure_equals_full_closure(pair_id: str) -> None:
+    from bench_helpers import pair, read_pair
+
+    gt = ground(read_pair(pair(pair_id)))
+    rng = random.Random(2)
+    s = gt.init
+    for _ in range(60):
+        succ = gt.applicable(s)
+        if not succ:
+            break
+        for op in succ:
+            assert gt.successor(s, op) == gt.close(op.apply_basic(s))
+        s = gt.successor(s, rng.choice(succ))

@@ -35,10 +35,16 @@ class Stratum:
     cyclic_atoms: set[int] = field(default_factory=set)
     base_rules: list[int] = field(default_factory=list)  # counting mode: rules with no same-stratum atom
     watch_list: list[tuple[int, ...]] = field(default_factory=list)  # watchers by atom index
+    read_mask: int = 0  # every atom a rule of this stratum looks at
+    atom_mask: int = 0  # the atoms this stratum derives
 
     def finalize(self) -> None:
         """Choose ordered or counting evaluation; find atoms on positive cycles."""
         atoms = self.atoms
+        for _, pos, neg in self.rules:
+            self.read_mask |= pos | neg
+        for a in atoms:
+            self.atom_mask |= 1 << a
         internal: list[list[int]] = []
         succ: dict[int, list[int]] = {a: [] for a in atoms}
         for h, pos, _ in self.rules:
@@ -187,4 +193,22 @@ class DerivedClosure:
         for st in self.strata:
             if st.rules:
                 s = st.close(s)
+        return s
+
+    def close_from(self, parent: int, s: int) -> int:
+        """``close(s)`` for a successor of the closed state ``parent``: a stratum none of whose
+        inputs changed keeps the parent's atoms (exact: a stratum is a function of its inputs)."""
+        s &= self.basic_mask
+        if self.trivial:
+            return s
+        changed = s ^ (parent & self.basic_mask)
+        for st in self.strata:
+            if not st.rules:
+                continue
+            old = parent & st.atom_mask
+            if not changed & st.read_mask:
+                s |= old
+                continue
+            s = st.close(s)
+            changed |= (s & st.atom_mask) ^ old
         return s

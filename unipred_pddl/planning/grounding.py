@@ -132,7 +132,8 @@ class GroundTask:
         return self.closure.close(s)
 
     def successor(self, s: int, op: GroundOperator) -> int:
-        return self.closure.close(op.apply_basic(s))
+        """The closed successor of closed state ``s`` (strata whose inputs did not change are reused)."""
+        return self.closure.close_from(s, op.apply_basic(s))
 
     def is_goal(self, s: int) -> bool:
         return self.goal_satisfiable and s & self.goal_pos == self.goal_pos and not s & self.goal_neg
