@@ -167,3 +167,18 @@ def test_a_failing_forall_names_its_counterexample() -> None:
     (part,) = rep.failed_parts
     assert part.startswith("(forall (?b - device) (not (affected ?b))) fails for ?b = ")
     assert part.endswith(")") and ": (not (affected " in part
+
+
+def test_run_val_parses_vals_verdicts_on_the_cases() -> None:
+    seen = set()
+    for c in CASES:
+        if c["plan"] == "-":
+            continue
+        v = run_val(VALIDATION / c["domain"], VALIDATION / c["problem"], VALIDATION / c["plan"])
+        seen.add(v.verdict)
+        if "drone" in c["domain"] or "social" in c["domain"] or "domain-3" in c["domain"]:
+            # numeric domain VAL cannot parse; domains VAL rejects as badly typed: no verdict
+            assert v.valid is None and v.verdict == "error" and v.reason.startswith("VAL gave no verdict")
+        else:
+            assert v.valid is VERDICT[c["expected"]], (c["plan"], v.reason)
+    assert seen == {"valid", "invalid", "error"}
