@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import numpy as np
 import pytest
+import torch
 from toyworld import make_dataset, truth_hand_empty, truth_holding
 
 from unipred_pddl.learning import ControllerEffect, DatasetIndex, EffectHypothesis, EffectKind
@@ -94,3 +95,24 @@ def test_training_is_deterministic_in_the_seed(toy: tuple) -> None:
         sx, sy = x.classifier.net.state_dict(), y.classifier.net.state_dict()
         assert all(bool((sx[k] == sy[k]).all()) for k in sx)
     assert a[0].val_loss != c[0].val_loss
+
+
+def test_pair_differences_use_same_named_features(toy: tuple, tmp_path) -> None:
+    ds, index = toy
+    hyp = EffectHypothesis(("ball", "robot"), (ControllerEffect("pick", ADD, (1, 0)),))
+    r = train_hypotheses(Trainer(index, TrainConfig(epochs=1)), [hyp])[0]
+    net = r.classifier.net
+    assert net.pairs == ((0, 1, (0,), (0,)),)  # ball.x - robot.x ("x" is the only shared name)
+    s = ds.trajectories[0].states[1]
+    inputs, offsets = r.classifier._state_inputs([s])
+    g = r.classifier.groundings(s)
+    idx = [torch.as_tensor([offsets[0][c[j].name] for c in g]) for j in range(2)]
+    d = net.pair_features(inputs, idx)
+    want = [s.get(c[0], "x") - s.get(c[1], "x") for c in g]
+    assert d[:, 0].tolist() == pytest.approx(want, abs=1e-6)
+    r.classifier.save(tmp_path / "p.pt")
+    back = LearnedClassifier.load(tmp_path / "p.pt")
+    assert back.net.pairs == net.pairs and back.net.fine == net.fine
+    assert np.allclose(back.probabilities(s)[1], r.classifier.probabilities(s)[1], atol=1e-6)
+    plain = train_hypotheses(Trainer(index, TrainConfig(epochs=1, pair_differences=False)), [hyp])[0]
+    assert plain.classifier.net.pairs == ()

@@ -35,7 +35,16 @@ from unipred_pddl.data import State
 from unipred_pddl.logic import GroundAtom, Object, Predicate, PredicateKind, Variable
 
 from .effects import EffectHypothesis
-from .encoders import EncoderConfig, FeatureExtractor, build_extractor, empty_extractor, raw_inputs, to_tensors
+from .encoders import (
+    EncoderConfig,
+    FeatureExtractor,
+    _Standardise,
+    build_extractor,
+    empty_extractor,
+    feature_stats,
+    raw_inputs,
+    to_tensors,
+)
 from .grounding_index import DatasetIndex, SignatureGroundings, _resample_points
 from .loss import LossConfig, per_transition_loss, transition_weights
 
@@ -56,6 +65,8 @@ class TrainConfig:
     threads: int = 1
     loss: LossConfig = field(default_factory=LossConfig)
     eval_batch_transitions: int = 2048
+    pair_differences: bool = True  # feed same-named feature differences of argument pairs to the head
+    pair_fine_scale: float = 10.0  # also tanh(scale * difference / std) (0: off)
 
     def encoder(self, type_name: str) -> EncoderConfig:
         return self.encoders.get(type_name, EncoderConfig())
@@ -66,7 +77,8 @@ class TrainConfig:
                 "val_fraction": self.val_fraction, "seed": self.seed,
                 "encoders": {k: v.to_json() for k, v in sorted(self.encoders.items())},
                 "max_group": self.max_group, "threads": self.threads,
-                "js_reduction": self.loss.js_reduction}
+                "js_reduction": self.loss.js_reduction, "pair_differences": self.pair_differences,
+                "pair_fine_scale": self.pair_fine_scale}
 
 
 def _seed_of(*parts: Any) -> int:
@@ -75,11 +87,22 @@ def _seed_of(*parts: Any) -> int:
 
 # -- the network --------------------------------------------------------------------------------------
 
+Pair = tuple[int, int, tuple[int, ...], tuple[int, ...]]
+"""Argument positions (i, j) and the positions of their shared feature names in each one's features."""
+
+
 class PredicateNet(nn.Module):
-    """Embeds each argument with its type's extractor, concatenates, MLP head → one logit."""
+    """Embeds each argument with its type's extractor, concatenates, MLP head → one logit.
+
+    With ``pairs``, the head also reads, for every pair of arguments, the differences of their
+    same-named raw features (standardised) — a generic relational input (e.g. relative positions)
+    that an MLP on concatenated standardised features finds hard to form from few data.
+    """
 
     def __init__(self, arg_types: Sequence[str], extractors: Mapping[str, FeatureExtractor],
-                 hidden: Sequence[int]) -> None:
+                 hidden: Sequence[int], pairs: Sequence[Pair] = (),
+                 pair_mean: np.ndarray | None = None, pair_std: np.ndarray | None = None,
+                 fine_scale: float = 0.0) -> None:
         super().__init__()
         if not arg_types:
             raise ValueError("nullary predicates are not supported by PredicateNet")
@@ -87,18 +110,45 @@ class PredicateNet(nn.Module):
         self.type_names = tuple(sorted(set(arg_types)))
         self.slot = {t: f"t{i}" for i, t in enumerate(self.type_names)}
         self.extractors = nn.ModuleDict({self.slot[t]: extractors[t] for t in self.type_names})
-        dims = [sum(extractors[t].out_dim for t in arg_types), *hidden]
+        self.pairs = tuple((int(i), int(j), tuple(a), tuple(b)) for i, j, a, b in pairs)
+        n_pair = sum(len(a) for _, _, a, _ in self.pairs)
+        if self.pairs:
+            mean = np.zeros(n_pair, np.float32) if pair_mean is None else pair_mean
+            std = np.ones(n_pair, np.float32) if pair_std is None else pair_std
+            self.pair_norm: nn.Module | None = _Standardise(mean, std)
+            self._pair_idx = [(i, j, torch.as_tensor(a), torch.as_tensor(b)) for i, j, a, b in self.pairs]
+        else:
+            self.pair_norm = None
+        self.fine = float(fine_scale)
+        n_in = n_pair * (2 if self.pairs and self.fine > 0 else 1) if self.pairs else 0
+        dims = [sum(extractors[t].out_dim for t in arg_types) + n_in, *hidden]
         layers: list[nn.Module] = []
         for a, b in itertools.pairwise(dims):
             layers += [nn.Linear(a, b), nn.ReLU()]
         layers.append(nn.Linear(dims[-1], 1))
         self.head = nn.Sequential(*layers)
 
+    def pair_features(self, inputs: Mapping[str, Mapping[str, torch.Tensor]],
+                      index: Sequence[torch.Tensor]) -> torch.Tensor:
+        """Raw same-name feature differences [M, n_pair] (before standardisation)."""
+        parts = []
+        for i, j, a, b in self._pair_idx:
+            fi = inputs[self.arg_types[i]]["features"][index[i]]
+            fj = inputs[self.arg_types[j]]["features"][index[j]]
+            parts.append(fi[:, a] - fj[:, b])
+        return torch.cat(parts, dim=-1)
+
     def forward(self, inputs: Mapping[str, Mapping[str, torch.Tensor]],
                 index: Sequence[torch.Tensor]) -> torch.Tensor:
         emb = {t: self.extractors[self.slot[t]](inputs[t]) for t in self.type_names}
-        x = torch.cat([emb[t][i] for t, i in zip(self.arg_types, index, strict=True)], dim=-1)
-        return self.head(x).squeeze(-1)
+        cols = [emb[t][i] for t, i in zip(self.arg_types, index, strict=True)]
+        if self.pair_norm is not None:
+            d = self.pair_features(inputs, index)
+            cols.append(self.pair_norm(d))
+            if self.fine > 0:
+                # a fine-resolution copy around zero difference: "same place" relations are sharp
+                cols.append(torch.tanh(d * (self.fine / self.pair_norm.std)))
+        return self.head(torch.cat(cols, dim=-1)).squeeze(-1)
 
 
 # -- prepared data per signature ----------------------------------------------------------------------
@@ -111,6 +161,9 @@ class _Prepared:
     raw: dict[str, dict[str, np.ndarray]]
     num_points: dict[str, int]
     feature_dims: dict[str, int]
+    pairs: tuple[Pair, ...] = ()
+    pair_mean: np.ndarray | None = None
+    pair_std: np.ndarray | None = None
 
 
 class Trainer:
@@ -138,13 +191,37 @@ class Trainer:
             inputs = {t: to_tensors(r) for t, r in raw.items()}
             nump = {t: int(r["points"].shape[1]) for t, r in raw.items() if "points" in r}
             fdims = {t: int(r["features"].shape[1]) for t, r in raw.items()}
-            self._prepared[key] = _Prepared(key, g, inputs, raw, nump, fdims)
+            prep = _Prepared(key, g, inputs, raw, nump, fdims)
+            if self.config.pair_differences:
+                self._fit_pairs(prep)
+            self._prepared[key] = prep
         return self._prepared[key]
+
+    def _fit_pairs(self, prep: _Prepared) -> None:
+        g = prep.groundings
+        pairs: list[Pair] = []
+        for i, j in itertools.combinations(range(len(g.arg_types)), 2):
+            ti, tj = g.arg_types[i], g.arg_types[j]
+            if self.config.encoder(ti).kind == "dino" or self.config.encoder(tj).kind == "dino":
+                continue  # their "features" start with embeddings, not named features
+            ni, nj = self.index.tables[ti].feature_names, self.index.tables[tj].feature_names
+            common = [n for n in ni if n in nj]
+            if common:
+                pairs.append((i, j, tuple(ni.index(n) for n in common), tuple(nj.index(n) for n in common)))
+        if not pairs:
+            return
+        rows = np.arange(g.rows) if g.rows <= 50_000 else np.linspace(0, g.rows - 1, 50_000).astype(np.int64)
+        diffs = np.concatenate([prep.raw[g.arg_types[i]]["features"][g.before[rows, i]][:, list(a)]
+                                - prep.raw[g.arg_types[j]]["features"][g.before[rows, j]][:, list(b)]
+                                for i, j, a, b in pairs], axis=1)
+        prep.pairs = tuple(pairs)
+        prep.pair_mean, prep.pair_std = feature_stats(diffs)
 
     def new_net(self, prep: _Prepared, h: EffectHypothesis) -> PredicateNet:
         torch.manual_seed(_seed_of(self.config.seed, h.key))
         ex = {t: build_extractor(self.config.encoder(t), prep.raw[t]) for t in set(prep.groundings.arg_types)}
-        return PredicateNet(prep.groundings.arg_types, ex, self.config.hidden)
+        return PredicateNet(prep.groundings.arg_types, ex, self.config.hidden, prep.pairs, prep.pair_mean,
+                            prep.pair_std, self.config.pair_fine_scale)
 
     # -- minibatches ----------------------------------------------------------------------------
     def batch(self, prep: _Prepared, trans: np.ndarray) -> tuple[dict, list[torch.Tensor], np.ndarray, np.ndarray]:
@@ -424,7 +501,8 @@ class LearnedClassifier:
                 "encoders": {t: e.to_json() for t, e in sorted(self.encoders.items())},
                 "num_points": dict(sorted(self.num_points.items())),
                 "feature_dims": dict(sorted(self.feature_dims.items())), "hidden": list(self.hidden),
-                "threshold": self.threshold,
+                "threshold": self.threshold, "pairs": [[i, j, list(a), list(b)] for i, j, a, b in self.net.pairs],
+                "fine_scale": self.net.fine,
                 "predicate": None if self.predicate is None else self.predicate.name}
 
     def save(self, path: Path | str) -> None:
@@ -439,7 +517,8 @@ class LearnedClassifier:
         m = json.loads(path.with_suffix(".json").read_text())
         encs = {t: EncoderConfig.from_json(e) for t, e in m["encoders"].items()}
         ex = {t: empty_extractor(encs[t], int(m["feature_dims"][t])) for t in set(m["arg_types"])}
-        net = PredicateNet(m["arg_types"], ex, m["hidden"])
+        net = PredicateNet(m["arg_types"], ex, m["hidden"], [tuple(p) for p in m.get("pairs", [])],
+                           fine_scale=float(m.get("fine_scale", 0.0)))
         net.load_state_dict(torch.load(path, map_location="cpu", weights_only=True))
         clf = LearnedClassifier(m["types"], m["arg_types"], net, encs, m["num_points"], m["feature_dims"],
                                 m["hidden"], float(m.get("threshold", 0.5)))
