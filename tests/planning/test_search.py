@@ -163,3 +163,26 @@ def test_plans_do_not_depend_on_the_hash_seed() -> None:
     outs = {subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True,
                            env={**os.environ, "PYTHONHASHSEED": seed}).stdout for seed in ("1", "2")}
     assert len(outs) == 1 and "(" in outs.pop()
+
+
+@pytest.mark.parametrize("name", ["hadd", "hff", "hmax"])
+def test_bucket_and_heap_explorations_agree(name: str) -> None:
+    import random
+
+    from bench_helpers import pair, read_pair
+
+    for task in (cells_task(6, (2, 4)), read_pair(pair("derived/psr-middle/p02-s23-n2-l3-f70.pddl")),
+                 read_pair(pair("strips/elevators-opt08-strips/p02.pddl"))):
+        gt = ground(task)
+        h = make_heuristic(name, gt, "cost")
+        rng = random.Random(3)
+        s = gt.init
+        for _ in range(15):
+            h.rx.int_costs = True  # type: ignore[attr-defined]
+            a = h(s)
+            h.rx.int_costs = False  # type: ignore[attr-defined]
+            assert h(s) == a
+            succ = gt.applicable(s)
+            if not succ:
+                break
+            s = gt.successor(s, rng.choice(succ))

@@ -243,18 +243,22 @@ class RelaxedExploration:
 
     def _buckets(self, heap: list[tuple[float, int]], fcost: list[float], best: list[int],
                  closed: bytearray, cnt: list[int], acc: list[float]) -> float:
-        """The costly phase with integer costs: a bucket queue instead of the heap."""
+        """The costly phase with integer costs: buckets per cost value (a dict, so large or
+        sparse costs stay cheap) and a small heap of the distinct costs still pending."""
         rcost, reff, watch, goal = self.cost, self.eff, self.watch, self.goal_fact
         hmax = self.hmax
-        buckets: list[list[int]] = [[]]
+        buckets: dict[int, list[int]] = {}
         for c, f in heap:
-            c = int(c)
-            while len(buckets) <= c:
-                buckets.append([])
-            buckets[c].append(f)
-        c = 0
-        while c < len(buckets):
-            for f in buckets[c]:  # may grow while iterating (zero-cost rules)
+            lst = buckets.get(int(c))
+            if lst is None:
+                buckets[int(c)] = [f]
+            else:
+                lst.append(f)
+        keys = list(buckets)
+        heapq.heapify(keys)
+        while keys:
+            c = heapq.heappop(keys)
+            for f in buckets[c]:  # the list may grow while iterating (zero-cost rules)
                 if closed[f] or fcost[f] < c:
                     continue
                 closed[f] = 1
@@ -271,10 +275,13 @@ class RelaxedExploration:
                             if nc < fcost[e]:
                                 fcost[e] = nc
                                 best[e] = r
-                                while len(buckets) <= nc:
-                                    buckets.append([])
-                                buckets[nc].append(e)
-            c += 1
+                                lst = buckets.get(nc)
+                                if lst is None:
+                                    buckets[nc] = [e]  # nc > c: bucket c exists while in use
+                                    heapq.heappush(keys, nc)
+                                else:
+                                    lst.append(e)
+            del buckets[c]
         self.fcost, self.best = fcost, best
         return fcost[goal]
 
