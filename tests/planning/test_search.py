@@ -165,7 +165,7 @@ def test_plans_do_not_depend_on_the_hash_seed() -> None:
     assert len(outs) == 1 and "(" in outs.pop()
 
 
-@pytest.mark.parametrize("name", ["hadd", "hff", "hmax"])
+@pytest.mark.parametrize("name", ["hadd", "hmax"])  # (hFF depends on supporter tie-breaking)
 def test_bucket_and_heap_explorations_agree(name: str) -> None:
     import random
 
