@@ -102,3 +102,22 @@ def test_context_statistics_come_from_data() -> None:
     pick = ctx.stats.controllers["pick"]
     assert pick.changes((1,)) and pick.change_fraction[(0, 1)] == 1.0
     assert ctx.stats.transitions == ds.num_transitions
+
+
+def test_importing_the_learning_package_does_not_load_torch() -> None:
+    import subprocess
+    import sys
+
+    code = ("import sys, unipred_pddl.learning as L; "
+            "from unipred_pddl.learning import EffectHypothesis, DatasetIndex, build_context; "
+            "assert 'torch' not in sys.modules, 'torch imported'; "
+            "L.EnumerateProposer; print('ok')")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert out.returncode == 0 and out.stdout.strip() == "ok", out.stderr
+
+
+def test_every_advertised_name_resolves() -> None:
+    import unipred_pddl.learning as learning
+
+    for name in learning.__all__:
+        assert getattr(learning, name) is not None, name

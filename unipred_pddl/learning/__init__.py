@@ -32,10 +32,11 @@ _LAZY = {
     "PointNetEncoder": "encoders", "CropCNNEncoder": "encoders", "DinoFeatureAdapter": "encoders",
     # classifiers.py
     "TrainConfig": "classifiers", "TrainResult": "classifiers", "LearnedClassifier": "classifiers",
-    "train_hypotheses": "classifiers", "train_sequential": "classifiers",
+    "train_hypotheses": "classifiers", "train_sequential": "classifiers", "Trainer": "classifiers",
+    "PredicateNet": "classifiers",
     # invention.py
     "InventionConfig": "invention", "PredicatePool": "invention", "PoolEntry": "invention",
-    "invent_predicates": "invention",
+    "invent_predicates": "invention", "make_proposer": "invention",
     # proposers
     "EnumerateProposer": "proposers.enumerate", "EnumerateConfig": "proposers.enumerate",
 }
