@@ -88,3 +88,21 @@ def test_learned_model_solves_unseen_three_toy_tasks_and_the_ablation_does_not(l
     solved = [BilevelPlanner(aware, env, cfg).solve(t.init, t.goal, rng, t.name) for t, rng in others]
     assert sum(r.solved for r in solved) >= len(others) - 1
     assert all(len(t.objects) == 7 for t, _ in others)  # robot, 3 toys, box, towel, table
+
+
+def test_closed_loop_replans_when_the_world_differs_from_the_plan(learned) -> None:  # type: ignore[no-untyped-def]
+    env, _, aware, _ = learned
+    (task, rng), = sample_test_tasks(env, 1, scenario="holding-toy")
+    failed = {"n": 0}
+
+    def slippery(state, action):  # type: ignore[no-untyped-def]
+        # the first pick in the world slips: nothing happens (the simulator used for refinement
+        # does not know this); the executor must notice from the re-grounded atoms and replan
+        if action.controller == "pick-toy-from-table" and failed["n"] == 0:
+            failed["n"] += 1
+            return state
+        return env.step(state, action)
+
+    res = BilevelPlanner(aware, env).solve(task.init, task.goal, rng, task.name, world_step=slippery)
+    assert failed["n"] == 1
+    assert res.solved and res.replans >= 1 and len(res.skeletons) >= 2

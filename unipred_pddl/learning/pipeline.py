@@ -30,7 +30,7 @@ from pathlib import Path
 from typing import Any
 
 from unipred_pddl.data import Dataset, load_dataset
-from unipred_pddl.logic import Predicate, TypeHierarchy
+from unipred_pddl.logic import TypeHierarchy
 
 from .model import LearnedModel, LearnedPredicate, as_grounder, load_predicates, save_predicates
 from .operators import AbstractDemos, classifier_grounder
@@ -284,7 +284,3 @@ def _default_invent(ds: Dataset, env, config: LearnConfig, ckpt: Path,  # type: 
     from . import invention  # type: ignore[attr-defined]
 
     return invention.run_for_pipeline(ds, env, config, ckpt, say)  # type: ignore[attr-defined,no-any-return]
-
-
-def predicate_names(preds: Sequence[Predicate]) -> list[str]:
-    return [p.name for p in preds]
