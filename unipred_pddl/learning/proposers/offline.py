@@ -30,7 +30,8 @@ worth training.
    statistic of how features and the hypothesised changes co-occur.
 5. **Feedback.** Each signature's candidates are ranked (screen tier, then the number of events
    they explain) and trained in chunks, all open signatures in the same round (the invention loop
-   stacks each signature). A signature stays open while the lowest-ranked member of its
+   stacks each signature; chunks grow geometrically, since a stacked training costs little more
+   for more hypotheses). A signature stays open while the lowest-ranked member of its
    last chunk was accepted; otherwise (``patience`` chunks) it is closed: the loss feedback says
    the ranking has passed the useful hypotheses.
 
@@ -60,7 +61,8 @@ class OfflineConfig:
     first_tier: float = 0.01  # screen error of the first tier (relative to the best candidate)
     tier_width: float = 0.02  # candidates are ranked by tier, then by how many events they explain
     max_screen: float = 0.25  # never train candidates whose labels disagree more than this
-    chunk: int = 4  # candidates of one signature per round
+    chunk: int = 4  # candidates of one signature in its first round ...
+    chunk_growth: int = 2  # ... growing by this factor per round (each round costs a stacked training)
     patience: int = 1  # chunks whose last member was rejected before a signature is closed
     max_batch: int = 256
     screen_samples: int = 1000  # labelled states per screen (subsampled, seeded)
@@ -147,8 +149,10 @@ class OfflineProposer:
         for sig in sorted(by_sig, key=lambda t: (len(t), t)):
             members = by_sig[sig]
             dry = 0
-            for start in range(0, len(members), self.config.chunk):
-                chunk = members[start:start + self.config.chunk]
+            start, size = 0, self.config.chunk
+            while start < len(members):
+                chunk = members[start:start + size]
+                start, size = start + size, size * self.config.chunk_growth
                 todo = [c.hypothesis for c in chunk if c.hypothesis.key not in tried]
                 if todo:
                     if dry < self.config.patience:
