@@ -84,7 +84,7 @@ def test_500s_until_the_call_budget_ends(tmp_path: Path) -> None:
 
 
 def test_client_errors_are_not_retried_and_give_up_after_retries() -> None:
-    with FakeChatServer([Reply("bad key", status=401)]) as srv:
+    with FakeChatServer([Reply(f"bad key {KEY}", status=401)]) as srv:  # a server echoing the key
         c = make_client(srv.url)
         with pytest.raises(LLMError) as e:
             c.complete(MSG)

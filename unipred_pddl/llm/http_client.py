@@ -168,6 +168,8 @@ class OpenAICompatibleClient:
                 return self._parse(raw, req, attempt + 1)
             except urllib.error.HTTPError as e:
                 detail = e.read()[:300].decode("utf-8", "replace")
+                if self._key:  # a server that echoes the request must not leak the key into logs
+                    detail = detail.replace(self._key, "***REDACTED***")
                 attempts.append({"status": e.code, "s": round(time.monotonic() - t, 4)})
                 last = LLMError(f"HTTP {e.code} from {safe_endpoint(self._url)}: {detail.strip()}", "http", e.code)
                 if e.code != 429 and e.code < 500:
