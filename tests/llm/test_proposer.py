@@ -105,3 +105,10 @@ def test_factory_needs_an_endpoint_and_a_log_dir(tmp_path: Path, monkeypatch) ->
     p = make_proposer({"base_url": "http://127.0.0.1:9/v1", "model": "m", "log_dir": str(tmp_path),
                        "single_shot": True})
     assert p.config.single_shot and (tmp_path / "llm_calls.jsonl").is_file()
+
+
+def test_default_proposer_is_offline_without_an_endpoint() -> None:
+    from unipred_pddl.learning.proposers.llm import default_proposer
+
+    assert default_proposer({}) == "offline"
+    assert default_proposer({"UNIPRED_LLM_BASE_URL": "http://127.0.0.1:8000/v1"}) == "llm"

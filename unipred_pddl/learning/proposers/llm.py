@@ -398,3 +398,10 @@ def make_proposer(options: Mapping[str, Any] | None = None) -> LLMProposer:
     if earlier is not None:
         client = CachingClient(client, earlier)
     return LLMProposer(client, cfg, _partial(rest.get("partial_pddl")), (), log_dir)
+
+
+def default_proposer(environ: Mapping[str, str] | None = None) -> str:
+    """``llm`` when an endpoint is configured (``UNIPRED_LLM_BASE_URL``), else ``offline``."""
+    from unipred_pddl.llm import LLMConfig
+
+    return "llm" if LLMConfig.from_env(environ) is not None else "offline"
