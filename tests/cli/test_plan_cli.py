@@ -68,12 +68,24 @@ def test_validate_reports_first_failing_step(tmp_path: Path) -> None:
     assert res.exit_code == 0 and "valid plan: 8 steps" in res.output
 
 
+def test_console_script_fast_path_matches_the_typer_app() -> None:
+    exe = Path(sys.executable).with_name("unipred")
+    proc = subprocess.run([str(exe), "plan", DOMAIN, TRAIN, "--json"], capture_output=True, text=True)
+    assert proc.returncode == 0, proc.stderr
+    via_app = runner.invoke(app, ["plan", DOMAIN, TRAIN, "--json"])
+    assert json.loads(proc.stdout)["plan"] == json.loads(via_app.output)["plan"]
+    usage = subprocess.run([str(exe), "plan", DOMAIN], capture_output=True, text=True)
+    assert usage.returncode == 2 and "usage: unipred plan" in usage.stderr
+    listing = subprocess.run([str(exe), "--help"], capture_output=True, text=True)
+    assert listing.returncode == 0 and "plan" in listing.stdout and "validate" in listing.stdout
+
+
 def test_plan_process_does_not_import_torch() -> None:
     code = (
-        "import sys\nfrom unipred_pddl.cli import app\n"
-        f"sys.argv=['unipred','plan',{DOMAIN!r},{TRAIN!r}]\n"
-        "try:\n    app()\nexcept SystemExit as e:\n    assert e.code == 0, e.code\n"
-        "heavy = [m for m in ('torch', 'pymunk', 'matplotlib', 'unified_planning') if m in sys.modules]\n"
+        "import sys\nfrom unipred_pddl.cli import main\n"
+        f"assert main(['plan', {DOMAIN!r}, {TRAIN!r}]) == 0\n"
+        "heavy = [m for m in ('torch', 'pymunk', 'matplotlib', 'unified_planning', 'typer', 'numpy')\n"
+        "         if m in sys.modules]\n"
         "print('HEAVY', heavy)\n"
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout

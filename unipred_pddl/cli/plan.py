@@ -1,27 +1,32 @@
 """``unipred plan`` and ``unipred validate``: plan PDDL tasks with any of our planners.
 
 Exit codes: 0 solved (or plan valid), 1 not solved / timeout (or plan invalid), 2 bad input.
-Nothing here imports torch, numpy or unified-planning unless the chosen planner needs it.
+Parsed with argparse, not typer: this is the path users time against Fast Downward, and
+nothing here imports typer, torch, numpy or unified-planning unless the chosen planner needs it.
 """
 
 from __future__ import annotations
 
+import argparse
 import json
 import sys
 from pathlib import Path
-from typing import Annotated, Any
-
-import typer
+from typing import Any
 
 EXIT_SOLVED, EXIT_UNSOLVED, EXIT_BAD_INPUT = 0, 1, 2
 
 
-def _fail_input(message: str, as_json: bool) -> typer.Exit:
+class _Exit(Exception):
+    def __init__(self, code: int) -> None:
+        self.code = code
+
+
+def _fail_input(message: str, as_json: bool) -> _Exit:
     if as_json:
         print(json.dumps({"status": "bad-input", "error": message}))
     else:
         print(message, file=sys.stderr)
-    return typer.Exit(EXIT_BAD_INPUT)
+    return _Exit(EXIT_BAD_INPUT)
 
 
 def _read(domain: Path, problem: Path, as_json: bool) -> Any:
@@ -67,7 +72,7 @@ def _run_planner(task: Any, domain: Path, problem: Path, planner: str, heuristic
             return {"status": "unsupported", "planner": planner, "plan": [], "cost": None,
                     "stats": {}, "message": str(e)}
     else:
-        raise typer.BadParameter(f"unknown planner {planner!r}: use gbfs, astar, fd or up:<engine>")
+        raise _fail_input(f"error: unknown planner {planner!r}: use gbfs, astar, fd or up:<engine>", False)
     return {"status": ext.status, "planner": ext.planner, "plan": list(ext.plan), "cost": ext.cost,
             "stats": {**ext.stats, "total_seconds": ext.seconds}, "message": ext.message}
 
@@ -76,20 +81,8 @@ def _fmt_step(step: tuple[str, tuple[str, ...]]) -> str:
     return "(" + " ".join((step[0], *step[1])) + ")"
 
 
-DomainArg = Annotated[Path, typer.Argument(help="PDDL domain file")]
-ProblemArg = Annotated[Path, typer.Argument(help="PDDL problem file")]
-JsonOpt = Annotated[bool, typer.Option("--json", help="print one JSON object")]
-
-
-def plan_cmd(
-    domain: DomainArg,
-    problem: ProblemArg,
-    planner: Annotated[str, typer.Option(help="gbfs | astar | fd | up:<engine> (e.g. up:fast-downward)")] = "gbfs",
-    heuristic: Annotated[str, typer.Option(help="hff | hadd | goalcount (built-in planners)")] = "hff",
-    timeout: Annotated[float, typer.Option(help="time limit in seconds")] = 60.0,
-    validate: Annotated[bool, typer.Option("--validate", help="check the plan with our validator")] = False,
-    as_json: JsonOpt = False,
-) -> None:
+def plan_cmd(domain: Path, problem: Path, planner: str = "gbfs", heuristic: str = "hadd+hff",
+             timeout: float = 60.0, validate: bool = False, as_json: bool = False) -> int:
     """Plan a PDDL task and print the plan and statistics."""
     task = _read(domain, problem, as_json)
     try:
@@ -107,7 +100,7 @@ def plan_cmd(
     else:
         _print_human(out)
     solved = out["status"] == "solved" and out.get("validation", {}).get("valid", True)
-    raise typer.Exit(EXIT_SOLVED if solved else EXIT_UNSOLVED)
+    return EXIT_SOLVED if solved else EXIT_UNSOLVED
 
 
 def _print_human(out: dict[str, Any]) -> None:
@@ -132,12 +125,7 @@ def _num(x: Any) -> str:
     return str(x)
 
 
-def validate_cmd(
-    domain: DomainArg,
-    problem: ProblemArg,
-    plan_file: Annotated[Path, typer.Argument(metavar="PLAN", help="plan file: one (action args...) per line")],
-    as_json: JsonOpt = False,
-) -> None:
+def validate_cmd(domain: Path, problem: Path, plan_file: Path, as_json: bool = False) -> int:
     """Check a plan: simulate it with the derived closure; report the first failing step."""
     from ..pddl_io import PDDLError, read_plan
     from ..planning.validate import validate_plan
@@ -154,9 +142,55 @@ def validate_cmd(
         print(json.dumps({"valid": report.valid, "message": str(report)}))
     else:
         print(str(report))
-    raise typer.Exit(EXIT_SOLVED if report.valid else EXIT_UNSOLVED)
+    return EXIT_SOLVED if report.valid else EXIT_UNSOLVED
 
 
-def register(app: typer.Typer) -> None:
-    app.command("plan")(plan_cmd)
-    app.command("validate")(validate_cmd)
+def _parser(command: str) -> argparse.ArgumentParser:
+    if command == "plan":
+        ap = argparse.ArgumentParser(prog="unipred plan", description="Plan a PDDL task; print the plan and stats.")
+        ap.add_argument("domain", type=Path, help="PDDL domain file")
+        ap.add_argument("problem", type=Path, help="PDDL problem file")
+        ap.add_argument("--planner", default="gbfs", help="gbfs | astar | fd | up:<engine> (default gbfs)")
+        ap.add_argument("--heuristic", default="hadd+hff",
+                        help="hadd+hff | hff | hadd | hmax | goalcount | blind (built-in; default hadd+hff)")
+        ap.add_argument("--timeout", type=float, default=60.0, help="time limit in seconds (default 60)")
+        ap.add_argument("--validate", action="store_true", help="check the plan with our validator")
+    else:
+        ap = argparse.ArgumentParser(prog="unipred validate",
+                                     description="Check a plan; report the first failing step.")
+        ap.add_argument("domain", type=Path, help="PDDL domain file")
+        ap.add_argument("problem", type=Path, help="PDDL problem file")
+        ap.add_argument("plan", type=Path, help="plan file: one (action args...) per line")
+    ap.add_argument("--json", dest="as_json", action="store_true", help="print one JSON object")
+    return ap
+
+
+def run(command: str, argv: list[str]) -> int:
+    """Parse ``argv`` for ``plan`` or ``validate`` and run it; returns the exit code."""
+    try:
+        ns = _parser(command).parse_args(argv)
+    except SystemExit as e:  # argparse: --help (0) or a usage error (2)
+        return int(e.code or 0)
+    try:
+        if command == "plan":
+            return plan_cmd(ns.domain, ns.problem, ns.planner, ns.heuristic, ns.timeout, ns.validate, ns.as_json)
+        return validate_cmd(ns.domain, ns.problem, ns.plan, ns.as_json)
+    except _Exit as e:
+        return e.code
+
+
+def register(app: Any) -> None:
+    """List the fast commands in the typer app too; they keep their own argparse parsing."""
+    import typer
+
+    def passthrough(command: str) -> Any:
+        def cmd(ctx: Any) -> None:
+            raise typer.Exit(run(command, list(ctx.args)))
+
+        cmd.__annotations__ = {"ctx": typer.Context, "return": None}  # typer reads the real class
+        cmd.__doc__ = _parser(command).description
+        return cmd
+
+    settings = {"allow_extra_args": True, "ignore_unknown_options": True, "help_option_names": []}
+    for command in ("plan", "validate"):
+        app.command(command, context_settings=settings, add_help_option=False)(passthrough(command))
