@@ -20,6 +20,8 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
+from .bitset import bits
+
 
 @dataclass
 class Stratum:
@@ -48,7 +50,7 @@ class Stratum:
         internal: list[list[int]] = []
         succ: dict[int, list[int]] = {a: [] for a in atoms}
         for h, pos, _ in self.rules:
-            ins = [a for a in _bits(pos) if a in atoms]
+            ins = [a for a in bits(pos) if a in atoms]
             internal.append(ins)
             for a in ins:
                 succ[a].append(h)
@@ -120,15 +122,6 @@ class Stratum:
                         s |= 1 << h
                         queue.append(h)
         return s
-
-
-def _bits(x: int) -> list[int]:
-    out = []
-    while x:
-        low = x & -x
-        out.append(low.bit_length() - 1)
-        x ^= low
-    return out
 
 
 def _tarjan(nodes: set[int], succ: dict[int, list[int]]) -> list[list[int]]:

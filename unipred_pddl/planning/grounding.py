@@ -41,6 +41,7 @@ from ..logic import (
     Task,
     Variable,
 )
+from .bitset import bits
 from .closure import DerivedClosure, Stratum
 from .reachability import Fixpoint, Rule, RuleBuilder
 
@@ -178,16 +179,6 @@ class GroundTask:
                     if s & op.pre_pos == op.pre_pos and not s & op.pre_neg:
                         out.append(op)
         return out
-
-
-def bits(x: int) -> list[int]:
-    """Indices of the set bits of ``x``, ascending."""
-    out = []
-    while x:
-        low = x & -x
-        out.append(low.bit_length() - 1)
-        x ^= low
-    return out
 
 
 # --------------------------------------------------------------------------- grounding

@@ -34,7 +34,8 @@ import heapq
 import math
 from collections.abc import Callable
 
-from .grounding import GroundTask, bits
+from .bitset import bits
+from .grounding import GroundTask
 
 INF = math.inf
 
