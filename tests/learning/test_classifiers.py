@@ -44,8 +44,13 @@ def test_batched_training_equals_sequential(toy: tuple) -> None:
         sb, ss = b.classifier.net.state_dict(), s.classifier.net.state_dict()
         assert sb.keys() == ss.keys()
         for k in sb:
-            # float32 reductions differ between bmm and mm; Adam amplifies that where gradients ~ 0
-            assert float((sb[k] - ss[k]).abs().max()) < 2e-4, k
+            # float32 reductions differ between bmm and mm, and Adam turns a sign flip of a ~0 gradient
+            # into a step of size lr: a few weights may drift by a few lr steps, nearly all agree to 1e-5
+            diff = (sb[k] - ss[k]).abs()
+            assert float(diff.max()) < 1e-2, k
+            assert float((diff > 1e-5).float().mean()) < 0.05, k
+        s0 = index.dataset.trajectories[0].states[5]
+        assert np.allclose(b.classifier.probabilities(s0)[1], s.classifier.probabilities(s0)[1], atol=1e-4)
     # a hypothesis trains to the same result alone and inside a group
     alone = train_hypotheses(Trainer(index, cfg), [WRONG])[0]
     assert alone.val_loss == pytest.approx(batched[2].val_loss, rel=1e-4, abs=1e-6)

@@ -68,13 +68,14 @@ def test_per_transition_loss_hand_computed() -> None:
     z0 = torch.tensor([logit(p) for p in v0], dtype=torch.float64)
     z1 = torch.tensor([logit(p) for p in v1], dtype=torch.float64)
     seg = torch.tensor([0, 0, 0, 1])
-    got = per_transition_loss(z0, z1, torch.tensor(t), seg, 2)
+    got = per_transition_loss(z0, z1, torch.tensor(t), seg, 2, LossConfig(js_reduction="mean"))
     bce_a = 0.5 * (-math.log(0.9) - math.log(0.9))
     l0 = (js_hand(0.3, 0.4) + js_hand(0.8, 0.8)) / 2 + bce_a
     bce_d = 0.5 * (-math.log(0.7) - math.log(0.8))
     assert got.tolist() == pytest.approx([l0, bce_d], abs=1e-12)
-    summed = per_transition_loss(z0, z1, torch.tensor(t), seg, 2, LossConfig(js_reduction="sum"))
-    assert float(summed[0]) == pytest.approx(js_hand(0.3, 0.4) + bce_a, abs=1e-12)
+    summed = per_transition_loss(z0, z1, torch.tensor(t), seg, 2)  # the default: sum over S0
+    assert float(summed[0]) == pytest.approx(js_hand(0.3, 0.4) + js_hand(0.8, 0.8) + bce_a, abs=1e-12)
+    assert float(summed[1]) == pytest.approx(bce_d, abs=1e-12)
     # batched over hypotheses (leading dim) equals one at a time
     zz0, zz1 = torch.stack([z0, z1]), torch.stack([z1, z0])
     tt = torch.tensor([t, [0, 0, 1, 0]])

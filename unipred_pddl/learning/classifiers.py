@@ -55,7 +55,7 @@ class TrainConfig:
 
     epochs: int = 100
     batch_transitions: int = 32
-    lr: float = 1e-3
+    lr: float = 3e-3
     weight_decay: float = 0.0
     hidden: tuple[int, ...] = (64, 64)
     val_fraction: float = 0.2

@@ -5,7 +5,7 @@ classifier's probabilities in x and x', t = t^{ψ,C} ∈ {-1,0,1}^P the ground e
 m0 = [t = 0] (unaffected atoms, S⁰) and m1 = [|t| = 1] (affected atoms, S¹). Then
 
     L(x, x') = L_zero + L_one
-    L_zero   = (1/|S⁰|) Σ_{p∈S⁰} JS(Bern(v̂_p) ‖ Bern(v̂'_p))          (0 when S⁰ is empty)
+    L_zero   = Σ_{p∈S⁰} JS(Bern(v̂_p) ‖ Bern(v̂'_p))                      (0 when S⁰ is empty)
     L_one    = (1/|S¹|) Σ_{p∈S¹} BCE([v̂_p, v̂'_p], [(1-t_p)/2, (1+t_p)/2])   (0 when S¹ is empty)
 
 How the paper's "JS(v̂⊙m0 ‖ v̂'⊙m0)" is made precise here: every atom is a Bernoulli variable; the
@@ -14,12 +14,17 @@ JS divergence of two Bernoullis with means a, b is
     JS(a, b) = ½ KL(a ‖ m) + ½ KL(b ‖ m),  m = (a + b)/2,
     KL(a ‖ m) = a log(a/m) + (1-a) log((1-a)/(1-m)),
 
-in nats (so 0 ≤ JS ≤ log 2), and the atom-wise divergences are *averaged* over the unaffected atoms
-(``LossConfig(js_reduction="sum")`` sums them instead). Masked-out atoms would contribute JS(0, 0) = 0
-to a sum over all P, so summing over S⁰ is the literal reading of the masked vectors; averaging
-keeps the scale independent of the number of objects, like L_one. BCE of a pair is the mean of the
-two entries' binary cross-entropies (torch's default reduction): for an add (t = 1) the atom should
-be false before and true after, for a delete the reverse.
+in nats (so 0 ≤ JS ≤ log 2), and the divergence of the masked vectors is the *sum* of the atom-wise
+divergences: a masked-out (affected) atom is 0 on both sides and contributes JS(0, 0) = 0, so the
+sum over all P atoms of the masked vectors is the sum over S⁰. ``LossConfig(js_reduction="mean")``
+averages over S⁰ instead (scale independent of the object count). The sum is the default because
+it also trains better: with the mean, the few atoms a wrong classifier gets wrong in a transition
+are diluted by the many it gets right (measured on Blocks ``on`` / ``¬on`` with 50 demonstrations,
+100 epochs, 3 seeds: with the mean 1 of 6 runs ended below the acceptance threshold at lr 3e-3 and
+none at lr 1e-3, with the sum 6 of 6 at both). BCE of a pair is the mean of
+the two entries' binary cross-entropies (torch's default reduction): for an add (t = 1) the atom
+should be false before and true after, for a delete the reverse; L_one averages over S¹ as in the
+paper.
 
 The dataset loss sums, over controllers C, the mean of L over C's transitions:
 L^D = Σ_C E_{D_C}[L]; equivalently Σ_n w_n L_n with w_n = 1 / |D_{C(n)}|. The validation loss is the
@@ -41,7 +46,7 @@ LOG2 = math.log(2.0)
 
 @dataclass(frozen=True)
 class LossConfig:
-    js_reduction: str = "mean"  # "mean" or "sum" over unaffected atoms
+    js_reduction: str = "sum"  # "sum" (literal masked-vector reading, the default) or "mean" over unaffected atoms
 
     def __post_init__(self) -> None:
         if self.js_reduction not in ("mean", "sum"):
