@@ -6,9 +6,9 @@ closed-loop planning").
 2. task planning: the built-in planner, or Fast Downward on the exported PDDL → skeleton, and the
    abstract states it expects after every step;
 3. refinement in the simulator (``env.step``): per step, draw parameters from the learned sampler
-   (the first draw is the sampler's mean), simulate, and accept when the observed next abstract
-   state equals the expected one (on the atoms the task can reach); a step whose draws all fail
-   backtracks to redraw the step before it;
+   (its conditional mean first, then the parameters' marginal mean, then draws), simulate, and
+   accept when the observed next abstract state equals the expected one (on the atoms the task can
+   reach); a step whose draws all fail backtracks to redraw the step before it;
 4. closed-loop execution: the refined actions run in the world one at a time (``world_step``,
    the simulator by default); after each, the state is observed and re-grounded, and a mismatch
    with the expected abstract state triggers replanning from where the world is.
@@ -151,12 +151,7 @@ class BilevelPlanner:
             spec = self.env.controller(name)
             sampler = self.model.samplers.get(name)
             obs = self.env.observe(s)
-            if sampler is None:
-                params = spec.params.sample(rng)
-            elif tries[i] == 0:
-                params = sampler.mean(obs, objs)
-            else:
-                params = sampler.sample(obs, objs, rng)
+            params = spec.params.sample(rng) if sampler is None else sampler.propose(obs, objs, rng, tries[i])
             tries[i] += 1
             used += 1
             a = Action.make(name, objs, spec.params.clip(params))

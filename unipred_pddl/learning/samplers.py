@@ -30,6 +30,7 @@ class SamplerConfig:
     weight_decay: float = 1e-3
     min_std: float = 0.02  # in [-1, 1] units
     uniform_mix: float = 0.15  # fraction of draws taken uniformly over the box
+    marginal_mix: float = 0.25  # fraction drawn from the parameters' marginal Gaussian (ignores the state)
     seed: int = 0
 
 
@@ -55,7 +56,8 @@ class ParamSampler:
     """The learned sampler of one controller (numpy at sampling time: no torch call per draw)."""
 
     def __init__(self, spec: ControllerSpec, config: SamplerConfig, weights: Mapping[str, np.ndarray],
-                 x_mean: np.ndarray, x_std: np.ndarray, n_train: int, std_floor: np.ndarray | None = None) -> None:
+                 x_mean: np.ndarray, x_std: np.ndarray, n_train: int, std_floor: np.ndarray | None = None,
+                 marginal: tuple[np.ndarray, np.ndarray] | None = None) -> None:
         self.spec = spec
         self.config = config
         self.weights = {k: np.asarray(v, np.float64) for k, v in weights.items()}
@@ -64,6 +66,9 @@ class ParamSampler:
         self.n_train = n_train
         d = spec.params.dim
         self.std_floor = np.full(d, config.min_std) if std_floor is None else np.asarray(std_floor, np.float64)
+        # the parameters' marginal (in [-1, 1] units): a fallback where the net extrapolates badly
+        self.marginal = (np.zeros(d), np.ones(d)) if marginal is None else \
+            (np.asarray(marginal[0], np.float64), np.asarray(marginal[1], np.float64))
         self._low = np.asarray(spec.params.low, np.float64)
         self._high = np.asarray(spec.params.high, np.float64)
 
@@ -91,22 +96,39 @@ class ParamSampler:
         d = self.spec.params.dim
         if d == 0:
             return np.zeros(0)
-        if rng.random() < self.config.uniform_mix:
+        r = rng.random()
+        if r < self.config.uniform_mix:
             return self._unscale(rng.uniform(-1.0, 1.0, d))
+        if r < self.config.uniform_mix + self.config.marginal_mix:
+            return self._unscale(self.marginal[0] + self.marginal[1] * rng.standard_normal(d))
         m, s = self._forward(_features(state, objects).astype(np.float64))
         return self._unscale(m + s * rng.standard_normal(d))
+
+    def propose(self, state: State, objects: Sequence[Object | str], rng: np.random.Generator,
+                attempt: int) -> np.ndarray:
+        """The ``attempt``-th proposal of a refinement step: the conditional mean, then the
+        marginal mean, then draws."""
+        if self.spec.params.dim == 0:
+            return np.zeros(0)
+        if attempt == 0:
+            return self.mean(state, objects)
+        if attempt == 1:
+            return self._unscale(self.marginal[0])
+        return self.sample(state, objects, rng)
 
     def to_json(self) -> dict[str, Any]:
         return {"controller": self.spec.name, "config": asdict(self.config),
                 "weights": {k: v.tolist() for k, v in self.weights.items()},
                 "x_mean": self.x_mean.tolist(), "x_std": self.x_std.tolist(), "n_train": self.n_train,
-                "std_floor": self.std_floor.tolist()}
+                "std_floor": self.std_floor.tolist(),
+                "marginal": [self.marginal[0].tolist(), self.marginal[1].tolist()]}
 
     @staticmethod
     def from_json(d: Mapping[str, Any], spec: ControllerSpec) -> ParamSampler:
         return ParamSampler(spec, SamplerConfig(**d["config"]), {k: np.asarray(v) for k, v in d["weights"].items()},
                             np.asarray(d["x_mean"]), np.asarray(d["x_std"]), int(d["n_train"]),
-                            np.asarray(d["std_floor"]) if "std_floor" in d else None)
+                            np.asarray(d["std_floor"]) if "std_floor" in d else None,
+                            (np.asarray(d["marginal"][0]), np.asarray(d["marginal"][1])) if "marginal" in d else None)
 
 
 def training_pairs(dataset: Dataset, controller: str) -> tuple[np.ndarray, np.ndarray]:
@@ -177,7 +199,8 @@ def fit_sampler(spec: ControllerSpec, x: np.ndarray, y: np.ndarray, config: Samp
         m, _ = probe._forward(xs[val].astype(np.float64))
         floor = np.maximum(floor, np.sqrt(((m - u[val]) ** 2).mean(0)))
     weights = _train_net(xs, u, d, config)
-    return ParamSampler(spec, config, weights, x_mean, x_std, n, floor)
+    marginal = (u.mean(0).astype(np.float64), np.maximum(u.std(0), config.min_std).astype(np.float64))
+    return ParamSampler(spec, config, weights, x_mean, x_std, n, floor, marginal)
 
 
 def learn_samplers(dataset: Dataset, controllers: Sequence[ControllerSpec],
