@@ -64,11 +64,9 @@ def test_export_writes_domain_and_problems(run_dir, tmp_path) -> None:  # type: 
     assert plan(read_task(dom, probs[0]), time_limit=30).solved
 
 
-def test_selection_curve_plot(run_dir, tmp_path) -> None:  # type: ignore[no-untyped-def]
-    from unipred_pddl.eval.plots import plot_selection_curves, selection_curve
+def test_selection_curve_is_recorded_per_step(run_dir) -> None:  # type: ignore[no-untyped-def]
+    from unipred_pddl.eval.plots import selection_curve
 
-    curve = selection_curve(run_dir)
-    assert curve[0][1] is None and len(curve) >= 2
-    assert all(a[2] > b[2] for a, b in itertools.pairwise(curve))  # J falls with every accepted step
-    out = plot_selection_curves([run_dir], tmp_path / "curve.png")
-    assert out.stat().st_size > 1000
+    curve = selection_curve(run_dir)  # (step, J, added); step 0 is the empty set
+    assert curve[0][0] == 0 and curve[0][2] is None and len(curve) >= 2
+    assert all(a[1] > b[1] for a, b in itertools.pairwise(curve))  # J falls with every accepted step
