@@ -241,7 +241,11 @@ def run_pipeline(folder: Path | str, config: LearnConfig, env=None,  # type: ign
         metrics.update({k: v for k, v in stats.items()  # LLM calls/tokens, accepted per iteration
                         if k.startswith(("llm_", "offline_")) or k == "accepted_per_iteration"})
         run.write_metrics(metrics)
-    pool = load_predicates(run.folder / "stages" / "invention_pool")
+    try:
+        pool = load_predicates(run.folder / "stages" / "invention_pool")
+    except FileNotFoundError:
+        raise ValueError(f"{run.folder / 'stages'}: the invention stage is marked finished but its pool "
+                         "(invention_pool/) is missing; delete stages/invention.json to recompute it") from None
     say("invention", f"basic pool: {len(pool)} predicates")
 
     # 3. selection
