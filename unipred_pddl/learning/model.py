@@ -294,7 +294,11 @@ class LearnedModel:
         except Exception as err:
             raise ValueError(f"{folder / 'model.pkl'}: cannot be read ({type(err).__name__}: {err}); "
                              "was it written by another version? relearn the model") from None
-        d["basics"] = load_predicates(folder / "classifiers")
+        try:
+            d["basics"] = load_predicates(folder / "classifiers")
+        except FileNotFoundError:
+            raise ValueError(f"{folder}: no classifiers/ folder (a model saved by an older version?); "
+                             "relearn the model") from None
         by_name = {c.name: c for c in d["controllers"]}
         samplers = {k: ParamSampler.from_json(v, by_name[k]) for k, v in summary["samplers"].items()}
         if given_classifiers is None:
