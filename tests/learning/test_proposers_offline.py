@@ -48,9 +48,9 @@ def test_candidates_are_sequence_consistent_and_ranked(ctx) -> None:  # type: ig
 
 
 def test_propose_is_pure_and_uses_loss_feedback(ctx) -> None:  # type: ignore[no-untyped-def]
-    p = OfflineProposer(OfflineConfig(chunk=1))
+    p = OfflineProposer(OfflineConfig(chunk=1, max_tier=100))
     first = p.propose(ctx, History())
-    assert first == OfflineProposer(OfflineConfig(chunk=1)).propose(ctx, History())
+    assert first == OfflineProposer(OfflineConfig(chunk=1, max_tier=100)).propose(ctx, History())
     assert len({h.types for h in first}) == len({c.hypothesis.types for c in p.candidates(ctx)})
     # everything rejected: every signature closes after its first chunk
     hist = History([HistoryEntry(h, 0.5, 10.0, False) for h in first])
@@ -88,3 +88,10 @@ def test_needs_fewer_trainings_than_enumerate_for_the_same_predicates() -> None:
     assert canon(off) and canon(off) <= canon(enum)
     assert {("pick", 1), ("place", -1)} in {frozenset(x) for x in canon(off)} or \
         {("pick", -1), ("place", 1)} in {frozenset(x) for x in canon(off)}
+
+
+def test_candidates_far_down_the_screen_are_never_trained(ctx) -> None:  # type: ignore[no-untyped-def]
+    p = OfflineProposer(OfflineConfig(chunk=8))
+    far = [c.hypothesis for c in p.candidates(ctx) if c.tier > 1]
+    assert far  # the add-only hypotheses: their labels are not a function of the observations
+    assert not set(h.key for h in p.propose(ctx, History())) & {h.key for h in far}

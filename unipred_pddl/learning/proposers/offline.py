@@ -33,7 +33,8 @@ worth training.
    stacks each signature; chunks grow geometrically, since a stacked training costs little more
    for more hypotheses). A signature stays open while the lowest-ranked member of its
    last chunk was accepted; otherwise (``patience`` chunks) it is closed: the loss feedback says
-   the ranking has passed the useful hypotheses.
+   the ranking has passed the useful hypotheses. Candidates beyond the second screen tier are
+   never trained.
 
 The proposer is a pure function of (context, history), so a resumed run continues exactly.
 """
@@ -60,7 +61,8 @@ class OfflineConfig:
     min_change_fraction: float = 0.95  # mapped objects must change in at least this share of C's steps
     first_tier: float = 0.01  # screen error of the first tier (relative to the best candidate)
     tier_width: float = 0.02  # candidates are ranked by tier, then by how many events they explain
-    max_screen: float = 0.25  # never train candidates whose labels disagree more than this
+    max_screen: float = 0.25  # never train candidates whose labels disagree more than this ...
+    max_tier: int = 1  # ... or that lie beyond this tier (tier 1: within first_tier + tier_width of the best)
     chunk: int = 4  # candidates of one signature in its first round ...
     chunk_growth: int = 2  # ... growing by this factor per round (each round costs a stacked training)
     patience: int = 1  # chunks whose last member was rejected before a signature is closed
@@ -142,7 +144,7 @@ class OfflineProposer:
         tried = {e.hypothesis.canonical().key for e in history}
         by_sig: dict[tuple[str, ...], list[Candidate]] = {}
         for c in cands:
-            if c.screen <= self.config.max_screen:
+            if c.screen <= self.config.max_screen and c.tier <= self.config.max_tier:
                 by_sig.setdefault(c.hypothesis.types, []).append(c)
         out: list[EffectHypothesis] = []
         closed = 0
