@@ -136,6 +136,10 @@ class Run:
         new = config.to_json()
         if cfg_path.is_file():
             old = json.loads(cfg_path.read_text())
+            try:  # fields added since the run started take their defaults
+                old = LearnConfig.from_json(old).to_json()
+            except TypeError:
+                pass
             if old != new:
                 diff = sorted(k for k in set(old) | set(new) if old.get(k) != new.get(k))
                 raise ValueError(f"{cfg_path}: the run was started with a different config "
