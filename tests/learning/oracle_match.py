@@ -5,6 +5,7 @@ Reads the oracle (domain predicates + classifiers) — never used by learning it
 
 from __future__ import annotations
 
+import itertools
 from collections.abc import Sequence
 
 from unipred_pddl.data import State
@@ -24,18 +25,19 @@ def best_oracle_match(env, classifier, states: Sequence[State]) -> tuple[str, fl
         ptypes = [v.type for v in p.parameters]
         if sorted(ptypes) != sorted(classifier.types):
             continue
-        # the order of the learned arguments that gives the oracle's types
-        perm = []
-        for t in ptypes:
-            perm.append(next(i for i, u in enumerate(classifier.types) if u == t and i not in perm))
-        agree = total = 0
         fn = oracle.classifiers[p.name]
-        for s, (groundings, probs) in zip(states, res, strict=True):
-            for objs, pr in zip(groundings, probs, strict=True):
-                agree += int((pr >= 0.5) == fn(s, tuple(objs[i] for i in perm)))
-                total += 1
-        if total:
-            for name, frac in ((p.name, agree / total), ("not " + p.name, 1 - agree / total)):
-                if frac > best[1]:
-                    best = (name, frac)
+        # every order of the learned arguments that gives the oracle's types (same-type arguments
+        # can be swapped: p(x, y) may be on(y, x))
+        for perm in itertools.permutations(range(len(ptypes))):
+            if [classifier.types[i] for i in perm] != ptypes:
+                continue
+            agree = total = 0
+            for s, (groundings, probs) in zip(states, res, strict=True):
+                for objs, pr in zip(groundings, probs, strict=True):
+                    agree += int((pr >= 0.5) == fn(s, tuple(objs[i] for i in perm)))
+                    total += 1
+            if total:
+                for name, frac in ((p.name, agree / total), ("not " + p.name, 1 - agree / total)):
+                    if frac > best[1]:
+                        best = (name, frac)
     return best
