@@ -9,12 +9,10 @@ from __future__ import annotations
 import re
 from collections.abc import Sequence
 
-from lark import Token
-
 from ..logic import Object, Operator, Task
 from .errors import PDDLError, did_you_mean, quote
 from .files import decode
-from .sexpr import SList, parse_sexprs
+from .sexpr import SList, Token, parse_sexprs
 
 PlanStep = tuple[Operator, tuple[Object, ...]]
 _TIMESTAMP = re.compile(r"\d+(\.\d*)?:")

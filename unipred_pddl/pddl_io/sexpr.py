@@ -1,4 +1,4 @@
-"""Lenient PDDL front end: a lark LALR grammar for s-expressions with positions.
+"""Lenient PDDL front end: s-expressions with positions.
 
 PDDL is an s-expression language; keeping the grammar at that level (lists and symbols,
 ``;`` comments anywhere) makes the front end accept everything Fast Downward's own lexer
@@ -9,20 +9,44 @@ read like ``define`` and ``:init``.
 As in Fast Downward's lexer, ``?`` always starts a new symbol: ``(aircraft?a)`` (zenotravel)
 reads as ``(aircraft ?a)``.
 
-Lists are built by an inline transformer (no parse tree), which keeps reading fast; writing the
-alternatives in place (no ``_expr`` helper rule) saves a fifth of the parse time.
+The language is defined by the lark LALR grammar ``_GRAMMAR`` below. Reading uses an
+equivalent single-regex scanner instead: importing lark alone costs ~60 ms, more than reading,
+grounding and solving a small task together, and ``unipred plan`` is timed against Fast
+Downward end to end. ``parse_sexprs_lark`` runs the grammar itself; a property test checks
+that both give the same lists, symbols and positions (and the same errors) on the benchmark
+files and on mutated ones.
 """
 
 from __future__ import annotations
 
 import os
 import re
-
-import lark
-from lark import Lark, Token, Transformer, UnexpectedInput
-from lark.exceptions import UnexpectedCharacters, UnexpectedEOF, UnexpectedToken
+from typing import Any
 
 from .errors import PDDLError, quote
+
+
+class Token(str):
+    """A symbol with its 1-based position; the subset of ``lark.Token`` the translator uses."""
+
+    type: str
+    line: int
+    column: int
+    end_line: int
+    end_column: int
+
+    def __new__(cls, type_: str, value: str, line: int = 1, column: int = 1,
+                end_line: int | None = None, end_column: int | None = None) -> Token:
+        self = super().__new__(cls, value)
+        self.type = type_
+        self.line, self.column = line, column
+        self.end_line = line if end_line is None else end_line
+        self.end_column = column + len(value) if end_column is None else end_column
+        return self
+
+    def __reduce__(self) -> Any:
+        return (Token, (self.type, str(self), self.line, self.column, self.end_line, self.end_column))
+
 
 _GRAMMAR = r"""
 start: (list | SYMBOL)*
@@ -51,24 +75,13 @@ class SList(list):  # type: ignore[type-arg]
 Expr = Token | SList
 
 
-class _Build(Transformer):  # type: ignore[type-arg]
-    def list(self, children: list[Token | SList]) -> SList:
-        lpar, rpar = children[0], children[-1]
-        out = SList(children[1:-1])
-        out.line, out.column = lpar.line, lpar.column
-        out.end_line, out.end_column = rpar.line, rpar.column
-        return out
-
-    def start(self, children: list[Expr]) -> list[Expr]:
-        return children
-
-
 def _cache_file() -> str | bool:
-    """Where lark may keep its grammar analysis: building the parser drops from ~25 ms to ~2 ms
-    per process, which matters for a CLI that must beat Fast Downward end to end. The cache is a
-    pickle, so it lives in the user's own cache directory, never in the shared temp dir (lark's
-    default), where another user could plant one. No usable directory: no cache. lark checks a
-    hash of grammar and options in the file and rebuilds a stale or broken one silently."""
+    """Where lark may keep its grammar analysis. The cache is a pickle, so it lives in the
+    user's own cache directory, never in the shared temp dir (lark's default), where another
+    user could plant one. No usable directory: no cache. lark checks a hash of grammar and
+    options in the file and rebuilds a stale or broken one silently."""
+    import lark
+
     base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
     folder = os.path.join(base, "unipred_pddl")
     try:
@@ -80,8 +93,32 @@ def _cache_file() -> str | bool:
     return os.path.join(folder, f"sexpr-grammar-lark-{lark.__version__}.cache")
 
 
-_PARSER = Lark(_GRAMMAR, parser="lalr", lexer="basic", transformer=_Build(), propagate_positions=False,
-               cache=_cache_file())
+_LARK: Any = None
+
+
+def _lark_parser() -> Any:
+    global _LARK
+    if _LARK is None:
+        from lark import Lark, Transformer
+
+        def tok(t: Any) -> Token:
+            return Token(t.type, str(t), t.line, t.column, t.end_line, t.end_column)
+
+        class _Build(Transformer):  # type: ignore[type-arg,misc]
+            def list(self, children: list[Any]) -> SList:
+                lpar, rpar = children[0], children[-1]
+                out = SList(tok(c) if not isinstance(c, SList) else c for c in children[1:-1])
+                out.line, out.column = lpar.line, lpar.column
+                out.end_line, out.end_column = rpar.line, rpar.column
+                return out
+
+            def start(self, children: list[Any]) -> list[Expr]:
+                return [tok(c) if not isinstance(c, SList) else c for c in children]
+
+        _LARK = Lark(_GRAMMAR, parser="lalr", lexer="basic", transformer=_Build(),
+                     propagate_positions=False, cache=_cache_file())
+    return _LARK
+
 
 _PAREN_OR_COMMENT = re.compile(r"[()]|;[^\n]*")
 
@@ -143,29 +180,80 @@ def _premature_end(text: str) -> tuple[int, int] | None:
     return None
 
 
+_SCAN = re.compile(r"(\()|(\))|(;[^\n]*)|(\??[^\s();?]+|\?)|(\s+)")
+
+
+def _prepare(text: str) -> str:
+    return (" " + text[1:] if text.startswith("\ufeff") else text).lower()
+
+
 def parse_sexprs(text: str, filename: str = "<string>") -> list[Expr]:
     """All top-level expressions of ``text``, lowercased. Raises ``PDDLError`` when the
     parentheses do not balance."""
-    if text.startswith("\ufeff"):
-        text = " " + text[1:]
+    original = text
+    text = _prepare(text)
+    top: list[Expr] = []
+    stack: list[SList] = []
+    line, line_start = 1, 0
+    for m in _SCAN.finditer(text):
+        kind = m.lastindex
+        if kind == 5:  # whitespace: keep line bookkeeping
+            ws = m.group()
+            n = ws.count("\n")
+            if n:
+                line += n
+                line_start = m.start() + ws.rfind("\n") + 1
+            continue
+        if kind == 3:  # comment
+            continue
+        col = m.start() - line_start + 1
+        if kind == 1:
+            lst = SList()
+            lst.line, lst.column = line, col
+            stack.append(lst)
+        elif kind == 2:
+            if not stack:
+                _unmatched_close(original, filename, line, col)
+            lst = stack.pop()
+            lst.end_line, lst.end_column = line, col
+            (stack[-1] if stack else top).append(lst)
+        else:
+            word = m.group()
+            (stack[-1] if stack else top).append(Token("SYMBOL", word, line, col, line, col + len(word)))
+    if stack:
+        _unclosed(original, filename)
+    return top
+
+
+def _unmatched_close(text: str, filename: str, line: int, col: int) -> None:
+    early = _premature_end(text)
+    if early is not None:
+        raise PDDLError("unbalanced parentheses: the first top-level list ends at this ')' but "
+                        "more follows (is this ')' one too many?)", filename, *early) from None
+    raise PDDLError("unbalanced parentheses: this ')' has no matching '('", filename, line, col) from None
+
+
+def _unclosed(text: str, filename: str) -> None:
+    line, col, before = _unclosed_paren(text)
+    hint = f"a ')' is probably missing before line {before}" if before else "the file ends first"
+    raise PDDLError(f"unbalanced parentheses: this '(' is never closed ({hint})",
+                    filename, line, col, expected=(")",)) from None
+
+
+def parse_sexprs_lark(text: str, filename: str = "<string>") -> list[Expr]:
+    """The same as ``parse_sexprs``, by the lark grammar itself (the reference; slower start-up)."""
+    from lark import UnexpectedInput
+    from lark.exceptions import UnexpectedCharacters, UnexpectedEOF, UnexpectedToken
+
+    original = text
     try:
-        return _PARSER.parse(text.lower())  # type: ignore[return-value]
+        return _lark_parser().parse(_prepare(text))  # type: ignore[no-any-return]
     except (UnexpectedEOF, UnexpectedToken) as e:
         tok = getattr(e, "token", None)
         if tok is not None and tok.type == "RPAR":
-            early = _premature_end(text)
-            if early is not None:
-                raise PDDLError("unbalanced parentheses: the first top-level list ends at this ')' but "
-                                "more follows (is this ')' one too many?)", filename, *early) from None
-            raise PDDLError(
-                "unbalanced parentheses: this ')' has no matching '('", filename, tok.line, tok.column
-            ) from None
-        line, col, before = _unclosed_paren(text)
-        hint = f"a ')' is probably missing before line {before}" if before else "the file ends first"
-        raise PDDLError(
-            f"unbalanced parentheses: this '(' is never closed ({hint})",
-            filename, line, col, expected=(")",),
-        ) from None
+            _unmatched_close(original, filename, tok.line, tok.column)
+        _unclosed(original, filename)
+        raise AssertionError("unreachable") from None
     except UnexpectedCharacters as e:  # cannot happen with this grammar, kept for safety
         raise PDDLError(f"unexpected character {quote(e.char)}", filename, e.line, e.column) from None
     except UnexpectedInput as e:

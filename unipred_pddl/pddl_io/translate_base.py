@@ -7,14 +7,12 @@ import re
 import warnings
 from collections.abc import Callable, Sequence
 
-from lark import Token
-
 from ..logic import (
     OBJECT_TYPE,
     Variable,
 )
 from .errors import PDDLError, alternatives, quote
-from .sexpr import Expr, SList
+from .sexpr import Expr, SList, Token
 
 MAX_DEPTH = 200  # formula nesting; deeper input is rejected with a located error
 NUMBER = re.compile(r"[+-]?(\d+\.?\d*|\.\d+)([eE][+-]?\d+)?")

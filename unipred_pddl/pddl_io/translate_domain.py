@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-from lark import Token
-
 from ..logic import (
     OBJECT_TYPE,
     TRUE,
@@ -27,7 +25,7 @@ from ..logic import (
 from ..logic.operators import Cost
 from .errors import did_you_mean, quote
 from .requirements import KNOWN, domain_needs, implied
-from .sexpr import Expr, SList, parse_sexprs
+from .sexpr import Expr, SList, Token, parse_sexprs
 from .translate_base import MAX_DEPTH, Reader, has_control, read_header, rest_of, single_top
 from .translate_formulas import Formulas
 

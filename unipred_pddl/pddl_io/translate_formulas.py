@@ -4,8 +4,6 @@ from __future__ import annotations
 
 from collections.abc import Callable
 
-from lark import Token
-
 from ..logic import (
     OBJECT_TYPE,
     TRUE,
@@ -25,7 +23,7 @@ from ..logic import (
     Variable,
 )
 from .errors import did_you_mean, quote
-from .sexpr import Expr, SList
+from .sexpr import Expr, SList, Token
 from .translate_base import MAX_DEPTH, Reader, has_control
 
 _NUMERIC_COMPARISONS = frozenset({"<", ">", "<=", ">="})

@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-from lark import Token
-
 from ..logic import (
     OBJECT_TYPE,
     Domain,
@@ -16,7 +14,7 @@ from ..logic import (
     Problem,
 )
 from .errors import did_you_mean, quote
-from .sexpr import Expr, SList, parse_sexprs
+from .sexpr import Expr, SList, Token, parse_sexprs
 from .translate_base import Reader, has_control, read_header, single_top
 from .translate_formulas import Formulas
 

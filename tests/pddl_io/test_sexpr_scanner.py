@@ -1,0 +1,76 @@
+"""The regex scanner that reads PDDL must agree with the lark grammar that defines the language."""
+
+from __future__ import annotations
+
+import pickle
+import subprocess
+import sys
+from collections.abc import Callable
+from pathlib import Path
+
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from unipred_pddl.pddl_io import PDDLError
+from unipred_pddl.pddl_io.sexpr import SList, Token, parse_sexprs, parse_sexprs_lark
+
+BENCH = Path(__file__).resolve().parents[2].parent / "shared" / "benchmarks" / "pddl"
+FILES = sorted(p for p in BENCH.rglob("*.pddl"))
+
+
+def shape(exprs: list) -> list:
+    out = []
+    for x in exprs:
+        if isinstance(x, SList):
+            out.append(("L", x.line, x.column, x.end_line, x.end_column, shape(x)))
+        else:
+            assert isinstance(x, Token)
+            out.append(("S", str(x), x.line, x.column, x.end_line, x.end_column))
+    return out
+
+
+def outcome(parse: Callable[[str, str], list], text: str) -> tuple[str, object]:
+    try:
+        return ("ok", shape(parse(text, "f.pddl")))
+    except PDDLError as e:
+        return ("error", str(e))
+
+
+def test_benchmark_files_read_identically() -> None:
+    assert len(FILES) > 150
+    for f in FILES:
+        text = f.read_text(errors="replace")
+        assert outcome(parse_sexprs, text) == outcome(parse_sexprs_lark, text), f
+
+
+PIECES = st.sampled_from(["(", ")", "(", ")", " ", "\n", "\t", "; note\n", "?x", "?", "a?b", "define",
+                          ":INIT", "-", "x1", "\ufeff", "é", ";", "((", "))"])
+
+
+@settings(max_examples=300, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(st.lists(PIECES, max_size=40))
+def test_random_token_soups_read_identically(parts: list[str]) -> None:
+    text = "".join(parts)
+    assert outcome(parse_sexprs, text) == outcome(parse_sexprs_lark, text)
+
+
+def test_tokens_pickle_with_their_positions() -> None:
+    tok = parse_sexprs("(a\n  Bc)")[0][1]
+    back = pickle.loads(pickle.dumps(tok))
+    assert back == "bc" and (back.line, back.column, back.end_column) == (2, 3, 5)
+
+
+def test_reading_pddl_does_not_import_lark() -> None:
+    domain = Path(__file__).resolve().parents[2] / "domains_pddl" / "table_clean" / "oracle.pddl"
+    code = ("import sys\nfrom unipred_pddl.pddl_io import read_domain\n"
+            f"read_domain({str(domain)!r})\nprint('LARK', 'lark' in sys.modules)\n")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
+    assert "LARK False" in out
+
+
+@pytest.mark.parametrize("text,where", [("(a (b)", "1:1"), ("(a))", "1:4"), ("(a) )", "1:5")])
+def test_unbalanced_errors_point_at_the_culprit(text: str, where: str) -> None:
+    with pytest.raises(PDDLError) as err:
+        parse_sexprs(text, "f.pddl")
+    assert str(err.value).startswith(f"f.pddl:{where}:")
