@@ -14,7 +14,12 @@ demonstration's goal):
    ``log N`` is the demonstration's negative log-likelihood under "any plan of the model": the same
    quantity predicators' expected-nodes score approximates by enumerating skeletons. Predicates
    that forbid what the demonstrator never did (wiping while a toy is on the table) lower it.
-3. **node expansions**: A* on the task with the learned model, ``expansion_weight * log1p(expanded)``.
+3. **branching along the demonstration**: ``path_weight * sum_t log |applicable(s_t)|`` over the
+   abstract states of the replayed demonstration — the negative log-likelihood of the demonstrated
+   skeleton under a uniform choice among applicable operators. It needs no search, so it stays
+   informative where the counter runs out of budget (larger state spaces: Blocks), and there it
+   also stands in for ``log N`` (scaled to the horizon);
+4. **node expansions**: A* on the task with the learned model, ``expansion_weight * log1p(expanded)``.
 
 J is the mean over tasks plus ``complexity_weight`` per selected dynamic predicate. Lower is
 better. Identical abstract tasks (same initial atoms, goal and skeleton) are scored once.
@@ -50,6 +55,7 @@ class ScoreConfig:
     extra_steps: int = 2  # ... plus this many
     count_state_budget: int = 5000  # abstract states expanded by the counter per task
     expansion_weight: float = 0.1
+    path_weight: float = 0.5
     complexity_weight: float = 0.05
     search: str = "astar"
     heuristic: str = "hff"
@@ -62,6 +68,7 @@ class ScoreConfig:
 class TaskScore:
     admitted: bool
     log_plans: float = 0.0
+    log_path: float = 0.0
     expanded: int = 0
     weight: int = 1
     reason: str = ""
@@ -69,7 +76,7 @@ class TaskScore:
     def value(self, cfg: ScoreConfig) -> float:
         if not self.admitted:
             return cfg.fail_penalty
-        return self.log_plans + cfg.expansion_weight * math.log1p(self.expanded)
+        return self.log_plans + cfg.path_weight * self.log_path + cfg.expansion_weight * math.log1p(self.expanded)
 
 
 @dataclass
@@ -124,38 +131,44 @@ def score_model(
         task = demos.tasks[i]
         init = demos.state(i, 0, init_names)
         gt = ground(Task(domain, demo_problem(domain, task, init, f"demo{i}")))
-        admitted, why = _replay(gt, task)
+        admitted, why, log_path = _replay(gt, task)
         if not admitted:
             results.append(TaskScore(False, weight=seen[key], reason=why))
             continue
         horizon = math.ceil((1 + config.slack) * len(task.steps)) + config.extra_steps
         log_n = _log_count_plans(gt, horizon, config.count_state_budget)
+        if log_n is None:  # too many abstract states to count: the path estimate, over the horizon
+            log_n = log_path * horizon / max(1, len(task.steps))
         res = search_ground(gt, SearchConfig(config.search, config.heuristic,  # type: ignore[arg-type]
                                              config.time_limit, config.node_limit))
         expanded = res.stats.expanded if res.solved else config.node_limit
-        results.append(TaskScore(True, log_n, expanded, seen[key]))
+        results.append(TaskScore(True, log_n, log_path, expanded, seen[key]))
     total = sum(r.weight for r in results)
     mean = sum(r.value(config) * r.weight for r in results) / total if total else config.fail_penalty
     return ScoreResult(mean + config.complexity_weight * n_dynamic, results)
 
 
-def _replay(gt, task: DemoTask) -> tuple[bool, str]:  # type: ignore[no-untyped-def]
+def _replay(gt, task: DemoTask) -> tuple[bool, str, float]:  # type: ignore[no-untyped-def]
+    """Whether the model admits the demonstrated skeleton, and sum_t log |applicable(s_t)|."""
     s = gt.init
+    log_path = 0.0
     for k, (name, objs) in enumerate(task.steps):
         oi = gt.operator_index.get((name, tuple(objs)))
         if oi is None:
-            return False, f"step {k} ({name} {' '.join(objs)}) is never applicable in the model"
+            return False, f"step {k} ({name} {' '.join(objs)}) is never applicable in the model", 0.0
         op = gt.operators[oi]
         if not op.applicable(s):
-            return False, f"step {k} ({name} {' '.join(objs)}): precondition false"
+            return False, f"step {k} ({name} {' '.join(objs)}): precondition false", 0.0
+        log_path += math.log(max(1, len(gt.applicable(s))))
         s = gt.successor(s, op)
     if not gt.is_goal(s):
-        return False, "the demonstration does not reach the goal in the model"
-    return True, ""
+        return False, "the demonstration does not reach the goal in the model", 0.0
+    return True, "", log_path
 
 
-def _log_count_plans(gt, horizon: int, budget: int) -> float:  # type: ignore[no-untyped-def]
-    """log of the number of operator sequences of length <= horizon that reach the goal."""
+def _log_count_plans(gt, horizon: int, budget: int) -> float | None:  # type: ignore[no-untyped-def]
+    """log of the number of operator sequences of length <= horizon that reach the goal; None when
+    more than ``budget`` abstract states would have to be expanded."""
     succ: dict[int, list[int]] = {}
     memo: dict[tuple[int, int], int] = {}
 
@@ -186,8 +199,5 @@ def _log_count_plans(gt, horizon: int, budget: int) -> float:  # type: ignore[no
     try:
         n = count(gt.init, horizon)
     except _Budget:
-        # too many abstract states to count: the model is very unconstrained; estimate with the
-        # mean branching factor seen so far (an upper-bound-like value, which is what J penalises)
-        b = sum(len(v) for v in succ.values()) / max(1, len(succ))
-        return horizon * math.log(max(b, 1.0))
+        return None
     return math.log(n) if n > 0 else 0.0
