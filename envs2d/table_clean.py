@@ -75,6 +75,10 @@ SIM_FEATURES = {t.name: t.feature_names for t in (ROBOT, TOY, BOX, TOWEL, TABLE_
 GOAL = PredicateKind.GOAL
 IN_BOX = predicate("in-box", "toy", "box", kind=GOAL)
 CLEAN = predicate("clean", "table", kind=GOAL)
+# The towel goes back into the box at the end (the paper: "to store the towel in the box, the box
+# must be placed on the near side"), so demonstrations show place-towel-in-box too; test tasks
+# that start with the towel in hand need it.
+TOWEL_IN_BOX = predicate("towel-in-box", "towel", "box", kind=GOAL)
 
 
 def _p(**b: tuple[float, float]) -> ParamSpace:
@@ -174,11 +178,11 @@ class TableCleanEnv(Env):
     name: ClassVar[str] = "table_clean"
     types = (ROBOT, TOY, BOX, TOWEL, TABLE_T)
     controllers = CONTROLLERS
-    given_predicates = (IN_BOX, CLEAN)
+    given_predicates = (IN_BOX, CLEAN, TOWEL_IN_BOX)
 
     # -- given classifiers ----------------------------------------------------------------------
     def classifiers(self) -> Mapping[str, Classifier]:
-        return {"in-box": _cls_in_box, "clean": _cls_clean}
+        return {"in-box": _cls_in_box, "clean": _cls_clean, "towel-in-box": _ocls_towel_in_box}
 
     # -- tasks ----------------------------------------------------------------------------------
     def sample_task(self, split: str, rng: np.random.Generator) -> EnvTask:
@@ -240,7 +244,7 @@ class TableCleanEnv(Env):
         dirt = np.stack([rng.uniform(0.3, 9.7, n_dirt), rng.uniform(0.3, 5.7, n_dirt)], 1)
         state = state_from_dicts(objects, w, SIM_FEATURES,
                                  {"dirt": dirt.astype(np.float32), "dirt0": n_dirt})
-        goal = (*(("in-box", t, "box1") for t in toys), ("clean", "table1"))
+        goal = (*(("in-box", t, "box1") for t in toys), ("clean", "table1"), ("towel-in-box", "towel1", "box1"))
         return EnvTask(self.name, split, objects, state, goal, f"{split}-{scenario}",
                        {"scenario": scenario, "box_near": box_near})
 
@@ -658,7 +662,7 @@ class TableCleanImageEnv(TableCleanEnv):
         return PDDL_ROOT / "table_clean"
 
     def classifiers(self) -> Mapping[str, Classifier]:
-        return {"in-box": _img_in_box, "clean": _cls_clean}
+        return {"in-box": _img_in_box, "clean": _cls_clean, "towel-in-box": _img_towel_in_box}
 
     def sample_task(self, split: str, rng: np.random.Generator) -> EnvTask:
         t = super().sample_task(split, rng)
@@ -702,3 +706,8 @@ class TableCleanImageEnv(TableCleanEnv):
 def _img_in_box(state: State, objs: tuple[Object, ...]) -> bool:
     t, b = _vals(state, objs[0]), _vals(state, objs[1])
     return _inside_box(t["x"], t["y"], t["radius"], t["radius"], b)
+
+
+def _img_towel_in_box(state: State, objs: tuple[Object, ...]) -> bool:
+    w, b = _vals(state, objs[0]), _vals(state, objs[1])
+    return _inside_box(w["x"], w["y"], w["width"] / 2, w["height"] / 2, b)

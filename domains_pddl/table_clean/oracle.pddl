@@ -1,7 +1,7 @@
 ; Table Clean (the UniPred paper's running example), oracle domain.
 ; Used only to generate demonstrations and to evaluate; learning never reads this file.
 ;
-; Goal: every toy in the box and the table wiped clean. Constraints:
+; Goal: every toy in the box, the table wiped clean and the towel stored back in the box. Constraints:
 ;  - wiping while a toy is on the table would sweep it away: WipeTable needs (table-clear ?tab),
 ;    a derived predicate that holds when no toy is on the table (forall / not);
 ;  - wiping is blocked while the box is on the near side: WipeTable needs (box-away ?r), derived
@@ -14,12 +14,12 @@
     ; goal predicates (given to the method with classifiers)
     (in-box ?t - toy ?b - box)
     (clean ?tab - table)
+    (towel-in-box ?w - towel ?b - box)
     ; basic dynamic predicates (to be invented)
     (on-table ?t - toy ?tab - table)
     (holding-toy ?r - robot ?t - toy)
     (holding-towel ?r - robot ?w - towel)
     (hand-empty ?r - robot)
-    (towel-in-box ?w - towel ?b - box)
     (near ?r - robot ?b - box)
     ; derived predicates
     (table-clear ?tab - table)

@@ -8,7 +8,8 @@
   (:predicates
     ; goal predicates
     (in-box ?t - toy ?b - box)
-    (clean ?tab - table))
+    (clean ?tab - table)
+    (towel-in-box ?w - towel ?b - box))
 
   (:action pick-toy-from-table
     :parameters (?r - robot ?t - toy ?tab - table)

@@ -25,8 +25,9 @@ def test_plan_json_is_solved_and_validated(planner: str) -> None:
     assert res.exit_code == 0, res.output
     out = json.loads(res.output)
     assert out["status"] == "solved" and out["validation"]["valid"]
-    assert out["length"] == len(out["plan"]) == 8  # 2 toys, pull, pick towel, push, wipe: optimal is 8
-    assert out["plan"][-1] == "(wipe-table robby towel1 table1)"
+    # 2 toys (4), pull, pick towel, push, wipe, pull, store towel: optimal is 10
+    assert out["length"] == len(out["plan"]) == 10
+    assert out["plan"][-1] == "(place-towel-in-box robby towel1 box1)"
 
 
 def test_plan_human_output_lists_steps_and_stats() -> None:
@@ -65,7 +66,7 @@ def test_validate_reports_first_failing_step(tmp_path: Path) -> None:
     good = runner.invoke(app, ["plan", DOMAIN, TRAIN])
     plan.write_text("\n".join(ln for ln in good.output.splitlines() if ln.startswith("(")))
     res = runner.invoke(app, ["validate", DOMAIN, TRAIN, str(plan)])
-    assert res.exit_code == 0 and "valid plan: 8 steps" in res.output
+    assert res.exit_code == 0 and "valid plan: 10 steps" in res.output
 
 
 def test_console_script_fast_path_matches_the_typer_app() -> None:

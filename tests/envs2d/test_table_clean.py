@@ -66,7 +66,10 @@ def test_wiping_is_blocked_while_the_box_is_near() -> None:
     assert blocked.get("table1", "dirt") > 0.3
     pushed = _run(s, ("push-box", ("robby", "box1"), (2 * (7.2 - s.get("box1", "y")),)),
                   ("wipe-table", ("robby", "towel1", "table1"), (0.6, 0.1)))
-    assert pushed.get("table1", "dirt") == 0.0 and ENV.goal_reached(pushed, t.goal)
+    assert pushed.get("table1", "dirt") == 0.0 and not ENV.goal_reached(pushed, t.goal)  # towel in hand
+    stored = _run(pushed, ("pull-box", ("robby", "box1"), (2 * (pushed.get("box1", "y") - 1.0),)),
+                  ("place-towel-in-box", ("robby", "towel1", "box1"), (0.0, 0.0)))
+    assert ENV.goal_reached(stored, t.goal)
 
 
 def test_the_towel_needs_the_box_near() -> None:
