@@ -5,7 +5,7 @@ BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 PYTEST_WORKERS ?= 2
 
-.PHONY: demo test test-all lint bench-pddl bench-planner clean
+.PHONY: demo demo-pddl test test-all lint bench-pddl bench-planner bench-learn bench-proposers clean
 
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PY) -m venv $(VENV)
@@ -15,7 +15,15 @@ $(STAMP): pyproject.toml
 	$(BIN)/python -m pip install -q -e ".[learn,test]" --config-settings editable_mode=compat
 	touch $(STAMP)
 
+# The main job on the embedded default: Table Clean from fresh demonstrations to a learned,
+# evaluated and exported PDDL domain (a few minutes on 2 cores; no network, key or GPU).
 demo: $(STAMP)
+	$(BIN)/python examples/demo.py
+	$(BIN)/python examples/learn_table_clean.py --out runs/demo_table_clean
+
+# Only the PDDL toolchain: the oracle Table Clean domain planned by the built-in planner and
+# Fast Downward, plans checked by our validator and VAL.
+demo-pddl: $(STAMP)
 	$(BIN)/python examples/demo.py
 
 test: $(STAMP)
@@ -33,6 +41,12 @@ bench-pddl: $(STAMP)
 
 bench-planner: $(STAMP)
 	$(BIN)/python -m unipred_pddl.eval.bench_planner
+
+bench-learn: $(STAMP)
+	$(BIN)/python -m unipred_pddl.eval.bench_learn
+
+bench-proposers: $(STAMP)
+	$(BIN)/python -m unipred_pddl.eval.bench_proposers
 
 clean:
 	rm -rf $(VENV) .pytest_cache .ruff_cache

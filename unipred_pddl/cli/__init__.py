@@ -35,7 +35,8 @@ def get_app() -> Any:
 
         import typer
 
-        app = typer.Typer(no_args_is_help=True, add_completion=False, help=__doc__.splitlines()[0])
+        app = typer.Typer(no_args_is_help=True, add_completion=False, help=__doc__.splitlines()[0],
+                          pretty_exceptions_show_locals=False)
         for name in _GROUPS:
             try:
                 mod = importlib.import_module(f"{__name__}.{name}")
