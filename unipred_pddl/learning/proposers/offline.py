@@ -33,8 +33,8 @@ worth training.
    stacks each signature; chunks grow geometrically, since a stacked training costs little more
    for more hypotheses). A signature stays open while the lowest-ranked member of its
    last chunk was accepted; otherwise (``patience`` chunks) it is closed: the loss feedback says
-   the ranking has passed the useful hypotheses. Candidates beyond the second screen tier are
-   never trained.
+   the ranking has passed the useful hypotheses. Candidates beyond the third screen tier
+   (``max_tier``) are never trained.
 
 The proposer is a pure function of (context, history), so a resumed run continues exactly.
 """
@@ -62,7 +62,7 @@ class OfflineConfig:
     first_tier: float = 0.01  # screen error of the first tier (relative to the best candidate)
     tier_width: float = 0.02  # candidates are ranked by tier, then by how many events they explain
     max_screen: float = 0.25  # never train candidates whose labels disagree more than this ...
-    max_tier: int = 1  # ... or that lie beyond this tier (tier 1: within first_tier + tier_width of the best)
+    max_tier: int = 2  # ... or that lie beyond this tier (tier k > 0: within first_tier + k * tier_width of the best)
     chunk: int = 4  # candidates of one signature in its first round ...
     chunk_growth: int = 2  # ... growing by this factor per round (each round costs a stacked training)
     patience: int = 1  # chunks whose last member was rejected before a signature is closed
