@@ -8,8 +8,10 @@ wall time), the selected predicates and train/test success, side by side, with t
     python -m unipred_pddl.eval.bench_proposers --out runs/bench_proposers [--domains ...]
         [--demos 50] [--tasks 50] [--seed 0] [--proposers offline enumerate]
 
-Each (domain, proposer) run is a resumable run folder ``OUT/<domain>/<proposer>``; a rerun skips
-what is done. Results: ``OUT/results.json`` and ``OUT/results.md``.
+Each (domain, proposer) run is a resumable run folder ``OUT/<domain>/<proposer>`` (evaluations
+included), so a rerun skips what is done and only collects the table; both proposers of a domain
+learn from the same demonstrations (``OUT/<domain>/data``). Results: ``OUT/results.json`` and
+``OUT/results.md``.
 """
 
 from __future__ import annotations
@@ -61,7 +63,10 @@ def run_one(out: Path, domain: str, proposer: str, demos: int, tasks: int, seed:
                                       "pool_size", "selected_predicates")})
     row["selected"] = _describe_selected(folder)
     for split in ("train", "test"):
-        res = evaluate_run(folder, EvalConfig(split, tasks, seed))
+        done = folder / f"eval_{split}.json"
+        res = json.loads(done.read_text()) if done.is_file() else {}
+        if res.get("tasks") != tasks or res.get("config", {}).get("seed") != seed:  # a rerun reuses evaluations
+            res = evaluate_run(folder, EvalConfig(split, tasks, seed))
         row[f"{split}_success"] = res["success_rate"]
     return row
 
