@@ -235,7 +235,7 @@ class TableCleanEnv(Env):
                 placed.append((x, y, float(r)))
                 w[t] = {"x": x, "y": y, "z": 0.0, "radius": float(r), "held": 0.0}
         if held_toy is not None or scenario == "holding-towel":
-            gx, gy = float(rng.uniform(2.0, 8.0)), float(rng.uniform(-0.9, -0.3))
+            gx, gy = HOME
             w["robby"].update(x=gx, y=gy, grip=1.0)
             held = held_toy or "towel1"
             w[held].update(x=gx, y=gy, held=1.0)
@@ -260,7 +260,9 @@ class TableCleanEnv(Env):
         robot = w[r]
         fn = getattr(self, "_" + action.controller.replace("-", "_"))
         fn(w, hidden, robot, args, p, boxes, toys)
-        # whatever the robot holds moves with its gripper
+        # every skill ends with the arm retracted to its home pose (as real pick/place skills do),
+        # so the robot's pose does not record which skill ran last; whatever it holds comes along
+        robot["x"], robot["y"] = HOME
         for v in w.values():
             if "held" in v and v["held"] > 0.5:
                 v["x"], v["y"] = robot["x"], robot["y"]
