@@ -31,7 +31,7 @@ def ctx():  # type: ignore[no-untyped-def]
 
 
 def test_candidates_are_sequence_consistent_and_ranked(ctx) -> None:  # type: ignore[no-untyped-def]
-    cands = OfflineProposer().candidates(ctx)
+    cands = OfflineProposer(OfflineConfig(keep_negations=False)).candidates(ctx)
     got = [effects(c.hypothesis) for c in cands]
     assert effects(HELD) in got and effects(BUSY) in got
     assert got.index(effects(HELD)) < 4 and cands[got.index(effects(HELD))].screen == 0.0
@@ -43,8 +43,10 @@ def test_candidates_are_sequence_consistent_and_ranked(ctx) -> None:  # type: ig
     # holding(r, b) says nothing held(b) does not (one robot): only the smaller one is kept
     assert not any(c.hypothesis.types == ("ball", "robot") and effects(c.hypothesis) ==
                    {("pick", 1, (1, 0)), ("place", -1, (1, 0))} for c in cands)
-    keep_all = OfflineProposer(OfflineConfig(merge_equivalent=False)).candidates(ctx)
+    keep_all = OfflineProposer(OfflineConfig(merge_equivalent=False, keep_negations=False)).candidates(ctx)
     assert len(keep_all) > len(cands)
+    both = OfflineProposer().candidates(ctx)  # the default keeps psi and not psi (selection may prefer either)
+    assert effects(HELD.negated()) in [effects(c.hypothesis) for c in both] and len(both) == 2 * len(cands)
 
 
 def test_propose_is_pure_and_uses_loss_feedback(ctx) -> None:  # type: ignore[no-untyped-def]
@@ -61,7 +63,7 @@ def test_propose_is_pure_and_uses_loss_feedback(ctx) -> None:  # type: ignore[no
     rest = [c.hypothesis for c in p.candidates(ctx) if c.hypothesis.types == sig][len(chunk):]
     hist2 = History([HistoryEntry(h, 0.001 if h == chunk[-1] else 0.5, 90.0, h == chunk[-1]) for h in first])
     nxt = p.propose(ctx, hist2)
-    assert rest and rest[0] in nxt and all(h.types != sig or h == rest[0] for h in nxt)
+    assert rest and [h for h in nxt if h.types == sig] == rest[:2]  # chunks grow: 1, then 2
 
 
 def test_needs_fewer_trainings_than_enumerate_for_the_same_predicates() -> None:

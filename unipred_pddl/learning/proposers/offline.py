@@ -18,7 +18,8 @@ worth training.
    them — exact, so no consistent hypothesis is lost.
 3. **Interaction and equivalence.** A hypothesis whose effects split into two groups that never
    touch the same ground atom is the union of two independent predicates (both candidates
-   themselves) and is dropped; one of ψ / ¬ψ is kept (selection forms negations); argument
+   themselves) and is dropped; ψ and ¬ψ are both kept by default (operators are built from
+   basic predicates, so which form is basic matters to selection); argument
    orders are canonical; a hypothesis whose events fall on atoms exactly as those of one with
    fewer parameters over some of its types (``holding(r, b)`` against ``held(b)`` when one robot
    does everything) is dropped.
@@ -70,7 +71,7 @@ class OfflineConfig:
     screen_samples: int = 1000  # labelled states per screen (subsampled, seeded)
     require_interaction: bool = True
     merge_equivalent: bool = True  # drop candidates subsumed by an equivalent one with fewer parameters
-    keep_negations: bool = False
+    keep_negations: bool = True  # train psi and not psi: operators use basic predicates, so the form matters
     max_nodes: int = 200_000  # depth-first search nodes per signature
     seed: int = 0
 
