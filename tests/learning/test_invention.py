@@ -10,8 +10,15 @@ from toyworld import make_dataset, truth_hand_empty, truth_holding
 
 from unipred_pddl.learning import EnumerateConfig, EnumerateProposer, build_context
 from unipred_pddl.learning.classifiers import TrainConfig
-from unipred_pddl.learning.invention import InventionConfig, PredicatePool, invent_predicates, make_proposer
-from unipred_pddl.logic import GroundAtom, PredicateKind
+from unipred_pddl.learning.invention import (
+    InventionConfig,
+    PredicatePool,
+    given_truth_tables,
+    invent_predicates,
+    make_proposer,
+    redundant_with_given,
+)
+from unipred_pddl.logic import GroundAtom, Predicate, PredicateKind, Variable
 
 CFG = InventionConfig(train=TrainConfig(epochs=50, batch_transitions=16, seed=0))
 SIGS = (("ball", "robot"), ("robot",))
@@ -108,3 +115,28 @@ def test_config_from_loose_options_and_proposer_registry() -> None:
     assert make_proposer("enumerate", {"max_arity": 1}).config.max_arity == 1  # type: ignore[attr-defined]
     with pytest.raises(ValueError, match="unknown proposer"):
         make_proposer("nope")
+
+
+def test_predicates_equal_to_a_given_one_or_its_negation_are_redundant(data, full) -> None:  # type: ignore[no-untyped-def]
+    # given: held(b) (= holding(b, r) without the robot argument) and busy(r) (= ¬hand-empty(r))
+    held = Predicate("held", (Variable("?b", ("ball",)),), PredicateKind.GOAL)
+    busy = Predicate("busy", (Variable("?r", ("robot",)),), PredicateKind.GOAL)
+    given = {"held": lambda s, o: truth_holding(s, (None, o[0])),  # type: ignore[arg-type]
+             "busy": lambda s, o: not truth_hand_empty(s, o)}
+    prop = EnumerateProposer(EnumerateConfig(signatures=SIGS))
+    pool = invent_predicates(data, prop, (held, busy), CFG, given_classifiers=given)
+    # without the given classifiers the same run accepts holding and hand-empty (the `full` pool)
+    assert {e.hypothesis.types for e in full.entries} == set(SIGS)
+    assert len(pool) == 0 and pool.metrics["redundant_given"] >= 2
+    why = {e.name for e in pool.history if e.name.startswith("=given")}
+    assert "=given held(x0)" in why and "=given not busy(x0)" in why
+    # the check itself: a classifier that reproduces a given predicate matches it, a given predicate
+    # constant on the states or of another type matches nothing
+    states = [s for tr in data.trajectories for s in tr.states]
+    holding = next(e for e in full.entries if e.hypothesis.types == ("ball", "robot")
+                   and agreement(e, truth_holding, states, (1, 0)) > 0.99)
+    tables = given_truth_tables(states, (held, busy), given)
+    assert redundant_with_given(holding.classifier, states, tables, 0.99) == "held(x0)"
+    assert redundant_with_given(holding.classifier, states, tables[1:], 0.99) is None
+    never = given_truth_tables(states, (held,), {"held": lambda s, o: False})
+    assert redundant_with_given(holding.classifier, states, never, 0.5) is None

@@ -21,13 +21,14 @@ import os
 import time
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field, fields, replace
+from itertools import permutations
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
 from unipred_pddl.data import Dataset, State
-from unipred_pddl.logic import GroundAtom, Predicate
+from unipred_pddl.logic import GroundAtom, Object, Predicate
 
 from .classifiers import LearnedClassifier, TrainConfig, Trainer, train_hypotheses
 from .effects import EffectHypothesis
@@ -54,6 +55,14 @@ class InventionConfig:
     dedupe_negations: bool = False
     dedupe_agreement: float = 0.995
     dedupe_states: int = 400
+    # skip an accepted hypothesis whose truth values on the dataset's states are those of a given
+    # (goal/static) predicate or its negation on some of its arguments (e.g. "not clean(?tab)" with an
+    # irrelevant robot argument): it adds nothing the given predicate does not, and selection would
+    # otherwise happily re-learn a given concept with data-fitted (over-specific) effects.
+    # ``given_agreement`` is the balanced agreement (mean of the rates on the given's true and false
+    # atoms) so sparse predicates cannot match by both being mostly false.
+    dedupe_given: bool = True
+    given_agreement: float = 0.99
     # per-type encoders chosen from the data (pointnet for point sets, cnn for crops) unless
     # train.encoders names the type
     auto_encoders: bool = False
@@ -67,6 +76,7 @@ class InventionConfig:
                 "train": self.train.to_json(), "score_best": self.score_best, "score_worst": self.score_worst,
                 "dedupe_equivalent": self.dedupe_equivalent, "dedupe_negations": self.dedupe_negations,
                 "dedupe_agreement": self.dedupe_agreement, "dedupe_states": self.dedupe_states,
+                "dedupe_given": self.dedupe_given, "given_agreement": self.given_agreement,
                 "auto_encoders": self.auto_encoders}
 
     @staticmethod
@@ -178,8 +188,12 @@ def invent_predicates(
     progress: Callable[[str], None] | None = None,
     context: ProposerContext | None = None,
     index: DatasetIndex | None = None,
+    given_classifiers: Mapping[str, GivenClassifier] | None = None,
 ) -> PredicatePool:
-    """Run the invention loop (resuming from ``checkpoint`` when it holds a saved run)."""
+    """Run the invention loop (resuming from ``checkpoint`` when it holds a saved run).
+
+    ``given_classifiers`` (name → ``holds(state, objects)``) enable the redundancy filter against
+    the given predicates (``InventionConfig.dedupe_given``); given predicates without one are skipped."""
     say = progress or (lambda msg: None)
     t_start = time.perf_counter()
     ctx = context or build_context(dataset, given_predicates)
@@ -198,6 +212,7 @@ def invent_predicates(
     m.setdefault("tau_predinv_s", 0.0)
     m.setdefault("iterations", 0)
     m.setdefault("accepted_per_iteration", [])
+    m.setdefault("redundant_given", 0)
     base_tau = float(m["tau_predinv_s"])
     m["resumed_seconds"] = base_tau
     names = {e.name for e in pool.entries}
@@ -205,6 +220,8 @@ def invent_predicates(
     given_names = {p.name for p in given_predicates}
     probe = _probe_states(dataset, config.dedupe_states)
     truth: dict[str, np.ndarray] = {}
+    given_truth = (given_truth_tables(probe, given_predicates, given_classifiers or {})
+                   if config.dedupe_given else [])
 
     def equivalent_to(clf: LearnedClassifier, types: tuple[str, ...]) -> str | None:
         if not (config.dedupe_equivalent or config.dedupe_negations):
@@ -257,6 +274,14 @@ def invent_predicates(
             if same is not None:
                 ok = False
                 name = f"={same}"
+            elif ok and given_truth:
+                same = redundant_with_given(r.classifier, probe, given_truth, config.given_agreement)
+                if same is not None:
+                    ok = False
+                    name = f"=given {same}"
+                    m["redundant_given"] = int(m["redundant_given"]) + 1
+                    say(f"rejected {r.hypothesis.default_name()} {r.hypothesis.types}: its truth values on the "
+                        f"dataset are those of the given {same}")
             if ok:
                 name = r.hypothesis.default_name()
                 while name in names or name in given_names:
@@ -285,6 +310,70 @@ def invent_predicates(
     if checkpoint is not None:
         pool.save(checkpoint, config)
     return pool
+
+
+GivenClassifier = Callable[[State, tuple[Object, ...]], bool]
+
+
+@dataclass(frozen=True)
+class GivenTruth:
+    """A given predicate on the probe states: per state, the object-name tuples it holds for."""
+
+    predicate: Predicate
+    true: tuple[frozenset[tuple[str, ...]], ...]
+
+
+def given_truth_tables(states: Sequence[State], given: Sequence[Predicate],
+                       classifiers: Mapping[str, GivenClassifier]) -> list[GivenTruth]:
+    """Ground every given predicate that has a classifier in ``states`` (once per run)."""
+    from .operators import classifier_grounder
+
+    out = []
+    for p in given:
+        if p.name not in classifiers:
+            continue
+        atoms = classifier_grounder(p, classifiers[p.name])(states)
+        out.append(GivenTruth(p, tuple(frozenset(tuple(o.name for o in a.objects) for a in s) for s in atoms)))
+    return out
+
+
+def redundant_with_given(clf: LearnedClassifier, states: Sequence[State], given: Sequence[GivenTruth],
+                         agreement: float) -> str | None:
+    """The given atom (``"clean(x1)"`` or ``"not clean(x1)"``, ``x<i>`` naming the classifier's
+    arguments) whose truth values on ``states`` the classifier reproduces — for some injective,
+    type-compatible choice of the classifier's arguments (the others are irrelevant) — with balanced
+    agreement ≥ ``agreement``; None when there is none. A given predicate constant on the states
+    matches nothing (there is nothing to agree on)."""
+    rows: list[tuple[int, tuple[str, ...]]] = []
+    vals: list[np.ndarray] = []
+    kinds: dict[str, frozenset[str]] = {}
+    for si, (g, p) in enumerate(clf.probabilities_batch(states)):
+        for c in g:
+            rows.append((si, tuple(o.name for o in c)))
+            for o in c:
+                kinds.setdefault(o.type, frozenset(o.types) | {o.type})
+        vals.append(p >= clf.threshold)
+    if not rows:
+        return None
+    mine = np.concatenate(vals)
+    n = len(clf.arg_types)
+    for gt in given:
+        params = gt.predicate.parameters
+        for choice in permutations(range(n), len(params)):
+            if not all(kinds.get(clf.arg_types[j], frozenset()) & set(v.types) for j, v in zip(choice, params,
+                                                                                              strict=True)):
+                continue
+            theirs = np.fromiter((tuple(names[j] for j in choice) in gt.true[si] for si, names in rows),
+                                 bool, len(rows))
+            if theirs.all() or not theirs.any():
+                continue
+            args = " ".join(f"x{j}" for j in choice)
+            for negated in (False, True):
+                target = ~theirs if negated else theirs
+                bal = 0.5 * (float(np.mean(mine[target])) + float(np.mean(~mine[~target])))
+                if bal >= agreement:
+                    return f"{'not ' if negated else ''}{gt.predicate.name}({args})"
+    return None
 
 
 def _probe_states(dataset: Dataset, n: int) -> list[State]:
@@ -336,6 +425,8 @@ def run_for_pipeline(dataset: Dataset, env: Any, config: Any, checkpoint: Path,
     opts.setdefault("seed", int(getattr(config, "seed", 0)))
     icfg = InventionConfig.from_dict(opts)
     proposer = make_proposer(str(getattr(config, "proposer", "enumerate")), popts)
-    pool = invent_predicates(dataset, proposer, tuple(env.given_predicates), icfg, checkpoint, say)
+    classifiers = env.classifiers() if callable(getattr(env, "classifiers", None)) else {}
+    pool = invent_predicates(dataset, proposer, tuple(env.given_predicates), icfg, checkpoint, say,
+                             given_classifiers=classifiers)
     out = [LearnedPredicate(e.predicate, e.hypothesis, e.classifier, e.val_loss) for e in pool.entries]
     return out, dict(pool.metrics)
