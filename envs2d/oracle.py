@@ -31,6 +31,10 @@ class OracleConfig:
     heuristic: str = "hff"
     planner_time_limit: float = 20.0
     check: str = "full"  # "full": every basic atom as expected; "relevant": only those read later
+    # Demonstrations vary the order of independent steps (random valid adjacent swaps of the
+    # planner's skeleton), as different demonstrators would; a single fixed order would teach the
+    # learner preconditions that are only artefacts of that order.
+    reorder_swaps: int = 3  # swap attempts per skeleton step; 0 keeps the planner's order
 
 
 @dataclass
@@ -100,7 +104,7 @@ class OracleSolver:
         for attempt in range(cfg.max_replans + 1):
             if self.env.goal_reached(state, env_task.goal):
                 return OracleResult(True, actions, states, skeleton, total, attempt, time.perf_counter() - t0)
-            plan = self._skeleton(env_task, state)
+            plan = self._skeleton(env_task, state, rng)
             if plan is None:
                 return OracleResult(False, actions, states, skeleton, total, attempt, time.perf_counter() - t0,
                                     "no abstract plan from the current state")
@@ -116,7 +120,7 @@ class OracleSolver:
         return OracleResult(False, actions, states, skeleton, total, cfg.max_replans, time.perf_counter() - t0,
                             "refinement failed")
 
-    def _skeleton(self, env_task: EnvTask, state: State):  # type: ignore[no-untyped-def]
+    def _skeleton(self, env_task: EnvTask, state: State, rng: np.random.Generator | None = None):  # type: ignore[no-untyped-def]
         from unipred_pddl.planning import SearchConfig, ground, search_ground
 
         gt = ground(self.task(env_task, state))
@@ -126,6 +130,11 @@ class OracleSolver:
             return None
         basic = [(key, i) for key, i in gt.atom_index.items() if (gt.basic_mask >> i) & 1]
         ops = [gt.operators[gt.operator_index[(st.operator, st.objects)]] for st in res.plan]
+        order = list(range(len(ops)))
+        if rng is not None and self.config.reorder_swaps > 0 and len(ops) > 1:
+            order = _reorder(gt, ops, rng, self.config.reorder_swaps * len(ops))
+        ops = [ops[i] for i in order]
+        steps = tuple(res.plan[i] for i in order)
         s = gt.init
         expected = [self._keys(s, basic)]
         for op in ops:
@@ -140,7 +149,7 @@ class OracleSolver:
         for i in range(len(ops) - 1, -1, -1):
             need = need | self._relevant(ops[i].pre_pos | ops[i].pre_neg, gt, basic)
             relevant[i] = need
-        return gt, res.plan, (expected, relevant, frozenset(k for k, _ in basic))
+        return gt, steps, (expected, relevant, frozenset(k for k, _ in basic))
 
     @cached_property
     def _derived_sources(self) -> dict[str, frozenset[str]]:
@@ -302,5 +311,26 @@ def main(argv: list[str] | None = None) -> None:
               f"{r['test_mean_len']:.1f} |", flush=True)
 
 
+def _reorder(gt, ops, rng: np.random.Generator, attempts: int) -> list[int]:  # type: ignore[no-untyped-def]
+    """A random valid reordering of a plan: adjacent swaps kept when the plan still reaches the goal."""
+
+    def valid(order: list[int]) -> bool:
+        s = gt.init
+        for i in order:
+            if not ops[i].applicable(s):
+                return False
+            s = gt.successor(s, ops[i])
+        return gt.is_goal(s)
+
+    order = list(range(len(ops)))
+    for _ in range(attempts):
+        k = int(rng.integers(len(order) - 1))
+        cand = [*order[:k], order[k + 1], order[k], *order[k + 2:]]
+        if valid(cand):
+            order = cand
+    return order
+
+
 if __name__ == "__main__":
     main()
+

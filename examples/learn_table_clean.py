@@ -3,9 +3,10 @@
     python examples/learn_table_clean.py [--demos 20] [--tasks 10] [--out runs/table_clean]
 
 Stages (each checkpointed in the run folder; rerunning resumes): oracle demonstrations → predicate
-invention with the bottom-up ``enumerate`` proposer → derived-aware selection → operators and
-samplers. Then bilevel planning on unseen test tasks (3 toys) and a PDDL export that Fast Downward
-solves (see plan_learned_domain_with_fd.py). No network, key or GPU.
+invention (the ``offline`` proposer by default; ``enumerate`` is the bottom-up baseline) →
+derived-aware selection → operators and samplers. Then bilevel planning on unseen test tasks
+(3 toys) and a PDDL export that Fast Downward solves (see plan_learned_domain_with_fd.py).
+No network, key or GPU.
 """
 
 from __future__ import annotations
@@ -28,12 +29,18 @@ def main() -> int:
     ap.add_argument("--tasks", type=int, default=10)
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--out", type=Path, default=Path("runs/table_clean"))
+    ap.add_argument("--proposer", default=None,
+                    help="enumerate | offline | llm (default: llm if UNIPRED_LLM_BASE_URL is set, else offline)")
     args = ap.parse_args()
+    if args.proposer is None:
+        from unipred_pddl.learning.proposers.llm import default_proposer
+
+        args.proposer = default_proposer()
     console = Console()
     env = make_env("table_clean")
 
     console.rule("[bold]1. learn")
-    cfg = LearnConfig(domain="table_clean", demos=args.demos, seed=args.seed)
+    cfg = LearnConfig(domain="table_clean", demos=args.demos, seed=args.seed, proposer=args.proposer)
     model = run_pipeline(args.out, cfg, env, progress=lambda stage, msg: console.log(f"[bold]{stage}[/] {msg}"))
     metrics = json.loads((args.out / "metrics.json").read_text())
     console.print(f"selected predicates: {', '.join(metrics['selected_predicates'])}")

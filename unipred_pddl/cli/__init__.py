@@ -12,7 +12,7 @@ import sys
 from typing import Any
 
 _FAST = ("plan", "validate")
-_GROUPS = ("plan", "envs", "learn")
+_GROUPS = ("plan", "envs", "learn", "plot")
 _app: Any = None
 
 
@@ -35,7 +35,8 @@ def get_app() -> Any:
 
         import typer
 
-        app = typer.Typer(no_args_is_help=True, add_completion=False, help=__doc__.splitlines()[0],
+        app = typer.Typer(no_args_is_help=True, add_completion=False,
+                          help="unipred-pddl: learn symbolic world models from demonstrations; plan with PDDL.",
                           pretty_exceptions_show_locals=False)
         for name in _GROUPS:
             try:

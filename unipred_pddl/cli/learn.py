@@ -33,11 +33,20 @@ def learn_cmd(
     out: Annotated[Path, typer.Option(help="run folder (created; a rerun resumes it)")],
     data: Annotated[Path | None, typer.Option(help="dataset folder; default: generate --demos oracle demos")] = None,
     demos: Annotated[int, typer.Option(help="oracle demonstrations to generate when --data is not given")] = 50,
-    proposer: Annotated[str, typer.Option(help="predicate proposer for the invention loop")] = "enumerate",
+    proposer: Annotated[str, typer.Option(
+        help="enumerate | offline | llm | replay; auto: llm when UNIPRED_LLM_BASE_URL is set, else offline")] = "auto",
     seed: Annotated[int, typer.Option(help="seed of demos, classifier training, samplers")] = 0,
     derived_aware: Annotated[bool, typer.Option("--derived-aware/--no-derived-aware",
                                                 help="derived-aware selection (off: the prior-work ablation)")] = True,
     sampler_epochs: Annotated[int, typer.Option(help="training epochs of each sampler")] = 250,
+    no_completion: Annotated[bool, typer.Option("--no-completion", help="llm: skip PDDL completion")] = False,
+    no_feedback: Annotated[bool, typer.Option("--no-feedback", help="llm: no scores in the prompts")] = False,
+    single_shot: Annotated[bool, typer.Option("--single-shot", help="llm: one proposal round only")] = False,
+    no_semantics: Annotated[bool, typer.Option("--no-semantics", help="llm: neutral names in prompts")] = False,
+    llm_base_url: Annotated[str | None, typer.Option(help="OpenAI-compatible endpoint (llm proposer)")] = None,
+    llm_model: Annotated[str | None, typer.Option(help="model name at that endpoint")] = None,
+    llm_api_key_env: Annotated[str | None, typer.Option(help="environment variable holding the API key")] = None,
+    replay: Annotated[Path | None, typer.Option(help="replay the LLM transcript of this run folder")] = None,
 ) -> None:
     """Learn predicates, operators and samplers from demonstrations into a run folder."""
     from rich.console import Console
@@ -48,8 +57,19 @@ def learn_cmd(
     if data is not None and not (data / "manifest.json").is_file():
         raise _err(f"{data}: not a dataset folder (no manifest.json)")
     env = _env(domain)
+    options: dict[str, object] = {k: v for k, v in (
+        ("no_completion", no_completion), ("no_feedback", no_feedback), ("single_shot", single_shot),
+        ("no_semantics", no_semantics), ("base_url", llm_base_url), ("model", llm_model),
+        ("api_key_env", llm_api_key_env)) if v}
+    if replay is not None:
+        proposer, options["transcript"] = "replay", str(replay)
+    elif proposer == "auto":
+        from unipred_pddl.learning.proposers.llm import default_proposer
+
+        proposer = "llm" if llm_base_url else default_proposer()
     cfg = LearnConfig(domain=domain, data=str(data) if data else None, demos=demos, proposer=proposer,
-                      seed=seed, derived_aware=derived_aware, samplers=SamplerConfig(epochs=sampler_epochs))
+                      seed=seed, derived_aware=derived_aware, samplers=SamplerConfig(epochs=sampler_epochs),
+                      invention={"proposer_options": options} if options else {})
     console = Console(stderr=True)
     with console.status("starting") as status:
         def progress(stage: str, msg: str) -> None:
