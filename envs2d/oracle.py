@@ -194,43 +194,22 @@ class OracleSolver:
 
     def _refine(self, state: State, steps, expected, gt, rng: np.random.Generator):  # type: ignore[no-untyped-def]
         """Depth-first sampling with backtracking; returns the longest refined prefix on failure."""
+        from unipred_pddl.planning.refinement import refine_backtracking
+
         exp_states, relevant, universe = expected
         cfg = self.config
-        n = len(steps)
-        stack_states = [state]
-        stack_actions: list[Action] = []
-        tries = [0] * (n + 1)
-        used = 0
-        best: tuple[list[Action], list[State]] = ([], [state])
-        while True:
-            i = len(stack_actions)
-            if i == n:
-                return True, stack_actions, stack_states, used
-            if used >= cfg.max_samples:
-                return False, best[0], best[1], used
-            if tries[i] >= cfg.samples_per_step:
-                if i == 0:
-                    return False, best[0], best[1], used
-                tries[i] = 0
-                stack_actions.pop()
-                stack_states.pop()
-                continue
-            tries[i] += 1
-            used += 1
+
+        def try_step(i: int, s: State, attempt: int) -> tuple[Action, State] | None:
             step = steps[i]
-            s = stack_states[-1]
             objs = tuple(s.obj(o) for o in step.objects)
             params = self.env.controller(step.operator).params.clip(
                 self.oracle.samplers[step.operator](s, objs, rng))
             a = Action.make(step.operator, step.objects, params)
             s2 = self.env.step(s, a)
             rel = relevant[i + 1] if cfg.check == "relevant" else universe
-            if (self.abstract(s2) & rel) == (exp_states[i + 1] & rel):
-                stack_actions.append(a)
-                stack_states.append(s2)
-                tries[i + 1] = 0
-                if len(stack_actions) > len(best[0]):
-                    best = (list(stack_actions), list(stack_states))
+            return (a, s2) if (self.abstract(s2) & rel) == (exp_states[i + 1] & rel) else None
+
+        return refine_backtracking(state, len(steps), try_step, cfg.samples_per_step, cfg.max_samples)
 
 
 def _pddl_name(s: str) -> str:

@@ -126,42 +126,20 @@ class BilevelPlanner:
     def refine(self, state: State, sk: Skeleton, rng: np.random.Generator
                ) -> tuple[bool, list[Action], list[State], int]:
         """Depth-first sampling with backtracking; on failure the longest refined prefix."""
-        cfg = self.config
-        n = len(sk.steps)
-        states = [state]
-        actions: list[Action] = []
-        tries = [0] * (n + 1)
-        used = 0
-        best: tuple[list[Action], list[State]] = ([], [state])
-        while True:
-            i = len(actions)
-            if i == n:
-                return True, actions, states, used
-            if used >= cfg.max_samples:
-                return False, best[0], best[1], used
-            if tries[i] >= cfg.samples_per_step:
-                if i == 0:
-                    return False, best[0], best[1], used
-                tries[i] = 0
-                actions.pop()
-                states.pop()
-                continue
+        from unipred_pddl.planning.refinement import refine_backtracking
+
+        def try_step(i: int, s: State, attempt: int) -> tuple[Action, State] | None:
             name, objs = sk.steps[i]
-            s = states[-1]
             spec = self.env.controller(name)
             sampler = self.model.samplers.get(name)
             obs = self.env.observe(s)
-            params = spec.params.sample(rng) if sampler is None else sampler.propose(obs, objs, rng, tries[i])
-            tries[i] += 1
-            used += 1
+            params = spec.params.sample(rng) if sampler is None else sampler.propose(obs, objs, rng, attempt)
             a = Action.make(name, objs, spec.params.clip(params))
             s2 = self.env.step(s, a)
-            if (self.abstract(s2) & sk.universe) == sk.expected[i + 1]:
-                actions.append(a)
-                states.append(s2)
-                tries[i + 1] = 0
-                if len(actions) > len(best[0]):
-                    best = (list(actions), list(states))
+            return (a, s2) if (self.abstract(s2) & sk.universe) == sk.expected[i + 1] else None
+
+        return refine_backtracking(state, len(sk.steps), try_step, self.config.samples_per_step,
+                                   self.config.max_samples)
 
     # -- closed loop ------------------------------------------------------------------------------
     def solve(self, init: State, goal: Sequence[Sequence[str]], rng: np.random.Generator, name: str = "task",
