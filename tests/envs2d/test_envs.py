@@ -167,6 +167,19 @@ def test_oracle_plans_validate_with_val(domain: str, split: str, tmp_path: Path)
 
 
 @pytest.mark.parametrize("domain", DOMAINS)
+def test_given_classifiers_read_only_observations(domain: str) -> None:
+    """The given goal/static classifiers answer the same on simulator states and on what learning sees."""
+    env = _env(domain)
+    rng = np.random.default_rng([4, 0])
+    task = env.sample_task("test", rng)
+    res = OracleSolver(env).solve(task, rng)
+    assert res.solved
+    for s in res.states:
+        assert env.given_atoms(s) == env.given_atoms(env.observe(s))
+    assert env.given_atoms(res.states[-1]) >= set(task.goal)
+
+
+@pytest.mark.parametrize("domain", DOMAINS)
 def test_oracle_with_relevant_atom_checks_also_solves(domain: str) -> None:
     """``check="relevant"`` compares only the atoms later steps read; it must stay sound."""
     env = _env(domain)

@@ -12,8 +12,7 @@ from envs2d.oracle import OracleSolver, collect_demos
 from envs2d.tools import ITEMS, TIP_WIDTHS, TOOLS, ToolsEnv, head_width, tip_width
 from unipred_pddl.data import Action, State, load_dataset
 from unipred_pddl.logic import TRUE, PredicateKind
-from unipred_pddl.pddl_io import read_domain, write_problem
-from unipred_pddl.planning import run_val, validate_plan
+from unipred_pddl.pddl_io import read_domain
 
 ENV = ToolsEnv()
 
@@ -181,33 +180,6 @@ def test_render() -> None:
     assert img.size == (600, 360)
     assert len({tuple(p) for p in np.asarray(img).reshape(-1, 3)}) > 4
     assert ENV.render(ENV.observe(task.init)).size == (600, 360)
-
-
-@pytest.mark.parametrize("split", ["train", "test"])
-def test_oracle_plans_validate_with_val(split: str, tmp_path: Path) -> None:
-    """The executed controllers, read as PDDL actions from the initial abstract state, are a valid plan."""
-    solver = OracleSolver(ENV)
-    task, rng = _task(split, 7)
-    res = solver.solve(task, rng)
-    assert res.solved
-    pddl_task = solver.task(task)
-    steps = [(a.controller, a.objects) for a in res.actions]
-    assert validate_plan(pddl_task, steps).valid
-    (tmp_path / "p.pddl").write_text(write_problem(pddl_task.problem))
-    (tmp_path / "plan").write_text("".join(f"({' '.join((n, *o))})\n" for n, o in steps))
-    report = run_val(ENV.oracle_pddl_path, tmp_path / "p.pddl", tmp_path / "plan")
-    assert report.valid, report.output[-2000:]
-    # a broken plan (last step dropped) is rejected by VAL: the goal is no longer reached
-    (tmp_path / "bad").write_text("".join(f"({' '.join((n, *o))})\n" for n, o in steps[:-1]))
-    assert run_val(ENV.oracle_pddl_path, tmp_path / "p.pddl", tmp_path / "bad").valid is False
-
-
-def test_given_classifiers_read_only_observations() -> None:
-    task, rng = _task("test", 4)
-    res = OracleSolver(ENV).solve(task, rng)
-    for s in res.states:
-        assert ENV.given_atoms(s) == ENV.given_atoms(ENV.observe(s))
-    assert ENV.given_atoms(res.states[-1]) >= set(task.goal)
 
 
 def test_point_sets_survive_the_dataset_format(tmp_path: Path) -> None:
