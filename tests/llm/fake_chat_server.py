@@ -3,6 +3,8 @@
 Each request consumes the next scripted ``Reply``: an answer text (status 200), an HTTP error with
 optional headers, or a delay longer than the client's timeout. After the script ends the server
 answers ``fallback`` (default: HTTP 500). Received requests (headers and JSON bodies) are kept.
+A ``responder`` (request body -> ``Reply``), when given, answers instead of the script: a scripted
+model that answers what it is asked (e.g. per predicate under study) whatever the order.
 """
 
 from __future__ import annotations
@@ -10,7 +12,7 @@ from __future__ import annotations
 import json
 import threading
 import time
-from collections.abc import Iterable
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
 from http.server import BaseHTTPRequestHandler, ThreadingHTTPServer
 from typing import Any
@@ -27,8 +29,10 @@ class Reply:
 
 
 class FakeChatServer:
-    def __init__(self, script: Iterable[Reply] = (), fallback: Reply | None = None) -> None:
+    def __init__(self, script: Iterable[Reply] = (), fallback: Reply | None = None,
+                 responder: Callable[[dict[str, Any]], Reply] | None = None) -> None:
         self.script = list(script)
+        self.responder = responder
         self.fallback = fallback or Reply(status=500, text="scripted failure")
         self.requests: list[dict[str, Any]] = []
         self._lock = threading.Lock()
@@ -43,7 +47,10 @@ class FakeChatServer:
                 body = json.loads(self.rfile.read(n) or b"{}")
                 with server._lock:
                     server.requests.append({"path": self.path, "headers": dict(self.headers), "body": body})
-                    reply = server.script.pop(0) if server.script else server.fallback
+                    if server.responder is not None:
+                        reply = server.responder(body)
+                    else:
+                        reply = server.script.pop(0) if server.script else server.fallback
                 if reply.delay_s:
                     time.sleep(reply.delay_s)
                 if reply.status != 200:

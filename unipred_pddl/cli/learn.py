@@ -46,13 +46,16 @@ def learn_cmd(
     llm_base_url: Annotated[str | None, typer.Option(help="OpenAI-compatible endpoint (llm proposer)")] = None,
     llm_model: Annotated[str | None, typer.Option(help="model name at that endpoint")] = None,
     llm_api_key_env: Annotated[str | None, typer.Option(help="environment variable holding the API key")] = None,
-    replay: Annotated[Path | None, typer.Option(help="replay the LLM transcript of this run folder")] = None,
+    replay: Annotated[Path | None, typer.Option(
+        help="replay the LLM transcript of this run folder, no network (give the run's --domain, --demos, "
+             "--seed and llm flags)")] = None,
 ) -> None:
     """Learn predicates, operators and samplers from demonstrations into a run folder."""
     from rich.console import Console
 
     from unipred_pddl.learning.pipeline import LearnConfig, run_pipeline
     from unipred_pddl.learning.samplers import SamplerConfig
+    from unipred_pddl.llm import ReplayMiss
 
     if data is not None and not (data / "manifest.json").is_file():
         raise _err(f"{data}: not a dataset folder (no manifest.json)")
@@ -79,7 +82,7 @@ def learn_cmd(
 
         try:
             run_pipeline(out, cfg, env, progress=progress)
-        except ValueError as e:
+        except (ValueError, ReplayMiss) as e:  # a replay miss: the options or data differ from the recording
             raise _err(str(e)) from None
         except ModuleNotFoundError as e:
             raise _err(f"{e} (a pipeline stage is not available in this installation)", 1) from None

@@ -13,7 +13,8 @@
 A bad answer (no PDDL, truncated beyond repair, wrong arities, unknown types, changed actions) is
 logged with its reason and the loop goes on; an LLM error (timeout after retries, HTTP errors) is
 logged too. Nothing trained is ever lost: the history and the accepted pool belong to the
-invention loop, the proposer only adds proposals.
+invention loop, the proposer only adds proposals. The one error that ends the loop is a replay's
+``ReplayMiss`` (a question the recorded run never asked): past it the run is no longer a replay.
 
 Everything the proposer does is written to ``<log_dir>/llm_log.jsonl`` (one line per query: the
 kind, the predicate, the outcome, the reason of a rejection, the proposed hypotheses).
@@ -28,7 +29,7 @@ from pathlib import Path
 from typing import Any
 
 from unipred_pddl.data import Dataset, Trajectory
-from unipred_pddl.llm import BudgetExhausted, ChatClient, ChatMessage, LLMError
+from unipred_pddl.llm import BudgetExhausted, ChatClient, ChatMessage, LLMError, ReplayMiss
 from unipred_pddl.llm.prompts import (
     Demo,
     PromptDomain,
@@ -177,8 +178,9 @@ class LLMProposer:
         bad = sum(1 for e in self.events if e.get("outcome") == "bad_answer")
         errs = sum(1 for e in self.events if e.get("outcome") == "llm_error")
         queries = sum(1 for e in self.events if e.get("kind") != "stop")
-        return {**self.client.budget.to_json(), "llm_queries": queries, "llm_bad_answers": bad,
-                "llm_errors": errs, "llm_seed_predicates": len(self._families), "llm_stop_reason": self._stopped}
+        return {"llm_proposer": self.name, **self.client.budget.to_json(), "llm_queries": queries,
+                "llm_bad_answers": bad, "llm_errors": errs, "llm_seed_predicates": len(self._families),
+                "llm_stop_reason": self._stopped}
 
     def propose(self, context: ProposerContext, history: History) -> list[EffectHypothesis]:
         if self._dom is None:
@@ -315,6 +317,10 @@ class LLMProposer:
         self.events.append(ev)
         try:
             resp = self.client.complete(msgs)
+        except ReplayMiss as e:  # the replay left the recorded path: going on would not be a replay
+            ev.update(outcome="llm_error", error_kind=e.kind, reason=str(e))
+            self._flush_last()
+            raise
         except BudgetExhausted as e:
             self._exhausted = True
             self._stopped = f"LLM budget spent: {e}"

@@ -21,6 +21,10 @@ from .llm import LLMProposer, _partial, split_options
 class ReplayProposer(LLMProposer):
     name = "replay"
 
+    def metrics(self) -> dict[str, Any]:
+        """The LLM proposer's metrics, naming the transcript replayed (``llm_replay_of``)."""
+        return {**super().metrics(), "llm_replay_of": str(getattr(self.client, "path", ""))}
+
 
 def transcript_path(path: Path | str) -> Path:
     """A transcript file, or the run folder (or its invention checkpoint folder) holding one."""
