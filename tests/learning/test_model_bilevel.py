@@ -12,19 +12,23 @@ from unipred_pddl.learning.samplers import SamplerConfig
 from unipred_pddl.learning.selection import SelectionConfig
 
 FAST = SamplerConfig(epochs=150)
+# the threshold pool's own derived forms only: these tests are about derived-aware selection of
+# q-ontable-forall0-not against the ablation (the given predicates' forms: test_selection.py)
+AWARE = SelectionConfig(derived_aware=True, given_forms=())
+ABLATION = SelectionConfig(derived_aware=False, given_forms=())
 
 
 @pytest.fixture(scope="module")
 def learned():  # type: ignore[no-untyped-def]
     env, ds = mixed_demos(12, seed=0)
-    aware, _ = learn_from_pool(ds, env, learned_pool(), SelectionConfig(derived_aware=True), FAST)
-    ablation, _ = learn_from_pool(ds, env, learned_pool(), SelectionConfig(derived_aware=False), FAST)
+    aware, _ = learn_from_pool(ds, env, learned_pool(), AWARE, FAST)
+    ablation, _ = learn_from_pool(ds, env, learned_pool(), ABLATION, FAST)
     return env, ds, aware, ablation
 
 
 def test_same_seed_gives_a_byte_identical_domain(learned, tmp_path) -> None:  # type: ignore[no-untyped-def]
     env, ds, aware, _ = learned
-    again, _ = learn_from_pool(ds, env, learned_pool(), SelectionConfig(derived_aware=True), FAST)
+    again, _ = learn_from_pool(ds, env, learned_pool(), AWARE, FAST)
     tasks = [(t.name + str(i), env.observe(t.init), t.goal) for i, (t, _) in enumerate(sample_test_tasks(env, 3))]
     a = aware.export_pddl(tmp_path / "a", tasks)
     b = again.export_pddl(tmp_path / "b", tasks)

@@ -76,8 +76,9 @@ def test_derived_predicates_only_in_preconditions(setting) -> None:  # type: ign
 
 def test_derived_aware_selection_finds_the_quantified_precondition(setting) -> None:  # type: ignore[no-untyped-def]
     env, ds, demos, cands = setting
+    # the pool's own forms only (the given predicates' forms are tested below)
     res = Selector("tc", ds.types, ds.controllers, demos, env.given_predicates, cands,
-                   SelectionConfig(derived_aware=True)).run()
+                   SelectionConfig(derived_aware=True, given_forms=())).run()
     assert "q-ontable-forall0-not" in [d.name for d in res.derived]
     assert {"q-free", "q-held", "q-ontable"} <= set(res.basic)
     js = [s.J for s in res.curve]
@@ -93,9 +94,25 @@ def test_derived_aware_selection_finds_the_quantified_precondition(setting) -> N
 def test_ablation_treats_derived_candidates_like_basic_ones(setting) -> None:  # type: ignore[no-untyped-def]
     env, ds, demos, cands = setting
     res = Selector("tc", ds.types, ds.controllers, demos, env.given_predicates, cands,
-                   SelectionConfig(derived_aware=False)).run()
+                   SelectionConfig(derived_aware=False, given_forms=())).run()
     names = [d.name for d in res.derived]
     assert "q-ontable-forall0-not" not in names
     # it was a candidate and scored as a failure: the demonstrations' wipes cannot be replayed
     scored = {k: v for s in res.curve for k, v in s.candidates.items()} | res.last_round
     assert scored["q-ontable-forall0-not"] >= SelectionConfig().score.fail_penalty
+
+
+def test_given_goal_predicates_offer_their_forall_not_forms(setting) -> None:  # type: ignore[no-untyped-def]
+    env, ds, demos, cands = setting
+    res = Selector("tc", ds.types, ds.controllers, demos, env.given_predicates, cands,
+                   SelectionConfig(max_selected=1)).run()
+    first = set(res.curve[0].candidates)
+    goal = [p for p in env.given_predicates if p.kind is not PredicateKind.STATIC]
+    # "nothing stands in this relation to x" for every argument of every goal predicate ...
+    want = {f"{p.name}-forall{i}-not" for p in goal for i in range(p.arity)}
+    assert want and want <= first
+    # ... and no other form of them (their other forms mostly restate the demonstrations' order)
+    assert not any(n.startswith(tuple(f"{p.name}-" for p in goal)) for n in first - want)
+    off = Selector("tc", ds.types, ds.controllers, demos, env.given_predicates, cands,
+                   SelectionConfig(max_selected=1, given_forms=())).run()
+    assert set(off.curve[0].candidates) == first - want

@@ -27,6 +27,7 @@ def main() -> int:
     ap.add_argument("--domains", default=",".join(DEMOS))
     ap.add_argument("--tasks", type=int, default=50)
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--proposer", default="offline", help="offline (default, no network) | enumerate | llm")
     ap.add_argument("--demos", type=int, default=None, help="override the paper's demonstration counts")
     ap.add_argument("--out", type=Path, default=Path("runs/bench_learn"))
     args = ap.parse_args()
@@ -43,7 +44,7 @@ def main() -> int:
         n = args.demos or DEMOS.get(d, 50)
         run = args.out / d
         try:
-            run_pipeline(run, LearnConfig(domain=d, demos=n, seed=args.seed), env,
+            run_pipeline(run, LearnConfig(domain=d, demos=n, seed=args.seed, proposer=args.proposer), env,
                          progress=lambda stage, msg, d=d: print(f"[{d}] {stage}: {msg}", flush=True))
             res = {s: evaluate_run(run, EvalConfig(s, args.tasks, args.seed), env) for s in ("train", "test")}
         except Exception as e:  # a benchmark row, not a crash: say what failed

@@ -61,6 +61,8 @@ class LearnConfig:
     def from_json(d: dict[str, Any]) -> LearnConfig:
         sel = dict(d.get("selection") or {})
         sel["score"] = ScoreConfig(**(sel.get("score") or {}))
+        if "given_forms" in sel:
+            sel["given_forms"] = tuple(sel["given_forms"])
         return LearnConfig(**{**d, "selection": SelectionConfig(**sel),
                               "samplers": SamplerConfig(**(d.get("samplers") or {}))})
 

@@ -48,6 +48,11 @@ class SelectionConfig:
     derived_aware: bool = True
     epsilon: float = 0.0  # stop once J_min < epsilon
     max_selected: int = 16
+    # derived forms of the given goal predicates that are candidates from the start. Only "nothing
+    # stands in this relation to x" (∀y ¬P): the clear/empty/free concepts ("clear" in Blocks is
+    # "no block on it", over the given ``on``); the other forms of goal predicates ("every toy is
+    # in the box") mostly restate the demonstrations' order and over-constrain the operators.
+    given_forms: tuple[str, ...] = ("forall-not",)
     score: ScoreConfig = field(default_factory=ScoreConfig)
 
 
@@ -161,6 +166,15 @@ class Selector:
         selected: list[str] = []
         forms: dict[str, DerivedForm] = {}
         candidates: list[str] = sorted(self.pool)
+        if cfg.given_forms:
+            for p in self.given:
+                if p.kind is PredicateKind.STATIC:
+                    continue
+                for f in derived_forms(p):
+                    if f.form in cfg.given_forms and f.name not in self.pool and f.name not in forms:
+                        forms[f.name] = f
+                        candidates.append(f.name)
+            candidates.sort()
         best_j = math.inf
         empty_j = self.evaluate([], forms).J
         curve: list[SelectionStep] = []

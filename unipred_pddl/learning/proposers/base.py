@@ -14,6 +14,7 @@ Importing this module needs only numpy.
 from __future__ import annotations
 
 import itertools
+import math
 from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any, Protocol, runtime_checkable
@@ -56,6 +57,11 @@ class DatasetStats:
     transitions: int
     controllers: Mapping[str, ControllerStats]
     objects_per_type: Mapping[str, float]  # mean count per trajectory
+    # the most objects of a type one trajectory has (a type absent from some tasks is still there)
+    max_objects_per_type: Mapping[str, int] = field(default_factory=dict)
+
+    def at_most(self, type_name: str) -> int:
+        return int(self.max_objects_per_type.get(type_name, math.ceil(self.objects_per_type.get(type_name, 0))))
 
     def to_json(self) -> dict[str, Any]:
         return {"trajectories": self.trajectories, "transitions": self.transitions,
@@ -142,7 +148,8 @@ def dataset_stats(dataset: Dataset, atol: float = 1e-6) -> DatasetStats:
         ctrl[name] = ControllerStats(name, n, frac, {t: c / n for t, c in sorted(others[name].items())}
                                      if n else {})
     return DatasetStats(len(dataset.trajectories), dataset.num_transitions, ctrl,
-                        {t: float(np.mean(v)) for t, v in sorted(counts.items())})
+                        {t: float(np.mean(v)) for t, v in sorted(counts.items())},
+                        {t: int(max(v)) for t, v in sorted(counts.items())})
 
 
 def build_context(dataset: Dataset, given_predicates: Sequence[Predicate] = ()) -> ProposerContext:
