@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 import torch
 
+from unipred_pddl.learning.effects import FALSE_AFTER
 from unipred_pddl.learning.loss import (
     LossConfig,
     bernoulli_js,
@@ -81,6 +82,36 @@ def test_per_transition_loss_hand_computed() -> None:
     tt = torch.tensor([t, [0, 0, 1, 0]])
     both = per_transition_loss(zz0, zz1, tt, seg, 2)
     assert torch.allclose(both[1], per_transition_loss(z1, z0, tt[1], seg, 2))
+
+
+def test_false_after_atoms_get_bce_after_only_hand_computed() -> None:
+    # an exclusive add: atom a added (t=+1), b and c deleted by it (FALSE_AFTER; b was true before,
+    # c already false), d unaffected (t=0); transition 1 has only unaffected atoms
+    v0 = [0.2, 0.9, 0.1, 0.3, 0.6]
+    v1 = [0.7, 0.2, 0.05, 0.4, 0.6]
+    t = [1, FALSE_AFTER, FALSE_AFTER, 0, 0]
+    z0 = torch.tensor([logit(p) for p in v0], dtype=torch.float64)
+    z1 = torch.tensor([logit(p) for p in v1], dtype=torch.float64)
+    seg = torch.tensor([0, 0, 0, 0, 1])
+    bce_a = 0.5 * (-math.log(0.8) - math.log(0.7))
+    false_b, false_c = -math.log(1 - 0.2), -math.log(1 - 0.05)  # BCE(v', 0); v before plays no role
+    got = per_transition_loss(z0, z1, torch.tensor(t), seg, 2)
+    assert got.tolist() == pytest.approx([js_hand(0.3, 0.4) + false_b + false_c + bce_a, 0.0], abs=1e-12)
+    # with the mean, FALSE_AFTER atoms are averaged together with the unaffected ones
+    mean = per_transition_loss(z0, z1, torch.tensor(t), seg, 2, LossConfig(js_reduction="mean"))
+    assert float(mean[0]) == pytest.approx((js_hand(0.3, 0.4) + false_b + false_c) / 3 + bce_a, abs=1e-12)
+    # the before value of a FALSE_AFTER atom does not matter; its after value does
+    z0b = z0.clone()
+    z0b[1:3] = torch.tensor([logit(0.01), logit(0.99)], dtype=torch.float64)
+    assert torch.allclose(per_transition_loss(z0b, z1, torch.tensor(t), seg, 2), got)
+    # the dataset reference (from probabilities) agrees
+    ref = effect_loss([np.array(v0[:4])], [np.array(v1[:4])], [np.array(t[:4])], ["look"])
+    assert ref == pytest.approx(float(got[0]), rel=1e-5)
+    # batched: a plain hypothesis (JS on b, c) next to the exclusive one
+    tt = torch.tensor([t, [1, 0, 0, 0, 0]])
+    both = per_transition_loss(torch.stack([z0, z0]), torch.stack([z1, z1]), tt, seg, 2)
+    plain = js_hand(0.9, 0.2) + js_hand(0.1, 0.05) + js_hand(0.3, 0.4) + bce_a
+    assert both[:, 0].tolist() == pytest.approx([float(got[0]), plain], abs=1e-12)
 
 
 def test_dataset_loss_sums_controller_means() -> None:

@@ -6,7 +6,9 @@ and point sets / crops where the dataset has them). For a predicate signature, e
 parameter types): the table rows of its arguments in ``x`` and in ``x'``. Atom rows are sorted by
 transition (CSR layout: ``ptr[n]:ptr[n+1]`` are transition n's rows), so the per-transition loss is
 a segment reduction. The ground effect vector t^{ψ,C} of a hypothesis is then one int8 entry per
-atom row, computed with array comparisons for all transitions at once.
+atom row, computed with array comparisons for all transitions at once: +1 / -1 on the row of the
+atom over the mapped controller arguments, and for an exclusive add ``FALSE_AFTER`` on every row
+that agrees with that atom except at the free parameter.
 
 Needs only numpy.
 """
@@ -22,7 +24,7 @@ import numpy as np
 from unipred_pddl.data import Dataset
 from unipred_pddl.logic import TypeHierarchy
 
-from .effects import EffectHypothesis
+from .effects import FALSE_AFTER, EffectHypothesis
 
 
 @dataclass(frozen=True, eq=False)
@@ -222,7 +224,8 @@ class DatasetIndex:
     # -- effect vectors ---------------------------------------------------------------------
     def effect_vectors(self, hypotheses: Sequence[EffectHypothesis]) -> np.ndarray:
         """Ground effect vectors t^{ψ,C} for every atom row of the hypotheses' (shared) signature:
-        int8 [H, R] with +1 (added by this transition), -1 (deleted) or 0 (unaffected)."""
+        int8 [H, R] with +1 (added by this transition), -1 (deleted), ``FALSE_AFTER`` (deleted by an
+        exclusive add: another object at its free parameter, the rest as the added atom) or 0."""
         if not hypotheses:
             return np.zeros((0, 0), np.int8)
         types = hypotheses[0].types
@@ -238,8 +241,13 @@ class DatasetIndex:
                 if sel.size == 0:
                     continue
                 want = self.args[g.transition[sel]][:, list(e.arg_map)]  # [r, k]
-                hit = np.all(g.objects[sel] == want, axis=1)
+                same = g.objects[sel] == want  # [r, k]
+                hit = np.all(same, axis=1)
                 out[hi, sel[hit]] = int(e.kind)
+                if e.exclusive is not None:
+                    j = e.exclusive
+                    rest = np.all(np.delete(same, j, axis=1), axis=1)
+                    out[hi, sel[rest & ~same[:, j]]] = FALSE_AFTER
         return out
 
     def scope_mask(self, h: EffectHypothesis) -> np.ndarray:

@@ -1,12 +1,20 @@
 """The effect-supervised loss of the paper (after IVNTR), its validation form and the score.
 
 For one transition (x, C, x') and a predicate ψ with P ground atoms, let v̂, v̂' ∈ [0,1]^P be the
-classifier's probabilities in x and x', t = t^{ψ,C} ∈ {-1,0,1}^P the ground effect vector,
-m0 = [t = 0] (unaffected atoms, S⁰) and m1 = [|t| = 1] (affected atoms, S¹). Then
+classifier's probabilities in x and x', t = t^{ψ,C} ∈ {-1,0,1,F}^P the ground effect vector
+(F = ``FALSE_AFTER``), m0 = [t = 0] (unaffected atoms, S⁰), m1 = [|t| = 1] (affected atoms, S¹) and
+mF = [t = F] (atoms an exclusive add deletes, Sᶠ; see ``effects``). Then
 
     L(x, x') = L_zero + L_one
-    L_zero   = Σ_{p∈S⁰} JS(Bern(v̂_p) ‖ Bern(v̂'_p))                      (0 when S⁰ is empty)
+    L_zero   = Σ_{p∈S⁰} JS(Bern(v̂_p) ‖ Bern(v̂'_p)) + Σ_{p∈Sᶠ} BCE(v̂'_p, 0)   (0 when both are empty)
     L_one    = (1/|S¹|) Σ_{p∈S¹} BCE([v̂_p, v̂'_p], [(1-t_p)/2, (1+t_p)/2])   (0 when S¹ is empty)
+
+An atom of Sᶠ is one the paper's footnote would count as unaffected (it is not over the
+controller's arguments); an exclusive add replaces its "unchanged" term by "false after": no
+before term (most such atoms were false already, and whether one was true is what the classifier
+has to find) and no JS term. It is reduced with S⁰ (summed by default; with
+``js_reduction="mean"`` L_zero is divided by |S⁰| + |Sᶠ|), so an exclusive add scores the atoms it
+touches the way the plain hypothesis scores them, only with another target.
 
 How the paper's "JS(v̂⊙m0 ‖ v̂'⊙m0)" is made precise here: every atom is a Bernoulli variable; the
 JS divergence of two Bernoullis with means a, b is
@@ -40,6 +48,8 @@ from dataclasses import dataclass
 import numpy as np
 import torch
 import torch.nn.functional as F
+
+from .effects import FALSE_AFTER
 
 LOG2 = math.log(2.0)
 
@@ -77,12 +87,19 @@ def per_transition_loss(z0: torch.Tensor, z1: torch.Tensor, t: torch.Tensor, seg
                         num_segments: int, config: LossConfig = LossConfig()) -> torch.Tensor:
     """L(x, x') per transition.
 
-    ``z0``, ``z1``: logits [..., R] of the atom rows before / after; ``t``: effect entries [..., R];
-    ``segment``: int64 [R], the transition (0..num_segments-1) of each row. Returns [..., num_segments].
+    ``z0``, ``z1``: logits [..., R] of the atom rows before / after; ``t``: effect entries [..., R]
+    (+1, -1, 0 or ``FALSE_AFTER``); ``segment``: int64 [R], the transition (0..num_segments-1) of each
+    row. Returns [..., num_segments].
     """
-    m1 = (t != 0).to(z0.dtype)
-    m0 = 1.0 - m1
+    is_f = t == FALSE_AFTER
+    is_1 = (t == 1) | (t == -1)
+    m1 = is_1.to(z0.dtype)
+    mf = is_f.to(z0.dtype)
+    m0 = 1.0 - m1 - mf
     js = bernoulli_js(z0, z1) * m0
+    if bool(is_f.any()):
+        js = js + F.softplus(z1) * mf  # BCE(v̂', 0) = softplus(z')
+        t = torch.where(is_1, t, torch.zeros_like(t))  # pair_bce reads ±1 only (other rows are masked)
     bce = pair_bce(z0, z1, t) * m1
     lead = z0.shape[:-1]
     shape = (*lead, num_segments)
@@ -92,7 +109,7 @@ def per_transition_loss(z0: torch.Tensor, z1: torch.Tensor, t: torch.Tensor, seg
         return out.index_add_(x.dim() - 1, segment, x)
 
     s0, s1 = seg_sum(js), seg_sum(bce)
-    c0, c1 = seg_sum(m0), seg_sum(m1)
+    c0, c1 = seg_sum(m0 + mf), seg_sum(m1)
     zero = s0 / c0.clamp_min(1.0) if config.js_reduction == "mean" else s0
     return zero + s1 / c1.clamp_min(1.0)
 

@@ -8,7 +8,9 @@ abstract state of any predicate set by a union instead of re-running classifiers
 Learning"): parameters are the controller's typed arguments; the precondition is the intersection,
 over every demonstrated execution of the controller, of the atoms that held before it, lifted over
 the controller's arguments (atoms over other objects are dropped, as in Chitnis et al. 2021);
-effects of a basic predicate come from its effect hypothesis (Δ^ψ with the argument mapping).
+effects of a basic predicate come from its effect hypothesis (Δ^ψ with the argument mapping); an
+exclusive add (``effects``) becomes the add plus the clause ``forall ?o - T: delete ψ(..., ?o, ...)``
+over its free parameter (deletes apply before adds, so the added atom ends up true).
 Predicates without a hypothesis (the given goal predicates; derived candidates in the
 ``derived_aware=False`` ablation, which treats them like basic ones) get the STRIPS effects that
 hold in *every* execution: the intersection of the lifted add and delete sets. Derived predicates
@@ -196,6 +198,7 @@ def learn_operators(
         vs = params[c.name]
         add: set[Atom] = set(adds[c.name] or ())
         delete: set[Atom] = set(dels[c.name] or ())
+        exclusive: list[EffectClause] = []
         for pname in names:
             h = hypotheses.get(pname)
             if h is None:
@@ -204,9 +207,26 @@ def learn_operators(
             if e is None:
                 continue
             pred = demos.predicates[pname]
-            atom = Atom(pred, tuple(vs[j] for j in e.arg_map))
-            (add if e.kind is EffectKind.ADD else delete).add(atom)
+            terms = tuple(vs[j] for j in e.arg_map)
+            (add if e.kind is EffectKind.ADD else delete).add(Atom(pred, terms))
+            if e.exclusive is not None:
+                exclusive.append(exclusive_delete(pred, terms, e.exclusive, h.types[e.exclusive], vs))
         precondition = conjunction(sorted(pre[c.name], key=_atom_key))  # type: ignore[arg-type]
         effect = EffectClause(tuple(sorted(add, key=_atom_key)), tuple(sorted(delete, key=_atom_key)))
-        ops.append(Operator(c.name, vs, precondition, (effect,) if (add or delete) else ()))
+        clauses = ((effect,) if (add or delete) else ()) + tuple(
+            sorted(exclusive, key=lambda x: _atom_key(x.delete[0])))
+        ops.append(Operator(c.name, vs, precondition, clauses))
     return tuple(ops)
+
+
+def exclusive_delete(pred: Predicate, terms: Sequence[Variable], free: int, free_type: str,
+                     taken: Sequence[Variable]) -> EffectClause:
+    """``forall ?o - free_type: delete pred(terms with ?o at position free)`` (the delete half of an
+    exclusive add); ``?o`` is named apart from the operator's parameters ``taken``."""
+    names = {v.name for v in taken}
+    name, k = "?o", 0
+    while name in names:
+        k += 1
+        name = f"?o{k}"
+    o = Variable(name, (free_type,))
+    return EffectClause((), (Atom(pred, tuple(o if i == free else t for i, t in enumerate(terms))),), variables=(o,))

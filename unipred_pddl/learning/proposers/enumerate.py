@@ -2,9 +2,13 @@
 
 For every predicate signature (parameter types, up to ``max_arity``), each controller has options:
 no effect, or add / delete under each injective mapping of the predicate's parameters to its
-type-compatible arguments. Data prune: an effect is impossible when none of the mapped objects ever
-changes its observation under that controller (a classifier reads only its arguments, so their
-atom cannot change either); controllers left with the single option "no effect" are *fixed*.
+type-compatible arguments, and (``exclusive=True``) each add made exclusive in one parameter
+(``effects``: it also deletes the atoms that differ from the added one only there). Data prune: an
+effect is impossible when none of the mapped objects ever changes its observation under that
+controller (a classifier reads only its arguments, so their atom cannot change either); an
+exclusive add in parameter j also needs the objects at the other parameters to change (they are
+all the deleted atoms share; of a one-parameter predicate, objects that are not arguments);
+controllers left with the single option "no effect" are *fixed*.
 
 The remaining (*branching*) controllers are assigned one per tree level. A node with the first i
 branching controllers assigned is the partial hypothesis whose scope is the fixed controllers plus
@@ -28,9 +32,9 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 
 from ..effects import ControllerEffect, EffectHypothesis, EffectKind, arg_maps
-from .base import History, HistoryEntry, ProposerContext
+from .base import ControllerStats, History, HistoryEntry, ProposerContext
 
-Choice = tuple[EffectKind, tuple[int, ...]] | None
+Choice = tuple[EffectKind, tuple[int, ...], int | None] | None  # kind, arg_map, exclusive
 
 
 @dataclass(frozen=True)
@@ -41,6 +45,7 @@ class EnumerateConfig:
     min_change_fraction: float = 0.0  # prune an effect when its objects change in no more than this
     dedupe_negations: bool = False  # keep only one of ψ / ¬ψ (the one whose first effect is an add)
     signatures: tuple[tuple[str, ...], ...] | None = None  # restrict to these (default: all)
+    exclusive: bool = True  # also offer exclusive adds (the functional-predicate pattern)
 
 
 @dataclass(frozen=True)
@@ -81,7 +86,10 @@ class EnumerateProposer:
                 for m in arg_maps(types, c, hier):
                     if st is None or not st.changes(m, self.config.min_change_fraction):
                         continue
-                    opts += [(EffectKind.ADD, m), (EffectKind.DELETE, m)]
+                    opts += [(EffectKind.ADD, m, None), (EffectKind.DELETE, m, None)]
+                    if self.config.exclusive:
+                        opts += [(EffectKind.ADD, m, j) for j in range(len(types))
+                                 if self._exclusive_possible(st, types, m, j)]
                 if len(opts) == 1:
                     fixed.append(c.name)
                 else:
@@ -91,9 +99,18 @@ class EnumerateProposer:
                 out.append(_Signature(types, tuple(fixed), tuple(branching), tuple(options)))
         return out
 
+    def _exclusive_possible(self, st: ControllerStats, types: Sequence[str], m: Sequence[int], j: int) -> bool:
+        """Can the atoms an exclusive add in parameter j deletes change at all? They share the
+        objects at the other parameters, which must change; of a one-parameter predicate they are
+        other objects of its type, which must change while not being arguments."""
+        rest = [m[i] for i in range(len(m)) if i != j]
+        if rest:
+            return st.changes(rest, self.config.min_change_fraction)
+        return st.others_change_fraction.get(types[j], 0.0) > self.config.min_change_fraction
+
     @staticmethod
     def hypothesis(sig: _Signature, prefix: Sequence[Choice]) -> EffectHypothesis:
-        effects = tuple(ControllerEffect(c, ch[0], ch[1])
+        effects = tuple(ControllerEffect(c, ch[0], ch[1], ch[2])
                         for c, ch in zip(sig.branching, prefix, strict=False) if ch is not None)
         complete = len(prefix) == len(sig.branching)
         scope = None if complete else (*sig.fixed, *sig.branching[:len(prefix)])

@@ -16,6 +16,14 @@ worth training.
    depth-first search assigns one option per controller and prunes a partial assignment as soon
    as two same-kind events of an atom have no unassigned controller touching that atom between
    them — exact, so no consistent hypothesis is lost.
+   **Exclusive adds** (``effects``; the functional pattern ``at(robot, loc)``): where this check
+   rejects a plain add of C — C adds an atom that is still true, typically ``sees(s, t1)`` again
+   after ``sees(s, t2)`` with nothing in between touching ``sees(s, t1)`` — the search also tries
+   that add made exclusive in one parameter j, whose other parameters' objects change under C:
+   besides the add it *resets* (sets false, whatever the value before) every atom that differs from
+   the added one only at j. Only then: an exclusive variant of an add the sequences accept would
+   be one more training for a relation the plain add already explains. (The exactness above is
+   for plain effects: resets of a later controller's exclusive add do not count as touches.)
 3. **Interaction and equivalence.** A hypothesis whose effects split into two groups that never
    touch the same ground atom is the union of two independent predicates (both candidates
    themselves) and is dropped; ψ and ¬ψ are both kept by default (operators are built from
@@ -36,6 +44,13 @@ worth training.
    last chunk was accepted; otherwise (``patience`` chunks) it is closed: the loss feedback says
    the ranking has passed the useful hypotheses. Candidates beyond the third screen tier
    (``max_tier``) are never trained.
+   Exclusive-add candidates form a lane of their own per signature, ranked by fewest effects
+   (then screen) and trained from ``exclusive_chunk`` (1) with the same feedback, whatever their
+   screen: their atoms share objects and their truth is a relation between them (``sees(s, t)``:
+   the satellite's heading points at the target), which the nearest-neighbour and one-feature
+   statistics cannot see (measured on Satellites: the labels of ``move-to+!t`` agree with the
+   true ``sees`` in every labelled state, and its screen is 0.39). The lane costs one training
+   where the fewest-effect candidate is rejected, three where it is accepted.
 
 The proposer is a pure function of (context, history), so a resumed run continues exactly.
 """
@@ -53,7 +68,9 @@ import numpy as np
 from ..effects import ControllerEffect, EffectHypothesis, EffectKind, arg_maps
 from .base import History, ProposerContext, _observation_changed
 
-Option = tuple[EffectKind, tuple[int, ...]]
+Option = tuple[EffectKind, tuple[int, ...], int | None]  # kind, arg_map, exclusive parameter
+Event = tuple[int, int, tuple[str, ...], int]  # trajectory, step, atom, +1 add | -1 delete | 0 reset
+RESET = 0  # an exclusive add's delete of another atom: false after, whatever it was before
 
 
 @dataclass(frozen=True)
@@ -72,6 +89,8 @@ class OfflineConfig:
     require_interaction: bool = True
     merge_equivalent: bool = True  # drop candidates subsumed by an equivalent one with fewer parameters
     keep_negations: bool = True  # train psi and not psi: operators use basic predicates, so the form matters
+    exclusive: bool = True  # try exclusive adds where the sequences reject the plain add
+    exclusive_chunk: int = 1  # exclusive candidates of a signature in their first round (fewest effects first)
     max_nodes: int = 200_000  # depth-first search nodes per signature
     seed: int = 0
 
@@ -94,6 +113,8 @@ class _Sequences:
 
     def __init__(self, context: ProposerContext) -> None:
         self.trajs = list(context.trajectories)
+        self.hierarchy = context.hierarchy
+        self._typed: dict[tuple[int, str], tuple[str, ...]] = {}
         self.steps: list[list[tuple[str, tuple[str, ...], frozenset[str]]]] = []
         for tr in self.trajs:
             seq = []
@@ -101,6 +122,18 @@ class _Sequences:
                 ch = frozenset(n for n in a.objects if _observation_changed(s0, s1, n, 1e-6))
                 seq.append((a.controller, tuple(a.objects), ch))
             self.steps.append(seq)
+
+    def objects_of(self, ti: int, type_name: str) -> tuple[str, ...]:
+        key = (ti, type_name)
+        got = self._typed.get(key)
+        if got is None:
+            got = tuple(o.name for o in self.trajs[ti].objects if self.hierarchy.is_subtype(o.type, type_name))
+            self._typed[key] = got
+        return got
+
+    def siblings(self, ti: int, atom: tuple[str, ...], free: int, type_name: str) -> list[tuple[str, ...]]:
+        """The atoms an exclusive add of ``atom`` in parameter ``free`` deletes (distinct objects)."""
+        return [(*atom[:free], o, *atom[free + 1:]) for o in self.objects_of(ti, type_name) if o not in atom]
 
 
 class OfflineProposer:
@@ -143,16 +176,22 @@ class OfflineProposer:
         cands = self.candidates(context)
         accepted = {e.hypothesis.canonical().key for e in history.accepted}
         tried = {e.hypothesis.canonical().key for e in history}
-        by_sig: dict[tuple[str, ...], list[Candidate]] = {}
+        # one lane of ranked candidates per signature, and one for its exclusive-add candidates
+        by_sig: dict[tuple[tuple[str, ...], bool], list[Candidate]] = {}
         for c in cands:
-            if c.screen <= self.config.max_screen and c.tier <= self.config.max_tier:
-                by_sig.setdefault(c.hypothesis.types, []).append(c)
+            if c.hypothesis.has_exclusive:
+                by_sig.setdefault((c.hypothesis.types, True), []).append(c)
+            elif c.screen <= self.config.max_screen and c.tier <= self.config.max_tier:
+                by_sig.setdefault((c.hypothesis.types, False), []).append(c)
+        for (_, excl), members in by_sig.items():
+            if excl:
+                members.sort(key=lambda c: (len(c.hypothesis.effects), c.screen, -c.support, c.hypothesis.key))
         out: list[EffectHypothesis] = []
         closed = 0
-        for sig in sorted(by_sig, key=lambda t: (len(t), t)):
+        for sig in sorted(by_sig, key=lambda t: (len(t[0]), t)):
             members = by_sig[sig]
             dry = 0
-            start, size = 0, self.config.chunk
+            start, size = 0, self.config.exclusive_chunk if sig[1] else self.config.chunk
             while start < len(members):
                 chunk = members[start:start + size]
                 start, size = start + size, size * self.config.chunk_growth
@@ -197,12 +236,25 @@ class OfflineProposer:
             if st is None or st.transitions == 0:
                 continue
             opts: list[Option] = []
+            excl: list[Option] = []
             for m in arg_maps(types, c, context.hierarchy):
                 if st.change_fraction.get(tuple(sorted(set(m))), 0.0) >= self.config.min_change_fraction:
-                    opts += [(EffectKind.ADD, m), (EffectKind.DELETE, m)]
+                    opts += [(EffectKind.ADD, m, None), (EffectKind.DELETE, m, None)]
+                    if self.config.exclusive:
+                        excl += [(EffectKind.ADD, m, j) for j in range(len(types))
+                                 if self._exclusive_possible(st, types, m, j)]
             if opts:
-                out[c.name] = opts
+                out[c.name] = opts + excl  # plain options first: an exclusive one is tried after its plain add
         return out
+
+    def _exclusive_possible(self, st: Any, types: Sequence[str], m: Sequence[int], j: int) -> bool:
+        """The atoms an exclusive add in parameter j resets share the objects at the other
+        parameters: they must change under C (of a one-parameter predicate: objects of its type that
+        are not arguments)."""
+        rest = tuple(sorted({m[i] for i in range(len(m)) if i != j}))
+        if rest:
+            return st.change_fraction.get(rest, 0.0) >= self.config.min_change_fraction
+        return st.others_change_fraction.get(types[j], 0.0) >= self.config.min_change_fraction
 
     def _signature_candidates(self, context: ProposerContext, seqs: _Sequences, types: tuple[str, ...],
                               rng: np.random.Generator) -> list[Candidate]:
@@ -211,25 +263,36 @@ class OfflineProposer:
             return []
         count = {c: sum(1 for s in seqs.steps for x in s if x[0] == c) for c in options}
         ctrls = sorted(options, key=lambda c: (-count[c], c))
-        # events[c][o] = [(traj, step, atom)] for option o of controller c (atoms whose objects changed)
-        events: dict[str, list[list[tuple[int, int, tuple[str, ...]]]]] = {}
+        # events[c][o] = [(traj, step, atom, kind)] for option o of controller c (atoms whose objects
+        # changed); main[c][o]: how many of them are the option's add / delete (not resets)
+        events: dict[str, list[list[Event]]] = {}
+        main: dict[str, list[int]] = {}
         touch: dict[str, dict[tuple[int, tuple[str, ...]], list[int]]] = {}
         for c in ctrls:
             per_opt = []
+            n_main = []
             t_c: dict[tuple[int, tuple[str, ...]], list[int]] = {}
-            for kind, m in options[c]:
-                ev = []
+            for kind, m, excl in options[c]:
+                ev: list[Event] = []
+                n = 0
                 for ti, seq in enumerate(seqs.steps):
                     for k, (name, args, ch) in enumerate(seq):
                         if name != c:
                             continue
                         atom = tuple(args[i] for i in m)
                         if ch.intersection(atom):
-                            ev.append((ti, k, atom))
-                        if kind is EffectKind.ADD:
+                            ev.append((ti, k, atom, int(kind)))
+                            n += 1
+                        if kind is EffectKind.ADD and excl is None:
                             t_c.setdefault((ti, atom), []).append(k)
+                        if excl is not None and ch.intersection(atom[:excl] + atom[excl + 1:]):
+                            # resets are not "touches" of a later controller: an exclusive add is
+                            # a fallback, and counting its resets would let most plain conflicts pass
+                            ev += [(ti, k, sib, RESET) for sib in seqs.siblings(ti, atom, excl, types[excl])]
                 per_opt.append(ev)
+                n_main.append(n)
             events[c] = per_opt
+            main[c] = n_main
             touch[c] = t_c
         steps_of = count
         found: list[dict[str, Option]] = []
@@ -240,7 +303,10 @@ class OfflineProposer:
             for key in keys:
                 evs = state[key]
                 for (i, a), (j, b) in itertools.pairwise(evs):
-                    if a == b and not any(any(i < s < j for s in touch[r].get(key, ())) for r in rest):
+                    # b needs the value that a leaves the other way round: an add after an add, a
+                    # delete after a delete or a reset (a reset itself needs nothing)
+                    if b != RESET and (a > 0) == (b > 0) and \
+                            not any(any(i < s < j for s in touch[r].get(key, ())) for r in rest):
                         return True
             return False
 
@@ -257,19 +323,24 @@ class OfflineProposer:
             c = ctrls[level]
             rest = ctrls[level + 1:]
             dfs(level + 1, chosen, state)  # no effect under c
+            rejected: set[tuple[EffectKind, tuple[int, ...]]] = set()  # plain adds the sequences reject here
             for oi, opt in enumerate(options[c]):
+                if opt[2] is not None and (opt[0], opt[1]) not in rejected:
+                    continue
                 ev = events[c][oi]
-                if len(ev) < steps_of[c] * self.config.min_change_fraction:
+                if main[c][oi] < steps_of[c] * self.config.min_change_fraction:
                     continue
                 new = {k: list(v) for k, v in state.items()}
                 keys: set[tuple[int, tuple[str, ...]]] = set()
-                for ti, k, atom in ev:
+                for ti, k, atom, kind in ev:
                     key = (ti, atom)
-                    new.setdefault(key, []).append((k, int(opt[0])))
+                    new.setdefault(key, []).append((k, kind))
                     keys.add(key)
                 for key in keys:
                     new[key].sort()
                 if blocked(new, keys, rest):
+                    if opt[2] is None:
+                        rejected.add((opt[0], opt[1]))
                     continue
                 chosen[c] = opt
                 dfs(level + 1, chosen, new)
@@ -279,9 +350,9 @@ class OfflineProposer:
         out: list[Candidate] = []
         seen: set[str] = set()
         for eff in found:
-            h = EffectHypothesis(types, tuple(ControllerEffect(c, k, m) for c, (k, m) in eff.items()),
+            h = EffectHypothesis(types, tuple(ControllerEffect(c, k, m, x) for c, (k, m, x) in eff.items()),
                                  origin="offline")
-            if not self.config.keep_negations and _prefer_negation(h):
+            if not self.config.keep_negations and not h.has_exclusive and _prefer_negation(h):
                 h = h.negated()
             key = h.canonical().key
             if key in seen:
@@ -290,7 +361,7 @@ class OfflineProposer:
             per_atom = _atom_events(h, seqs)
             if self.config.require_interaction and not _interacting(h, per_atom):
                 continue
-            support = sum(len(v) for v in per_atom.values())
+            support = _support(per_atom)
             err, n = self._screen(per_atom, seqs, rng)
             out.append(Candidate(h.canonical(), support, err, n, 0, _partition(per_atom)))
         return out
@@ -303,7 +374,8 @@ class OfflineProposer:
         segment = 0
         for (ti, atom), evs in per_atom.items():
             tr = seqs.trajs[ti]
-            value = 0 if evs[0][1] > 0 else 1
+            # before the first event: false before an add, true before a delete, unknown before a reset
+            value: int | None = 0 if evs[0][1] > 0 else (1 if evs[0][1] < 0 else None)
             j = 0
             segment += 1
             for t, s in enumerate(tr.states):
@@ -311,6 +383,8 @@ class OfflineProposer:
                     value = 1 if evs[j][1] > 0 else 0
                     j += 1
                     segment += 1
+                if value is None:
+                    continue
                 rows.append(np.concatenate([np.asarray(s.features[o], np.float64).ravel() for o in atom]))
                 labels.append(value)
                 group.append(segment)
@@ -368,15 +442,31 @@ def _prefer_negation(h: EffectHypothesis) -> bool:
 
 def _atom_events(h: EffectHypothesis,
                  seqs: _Sequences) -> dict[tuple[int, tuple[str, ...]], list[tuple[int, int, str]]]:
-    """(trajectory, atom) -> [(step, +1 | -1, controller)] of the hypothesis' effects, in order."""
+    """(trajectory, atom) -> [(step, +1 | -1 | RESET, controller)] of the hypothesis' effects, in order."""
     out: dict[tuple[int, tuple[str, ...]], list[tuple[int, int, str]]] = {}
     by_ctrl = {e.controller: e for e in h.effects}
     for ti, seq in enumerate(seqs.steps):
         for k, (name, args, _) in enumerate(seq):
             e = by_ctrl.get(name)
             if e is not None:
-                out.setdefault((ti, tuple(args[i] for i in e.arg_map)), []).append((k, int(e.kind), name))
+                atom = tuple(args[i] for i in e.arg_map)
+                out.setdefault((ti, atom), []).append((k, int(e.kind), name))
+                if e.exclusive is not None:
+                    for sib in seqs.siblings(ti, atom, e.exclusive, h.types[e.exclusive]):
+                        out.setdefault((ti, sib), []).append((k, RESET, name))
     return out
+
+
+def _support(per_atom: Mapping[Any, list[tuple[int, int, str]]]) -> int:
+    """Effect events that change a value: adds, deletes, and resets of an atom an add made true."""
+    n = 0
+    for evs in per_atom.values():
+        true = False
+        for _, kind, _ in evs:
+            if kind != RESET or true:
+                n += 1
+            true = kind > 0
+    return n
 
 
 def _interacting(h: EffectHypothesis, per_atom: Mapping[Any, list[tuple[int, int, str]]]) -> bool:

@@ -15,7 +15,8 @@ wrong. This module:
    changed types or actions reject the whole answer. The salvaged completion is written as PDDL
    and read back with ``pddl_io.parse_domain`` as a last check;
 5. **converts** what survives into ``EffectHypothesis`` objects (add / delete per action with the
-   argument mapping).
+   argument mapping). ``(forall (?o - T) (not (p ... ?o ...)))`` next to ``(p ... ?t ...)`` in
+   one action (the same atom but for ``?o``) is the exclusive add of ``effects``.
 
 LLM text is only ever parsed, never executed. Every rejection carries a reason for the run log.
 """
@@ -55,6 +56,7 @@ class SX(list):  # type: ignore[type-arg]
     """A parenthesised list of ``Token`` / ``SX`` items with its line in the block."""
 
     line: int = 1
+    forall_var: str | None = None  # an effect atom deleted for every value of this variable
 
 
 class _Build(Transformer):  # type: ignore[type-arg]
@@ -242,10 +244,39 @@ def _effect_literals(eff: Token | SX, where: str, notes: list[str]) -> list[tupl
         return [lit for e in eff[1:] for lit in _effect_literals(e, where, notes)]
     if h == "not" and len(eff) == 2 and isinstance(eff[1], SX):
         return [(False, eff[1])]
+    if h == "forall" and len(eff) == 3 and isinstance(eff[1], SX) and _head(eff[2]) == "not" \
+            and len(eff[2]) == 2 and isinstance(eff[2][1], SX):
+        try:
+            (var, _), = _typed_list(eff[1], where)
+        except (ExtractError, ValueError):
+            var = None
+        if var is not None:  # the delete half of an exclusive add (paired with its add in build)
+            atom = SX(eff[2][1])
+            atom.forall_var = var
+            return [(False, atom)]
     if h in ("forall", "when", "increase", "decrease", "assign", "scale-up", "scale-down"):
         notes.append(f"{where}: {h} effect {_show(eff)} ignored (only plain add/delete effects are used)")
         return []
     return [(True, eff)]
+
+
+def _forall_delete(name: str, args: Sequence[str], free: int, free_type: str) -> str:
+    """The delete half of an exclusive add as PDDL text (its variable named apart from ``args``)."""
+    var, k = "?o", 0
+    while var in args:
+        k += 1
+        var = f"?o{k}"
+    inner = " ".join(var if i == free else a for i, a in enumerate(args))
+    return f"(forall ({var} - {free_type}) (not ({name} {inner})))"
+
+
+def _exclusive_position(forall_atom: SX, args: Sequence[str]) -> int | None:
+    """The position of the forall variable when ``forall_atom`` equals ``args`` everywhere else."""
+    fargs = [str(a) for a in forall_atom[1:]]
+    if len(fargs) != len(args) or fargs.count(str(forall_atom.forall_var)) != 1:
+        return None
+    j = fargs.index(str(forall_atom.forall_var))
+    return j if all(a == b for i, (a, b) in enumerate(zip(fargs, args, strict=True)) if i != j) else None
 
 
 @dataclass
@@ -288,7 +319,11 @@ class _Validator:
             act = self.dom.action_named(act_name)
             assert act is not None
             options: list[ControllerEffect] = []
+            foralls = [atom for _, atom in lits if atom.forall_var is not None]
+            paired: set[int] = set()
             for positive, atom in lits:
+                if atom.forall_var is not None:
+                    continue
                 args = [str(a) for a in atom[1:]]
                 if any(isinstance(a, SX) for a in atom[1:]):
                     problems.append(f"predicate {decl.name}: nested term in {_show(atom)} in {act_name}")
@@ -313,9 +348,21 @@ class _Validator:
                                         f"but parameter {j + 1} of {decl.name} has type {decl.types[j]}")
                         return []
                     arg_types.setdefault(j, set()).add(act.types[i])
-                ce = ControllerEffect(act.original, EffectKind.ADD if positive else EffectKind.DELETE, tuple(idx))
+                excl = None
+                for fi, fa in enumerate(foralls if positive else ()):
+                    j = _exclusive_position(fa, args)
+                    if j is not None:
+                        excl = j
+                        paired.add(fi)
+                        break
+                ce = ControllerEffect(act.original, EffectKind.ADD if positive else EffectKind.DELETE, tuple(idx),
+                                      excl)
                 if ce not in options:
                     options.append(ce)
+            for fi, fa in enumerate(foralls):
+                if fi not in paired:
+                    notes.append(f"{act_name}: forall delete of {_show(fa)} over {fa.forall_var} ignored (only "
+                                 "next to the add of the same atom but for that variable is it an effect)")
             if options:
                 per_action[act.original] = options
         # narrow abstract parameter types to the one concrete type the effects bind them to
@@ -478,6 +525,7 @@ def _completion_from_tree(items: list[Token | SX], dom: PromptDomain, origin: st
                     continue
                 renamed = SX([atom[0], *(Token("VAR", rename.get(str(a), str(a))) if not isinstance(a, SX) else a
                                          for a in atom[1:])])
+                renamed.forall_var = atom.forall_var
                 effects[pname].setdefault(aname, []).append((positive, renamed))
     for pname, aname in sorted(used_undeclared.items()):
         res.problems.append(f"predicate {pname} (used in {aname}) is not declared in :predicates with types")
@@ -545,6 +593,8 @@ def completed_domain_pddl(dom: PromptDomain, preds: Sequence[tuple[str, EffectHy
     head, _, rest = base.partition("  (:action")
     decl = "".join(f"\n    ({n}{''.join(f' ?v{i} - {t}' for i, t in enumerate(h.types))})" for n, h in uniq)
     head = head.rstrip()
+    if any(h.has_exclusive for _, h in uniq) and ":conditional-effects" not in head:
+        head = head.replace("(:requirements", "(:requirements :conditional-effects", 1)  # forall deletes
     if head.endswith("(:predicates)"):
         head = head[: -len("(:predicates)")] + "(:predicates" + decl + ")"
     else:
@@ -556,6 +606,8 @@ def completed_domain_pddl(dom: PromptDomain, preds: Sequence[tuple[str, EffectHy
             e = h.effect_of(a.original)
             if e is not None:
                 atom = f"({n} {' '.join(a.params[i] for i in e.arg_map)})"
+                if e.exclusive is not None:
+                    lits.append(_forall_delete(n, [a.params[i] for i in e.arg_map], e.exclusive, h.types[e.exclusive]))
                 lits.append(atom if e.kind > 0 else f"(not {atom})")
         params = " ".join(f"{p} - {t}" for p, t in zip(a.params, a.types, strict=True))
         out.append(f"  (:action {a.name}\n    :parameters ({params})\n    :effect (and {' '.join(lits)}))")
@@ -632,6 +684,9 @@ def render_pattern(name: str, h: EffectHypothesis, dom: PromptDomain) -> str:
     for e in h.effects:
         a = dom.action_shown(e.controller)
         atom = f"({name} {' '.join(a.params[i] for i in e.arg_map)})"
-        lines.append(f"  ({a.name} {atom if e.kind > 0 else f'(not {atom})'})")
+        lit = atom if e.kind > 0 else f"(not {atom})"
+        if e.exclusive is not None:
+            lit = _forall_delete(name, [a.params[i] for i in e.arg_map], e.exclusive, h.types[e.exclusive]) + " " + lit
+        lines.append(f"  ({a.name} {lit})")
     lines[-1] += ")"
     return "\n".join(lines)
