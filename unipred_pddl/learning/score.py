@@ -167,37 +167,46 @@ def _replay(gt, task: DemoTask) -> tuple[bool, str, float]:  # type: ignore[no-u
 
 
 def _log_count_plans(gt, horizon: int, budget: int) -> float | None:  # type: ignore[no-untyped-def]
-    """log of the number of operator sequences of length <= horizon that reach the goal; None when
-    more than ``budget`` abstract states would have to be expanded."""
-    succ: dict[int, list[int]] = {}
-    memo: dict[tuple[int, int], int] = {}
+    """log of the number of operator sequences of length <= horizon that reach the goal (stopping
+    at the first goal state); None when more than ``budget`` abstract states would have to be
+    expanded.
 
-    class _Budget(Exception):
-        pass
+    Breadth first to the horizon (goal states are not expanded), then the counts layer by layer
+    over the edge list: ``N_d(s) = 1`` for a goal state, else the sum of ``N_{d-1}`` over its
+    successors (with multiplicity: two operators to the same state are two sequences). Floats:
+    only the logarithm is needed, and the counts stay exact up to 2**53."""
+    import numpy as np
 
-    def successors(s: int) -> list[int]:
-        got = succ.get(s)
-        if got is None:
-            if len(succ) >= budget:
-                raise _Budget
-            got = [gt.successor(s, op) for op in gt.applicable(s)]
-            succ[s] = got
-        return got
-
-    def count(s: int, d: int) -> int:
-        if gt.is_goal(s):
-            return 1
-        if d == 0:
-            return 0
-        k = (s, d)
-        got = memo.get(k)
-        if got is None:
-            got = sum(count(t, d - 1) for t in successors(s))
-            memo[k] = got
-        return got
-
-    try:
-        n = count(gt.init, horizon)
-    except _Budget:
-        return None
+    index = {gt.init: 0}
+    states = [gt.init]
+    src: list[int] = []
+    dst: list[int] = []
+    frontier = [gt.init]
+    expanded = 0
+    for _ in range(horizon):
+        nxt = []
+        for s in frontier:
+            if gt.is_goal(s):
+                continue
+            if expanded >= budget:
+                return None
+            expanded += 1
+            i = index[s]
+            for op in gt.applicable(s):
+                t = gt.successor(s, op)
+                j = index.get(t)
+                if j is None:
+                    j = index[t] = len(states)
+                    states.append(t)
+                    nxt.append(t)
+                src.append(i)
+                dst.append(j)
+        frontier = nxt
+    goal = np.array([gt.is_goal(s) for s in states], dtype=bool)
+    counts = goal.astype(np.float64)
+    if src:
+        s_arr, d_arr = np.asarray(src), np.asarray(dst)
+        for _ in range(horizon):
+            counts = np.where(goal, 1.0, np.bincount(s_arr, weights=counts[d_arr], minlength=len(states)))
+    n = float(counts[0])
     return math.log(n) if n > 0 else 0.0

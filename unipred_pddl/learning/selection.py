@@ -47,7 +47,7 @@ class BasicCandidate:
 class SelectionConfig:
     derived_aware: bool = True
     epsilon: float = 0.0  # stop once J_min < epsilon
-    max_selected: int = 16
+    max_selected: int = 32
     # derived forms of the given goal predicates that are candidates from the start. Only "nothing
     # stands in this relation to x" (∀y ¬P): the clear/empty/free concepts ("clear" in Blocks is
     # "no block on it", over the given ``on``); the other forms of goal predicates ("every toy is
