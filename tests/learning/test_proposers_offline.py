@@ -18,6 +18,8 @@ from unipred_pddl.learning.proposers.offline import OfflineConfig, OfflinePropos
 
 A, D = EffectKind.ADD, EffectKind.DELETE
 HELD = EffectHypothesis(("ball",), (ControllerEffect("pick", A, (1,)), ControllerEffect("place", D, (1,))))
+HOLDING = EffectHypothesis(("ball", "robot"),
+                           (ControllerEffect("pick", A, (1, 0)), ControllerEffect("place", D, (1, 0))))
 BUSY = EffectHypothesis(("robot",), (ControllerEffect("pick", A, (0,)), ControllerEffect("place", D, (0,))))
 
 
@@ -33,20 +35,30 @@ def ctx():  # type: ignore[no-untyped-def]
 def test_candidates_are_sequence_consistent_and_ranked(ctx) -> None:  # type: ignore[no-untyped-def]
     cands = OfflineProposer(OfflineConfig(keep_negations=False)).candidates(ctx)
     got = [effects(c.hypothesis) for c in cands]
-    assert effects(HELD) in got and effects(BUSY) in got
-    assert got.index(effects(HELD)) < 4 and cands[got.index(effects(HELD))].screen == 0.0
+    assert effects(HOLDING) in got and effects(BUSY) in got
+    assert got.index(effects(HOLDING)) < 4 and cands[got.index(effects(HOLDING))].screen == 0.0
     for c in cands:
         # move never toggles anything: the robot moves again and again, two adds in a row
         assert all(e.controller != "move" for e in c.hypothesis.effects), c.hypothesis.describe()
         # one of psi / not psi is kept: the form with more adds
         assert sum(e.kind is A for e in c.hypothesis.effects) >= sum(e.kind is D for e in c.hypothesis.effects)
-    # holding(r, b) says nothing held(b) does not (one robot): only the smaller one is kept
-    assert not any(c.hypothesis.types == ("ball", "robot") and effects(c.hypothesis) ==
-                   {("pick", 1, (1, 0)), ("place", -1, (1, 0))} for c in cands)
+    # holding(r, b) says nothing held(b) does not (one robot): only one is kept, by default the
+    # larger (its derived forms keep the robot argument); merge_keep_larger=False keeps held(b)
+    def has_holding(cs) -> bool:  # type: ignore[no-untyped-def]
+        return any(c.hypothesis.types == ("ball", "robot") and effects(c.hypothesis) ==
+                   {("pick", 1, (1, 0)), ("place", -1, (1, 0))} for c in cs)
+
+    def has_held(cs) -> bool:  # type: ignore[no-untyped-def]
+        return any(c.hypothesis.types == ("ball",) and effects(c.hypothesis) == {("pick", 1, (1,)), ("place", -1, (1,))}
+                   for c in cs)
+
+    assert has_holding(cands) and not has_held(cands)
+    smaller = OfflineProposer(OfflineConfig(keep_negations=False, merge_keep_larger=False)).candidates(ctx)
+    assert has_held(smaller) and not has_holding(smaller) and len(smaller) == len(cands)
     keep_all = OfflineProposer(OfflineConfig(merge_equivalent=False, keep_negations=False)).candidates(ctx)
     assert len(keep_all) > len(cands)
     both = OfflineProposer().candidates(ctx)  # the default keeps psi and not psi (selection may prefer either)
-    assert effects(HELD.negated()) in [effects(c.hypothesis) for c in both] and len(both) == 2 * len(cands)
+    assert effects(HOLDING.negated()) in [effects(c.hypothesis) for c in both] and len(both) == 2 * len(cands)
 
 
 def test_propose_is_pure_and_uses_loss_feedback(ctx) -> None:  # type: ignore[no-untyped-def]
@@ -97,3 +109,16 @@ def test_candidates_far_down_the_screen_are_never_trained(ctx) -> None:  # type:
     far = [c.hypothesis for c in p.candidates(ctx) if c.tier > 1]
     assert far  # the add-only hypotheses: their labels are not a function of the observations
     assert not set(h.key for h in p.propose(ctx, History())) & {h.key for h in far}
+
+
+def test_of_equivalent_relations_the_one_to_the_object_the_controller_leaves_alone_is_kept() -> None:
+    from tc_pool import mixed_demos
+
+    env, ds = mixed_demos(6, seed=0)
+    cands = OfflineProposer(OfflineConfig(keep_negations=False)).candidates(build_context(ds, env.given_predicates))
+    # "the toy is on the table": pick-toy-from-table(r, t, tab) deletes it and nothing adds it; over
+    # (toy, table) or (robot, toy) the events fall on atoms alike, but the robot moves while the
+    # table stays where it is, so only (table, toy) is kept
+    picked = [c.hypothesis for c in cands
+              if {(e.controller, e.kind) for e in c.hypothesis.effects} == {("pick-toy-from-table", A)}]
+    assert picked and {h.types for h in picked} == {("table", "toy")}, [h.describe() for h in picked]

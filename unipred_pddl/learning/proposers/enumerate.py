@@ -75,7 +75,7 @@ class EnumerateProposer:
             for k in range(1, self.config.max_arity + 1):
                 for combo in itertools.combinations_with_replacement(acted, k):
                     need = {t: combo.count(t) for t in combo}
-                    if all(context.stats.objects_per_type.get(t, 0) >= n for t, n in need.items()):
+                    if all(context.stats.at_most(t) >= n for t, n in need.items()):
                         cands.append(combo)
         out = []
         for types in cands:

@@ -66,7 +66,7 @@ from typing import Any
 import numpy as np
 
 from ..effects import ControllerEffect, EffectHypothesis, EffectKind, arg_maps
-from .base import History, ProposerContext, _observation_changed
+from .base import DatasetStats, History, ProposerContext, _observation_changed
 
 Option = tuple[EffectKind, tuple[int, ...], int | None]  # kind, arg_map, exclusive parameter
 Event = tuple[int, int, tuple[str, ...], int]  # trajectory, step, atom, +1 add | -1 delete | 0 reset
@@ -87,7 +87,8 @@ class OfflineConfig:
     max_batch: int = 256
     screen_samples: int = 1000  # labelled states per screen (subsampled, seeded)
     require_interaction: bool = True
-    merge_equivalent: bool = True  # drop candidates subsumed by an equivalent one with fewer parameters
+    merge_equivalent: bool = True  # of equivalent candidates over nested type multisets keep one ...
+    merge_keep_larger: bool = True  # ... the one with more parameters (False: fewer)
     keep_negations: bool = True  # train psi and not psi: operators use basic predicates, so the form matters
     exclusive: bool = True  # try exclusive adds where the sequences reject the plain add
     exclusive_chunk: int = 1  # exclusive candidates of a signature in their first round (fewest effects first)
@@ -158,7 +159,7 @@ class OfflineProposer:
         for types in self._signatures(context):
             out += self._signature_candidates(context, seqs, types, rng)
         if self.config.merge_equivalent:
-            out = _merge_equivalent(out)
+            out = _merge_equivalent(out, self.config.merge_keep_larger, context.stats)
         if out:
             best = min(c.screen for c in out)
             out = [Candidate(c.hypothesis, c.support, c.screen, c.labelled, self._tier(c.screen - best), c.partition)
@@ -225,7 +226,7 @@ class OfflineProposer:
         for k in range(1, self.config.max_arity + 1):
             for combo in itertools.combinations_with_replacement(acted, k):
                 need = {t: combo.count(t) for t in combo}
-                if all(context.stats.objects_per_type.get(t, 0) >= n for t, n in need.items()):
+                if all(context.stats.at_most(t) >= n for t, n in need.items()):
                     out.append(combo)
         return out
 
@@ -492,10 +493,23 @@ def _partition(per_atom: Mapping[tuple[int, tuple[str, ...]], list[tuple[int, in
     return frozenset((ti, frozenset((k, kind) for k, kind, _ in evs)) for (ti, _), evs in per_atom.items())
 
 
-def _merge_equivalent(cands: Sequence[Candidate]) -> list[Candidate]:
-    """Drop a candidate when one with fewer parameters, over a sub-multiset of its types, has its
-    events fall on atoms in exactly the same way: the extra parameters carry no information in the
-    demonstrations (``holding(r, b)`` against ``held(b)`` when one robot does everything)."""
+def _merge_equivalent(cands: Sequence[Candidate], keep_larger: bool = True,
+                      stats: DatasetStats | None = None) -> list[Candidate]:
+    """Of candidates whose events fall on atoms in exactly the same way, with one's types a
+    sub-multiset of the other's (``held(b)`` and ``holding(r, b)`` when one robot does everything),
+    keep one: by default the one with more parameters. The extra parameters carry no information
+    in the demonstrations, but they tie the predicate to more controller arguments: its derived
+    forms keep those arguments (``forall t: not on(t, tab)`` is about ``?tab``), so the intersection
+    rule can only make it a precondition of operators over them — a nullary ``forall t: not
+    on(t)`` would become a precondition of every operator the demonstrations happened to run
+    with the table empty.
+
+    Of equivalent candidates left with the same types up to one exchanged type (``on(t, tab)``
+    against ``on(r, t)`` from ``pick-toy-from-table(r, t, tab)``), those whose mapped controller
+    arguments change least often are kept (with ``stats``): a relation to an object the controller
+    leaves alone (the table) is a relation between the two objects, while one to the acting object
+    (the robot, which moves) restates the robot's own predicates and makes their derived forms
+    ("no toy on the table" as a property of the robot) preconditions of every robot action."""
     by_part: dict[frozenset, list[Candidate]] = {}
     for c in cands:
         by_part.setdefault(c.partition, []).append(c)
@@ -508,13 +522,23 @@ def _merge_equivalent(cands: Sequence[Candidate]) -> list[Candidate]:
             rest.remove(t)
         return True
 
-    out = []
-    for c in cands:
-        peers = by_part[c.partition]
-        if not any(p.hypothesis.arity < c.hypothesis.arity and sub(p.hypothesis.types, c.hypothesis.types)
-                   for p in peers):
-            out.append(c)
-    return out
+    def subsumed(c: Candidate, p: Candidate) -> bool:
+        a, b = (c, p) if keep_larger else (p, c)
+        return a.hypothesis.arity < b.hypothesis.arity and sub(a.hypothesis.types, b.hypothesis.types)
+
+    kept = [c for c in cands if not any(subsumed(c, p) for p in by_part[c.partition])]
+    if stats is None:
+        return kept
+
+    def moving(c: Candidate) -> float:
+        return sum(stats.controllers[e.controller].change_fraction.get((i,), 0.0)
+                   for e in c.hypothesis.effects if e.controller in stats.controllers for i in e.arg_map)
+
+    group: dict[tuple[frozenset, int], float] = {}
+    for c in kept:
+        key = (c.partition, c.hypothesis.arity)
+        group[key] = min(group.get(key, math.inf), moving(c))
+    return [c for c in kept if moving(c) <= group[(c.partition, c.hypothesis.arity)] + 1e-9]
 
 
 def make_proposer(options: Mapping[str, Any] | None = None) -> OfflineProposer:
