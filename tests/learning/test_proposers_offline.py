@@ -35,30 +35,23 @@ def ctx():  # type: ignore[no-untyped-def]
 def test_candidates_are_sequence_consistent_and_ranked(ctx) -> None:  # type: ignore[no-untyped-def]
     cands = OfflineProposer(OfflineConfig(keep_negations=False)).candidates(ctx)
     got = [effects(c.hypothesis) for c in cands]
-    assert effects(HOLDING) in got and effects(BUSY) in got
-    assert got.index(effects(HOLDING)) < 4 and cands[got.index(effects(HOLDING))].screen == 0.0
+    assert effects(HELD) in got and effects(BUSY) in got
+    assert got.index(effects(HELD)) < 4 and cands[got.index(effects(HELD))].screen == 0.0
     for c in cands:
         # move never toggles anything: the robot moves again and again, two adds in a row
         assert all(e.controller != "move" for e in c.hypothesis.effects), c.hypothesis.describe()
         # one of psi / not psi is kept: the form with more adds
         assert sum(e.kind is A for e in c.hypothesis.effects) >= sum(e.kind is D for e in c.hypothesis.effects)
-    # holding(r, b) says nothing held(b) does not (one robot): only one is kept, by default the
-    # larger (its derived forms keep the robot argument); merge_keep_larger=False keeps held(b)
+    # holding(r, b) says nothing held(b) does not (one robot): only one is kept, the one without
+    # the robot, which moves under pick and place (its derived forms would be about the robot)
     def has_holding(cs) -> bool:  # type: ignore[no-untyped-def]
-        return any(c.hypothesis.types == ("ball", "robot") and effects(c.hypothesis) ==
-                   {("pick", 1, (1, 0)), ("place", -1, (1, 0))} for c in cs)
+        return any(c.hypothesis.types == ("ball", "robot") and effects(c.hypothesis) == effects(HOLDING) for c in cs)
 
-    def has_held(cs) -> bool:  # type: ignore[no-untyped-def]
-        return any(c.hypothesis.types == ("ball",) and effects(c.hypothesis) == {("pick", 1, (1,)), ("place", -1, (1,))}
-                   for c in cs)
-
-    assert has_holding(cands) and not has_held(cands)
-    smaller = OfflineProposer(OfflineConfig(keep_negations=False, merge_keep_larger=False)).candidates(ctx)
-    assert has_held(smaller) and not has_holding(smaller) and len(smaller) == len(cands)
+    assert not has_holding(cands)
     keep_all = OfflineProposer(OfflineConfig(merge_equivalent=False, keep_negations=False)).candidates(ctx)
     assert len(keep_all) > len(cands)
     both = OfflineProposer().candidates(ctx)  # the default keeps psi and not psi (selection may prefer either)
-    assert effects(HOLDING.negated()) in [effects(c.hypothesis) for c in both] and len(both) == 2 * len(cands)
+    assert effects(HELD.negated()) in [effects(c.hypothesis) for c in both] and len(both) == 2 * len(cands)
 
 
 def test_propose_is_pure_and_uses_loss_feedback(ctx) -> None:  # type: ignore[no-untyped-def]
@@ -122,3 +115,22 @@ def test_of_equivalent_relations_the_one_to_the_object_the_controller_leaves_alo
     picked = [c.hypothesis for c in cands
               if {(e.controller, e.kind) for e in c.hypothesis.effects} == {("pick-toy-from-table", A)}]
     assert picked and {h.types for h in picked} == {("table", "toy")}, [h.describe() for h in picked]
+
+
+def test_an_argument_a_given_static_predicate_pins_is_left_out() -> None:
+    from envs2d.oracle import collect_demos
+    from envs2d.registry import make_env
+
+    env = make_env("satellites")
+    ds, _ = collect_demos(env, "train", 12, 0)
+
+    def calibrated(ctx) -> set:  # type: ignore[no-untyped-def]
+        return {c.hypothesis.types for c in OfflineProposer().candidates(ctx)
+                if {(e.controller, e.kind) for e in c.hypothesis.effects} == {("calibrate", A)}}
+
+    # calibrate(s, t) marks s calibrated, always with t = s's calibration target: the static
+    # calibration-target(s, t) pins t, so the satellite-only predicate is kept ...
+    with_static = build_context(ds, env.given_predicates, env.classifiers())
+    assert with_static.static_atoms and calibrated(with_static) == {("satellite",)}
+    # ... while without the static atoms the relation to the unchanged target is kept
+    assert calibrated(build_context(ds, env.given_predicates)) == {("satellite", "target")}

@@ -196,7 +196,7 @@ def invent_predicates(
     the given predicates (``InventionConfig.dedupe_given``); given predicates without one are skipped."""
     say = progress or (lambda msg: None)
     t_start = time.perf_counter()
-    ctx = context or build_context(dataset, given_predicates)
+    ctx = context or build_context(dataset, given_predicates, given_classifiers)
     index = index or DatasetIndex(dataset)
     tcfg = config.train
     if config.auto_encoders:

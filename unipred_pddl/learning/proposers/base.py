@@ -22,7 +22,7 @@ from typing import Any, Protocol, runtime_checkable
 import numpy as np
 
 from unipred_pddl.data import ControllerSpec, Dataset, Trajectory
-from unipred_pddl.logic import Predicate, Type, TypeHierarchy
+from unipred_pddl.logic import Predicate, PredicateKind, Type, TypeHierarchy
 
 from ..effects import EffectHypothesis
 
@@ -85,6 +85,9 @@ class ProposerContext:
     # the demonstrations themselves (given to the method): top-down proposers show a few in prompts
     # and read co-occurrence statistics off the ground controller sequences
     trajectories: tuple[Trajectory, ...] = field(default=(), compare=False, repr=False)
+    # per trajectory, the given static predicates' true atoms ``(name, *objects)`` (static predicates
+    # come with classifiers; empty when none were given)
+    static_atoms: tuple[frozenset[tuple[str, ...]], ...] = field(default=(), compare=False, repr=False)
 
     @property
     def hierarchy(self) -> TypeHierarchy:
@@ -152,10 +155,24 @@ def dataset_stats(dataset: Dataset, atol: float = 1e-6) -> DatasetStats:
                         {t: int(max(v)) for t, v in sorted(counts.items())})
 
 
-def build_context(dataset: Dataset, given_predicates: Sequence[Predicate] = ()) -> ProposerContext:
-    """The proposer context of a dataset (types, controllers, statistics) and the given predicates."""
+def build_context(dataset: Dataset, given_predicates: Sequence[Predicate] = (),
+                  given_classifiers: Mapping[str, Any] | None = None) -> ProposerContext:
+    """The proposer context of a dataset (types, controllers, statistics) and the given predicates;
+    with ``given_classifiers`` (name -> ``holds(state, objects)``) also the static atoms of every
+    demonstration (grounded in its first state)."""
+    static: tuple[frozenset[tuple[str, ...]], ...] = ()
+    preds = [p for p in given_predicates if p.kind is PredicateKind.STATIC and p.name in (given_classifiers or {})]
+    if preds:
+        from ..operators import classifier_grounder
+
+        firsts = [tr.states[0] for tr in dataset.trajectories]
+        per = [[frozenset() for _ in firsts]]
+        for p in preds:
+            atoms = classifier_grounder(p, given_classifiers[p.name])(firsts)  # type: ignore[index]
+            per.append([frozenset((p.name, *(o.name for o in a.objects)) for a in s) for s in atoms])
+        static = tuple(frozenset().union(*(col[i] for col in per)) for i in range(len(firsts)))
     return ProposerContext(tuple(dataset.types), tuple(dataset.controllers), tuple(given_predicates),
-                           dataset_stats(dataset), dataset.domain, tuple(dataset.trajectories))
+                           dataset_stats(dataset), dataset.domain, tuple(dataset.trajectories), static)
 
 
 # -- history --------------------------------------------------------------------------------------

@@ -107,6 +107,7 @@ class Candidate:
     labelled: int  # distinct labelled feature vectors behind the screen
     tier: int = 0
     partition: frozenset = frozenset()  # the events grouped by ground atom (see ``_partition``)
+    pinned: int = 0  # arguments a given static predicate fixes from the others (see ``_pinned``)
 
 
 class _Sequences:
@@ -160,10 +161,14 @@ class OfflineProposer:
             out += self._signature_candidates(context, seqs, types, rng)
         if self.config.merge_equivalent:
             out = _merge_equivalent(out, self.config.merge_keep_larger, context.stats)
-        if out:
-            best = min(c.screen for c in out)
-            out = [Candidate(c.hypothesis, c.support, c.screen, c.labelled, self._tier(c.screen - best), c.partition)
-                   for c in out]
+        # tiers relative to the best candidate of the same signature: where a classifier has to read
+        # images (Packing's regions) no candidate's labels are a clean function of the coarse
+        # observation the screen sees, yet the best of them is still the one to train first
+        best: dict[tuple[str, ...], float] = {}
+        for c in out:
+            best[c.hypothesis.types] = min(best.get(c.hypothesis.types, math.inf), c.screen)
+        out = [Candidate(c.hypothesis, c.support, c.screen, c.labelled, self._tier(c.screen - best[c.hypothesis.types]),
+                         c.partition, c.pinned) for c in out]
         out.sort(key=lambda c: (c.tier, -c.support, c.screen, c.hypothesis.key))
         self._cache = (id(context), out)
         return out
@@ -364,7 +369,8 @@ class OfflineProposer:
                 continue
             support = _support(per_atom)
             err, n = self._screen(per_atom, seqs, rng)
-            out.append(Candidate(h.canonical(), support, err, n, 0, _partition(per_atom)))
+            out.append(Candidate(h.canonical(), support, err, n, 0, _partition(per_atom),
+                                 _pinned(per_atom, context.static_atoms)))
         return out
 
     def _screen(self, per_atom: Mapping[tuple[int, tuple[str, ...]], list[tuple[int, int, str]]], seqs: _Sequences,
@@ -386,7 +392,7 @@ class OfflineProposer:
                     segment += 1
                 if value is None:
                     continue
-                rows.append(np.concatenate([np.asarray(s.features[o], np.float64).ravel() for o in atom]))
+                rows.append(np.concatenate([_observation_row(s, o) for o in atom]))
                 labels.append(value)
                 group.append(segment)
         if not rows:
@@ -413,6 +419,23 @@ class OfflineProposer:
         np.fill_diagonal(d, np.inf)
         nn = d.argmin(1)
         return min(float((y[nn] != y).mean()), _stump_error(x, y)), len(y)
+
+
+CROP_CELLS = 8  # a crop enters the screen as an 8x8 grey-level thumbnail
+
+
+def _observation_row(state: Any, name: str) -> np.ndarray:
+    """What a classifier could read of one object, for the screen: its features, and where the
+    object has an RGB crop (image domains, where region widths or contents are not features) a
+    coarse grey-level thumbnail of it."""
+    feats = np.asarray(state.features[name], np.float64).ravel()
+    crop = state.crops.get(name) if getattr(state, "crops", None) else None
+    if crop is None:
+        return feats
+    grey = np.asarray(crop, np.float64).mean(axis=-1) / 255.0
+    h, w = grey.shape[0] // CROP_CELLS * CROP_CELLS, grey.shape[1] // CROP_CELLS * CROP_CELLS
+    thumb = grey[:h, :w].reshape(CROP_CELLS, h // CROP_CELLS, CROP_CELLS, w // CROP_CELLS).mean(axis=(1, 3))
+    return np.concatenate([feats, thumb.ravel()])
 
 
 def _stump_error(x: np.ndarray, y: np.ndarray) -> float:
@@ -488,6 +511,37 @@ def _interacting(h: EffectHypothesis, per_atom: Mapping[Any, list[tuple[int, int
     return len({find(c) for c in ctrls}) == 1
 
 
+def _pinned(per_atom: Mapping[tuple[int, tuple[str, ...]], Any],
+            static: Sequence[frozenset[tuple[str, ...]]]) -> int:
+    """How many of the atoms' argument positions a given static predicate pins: in every event's
+    atom, the object there is the only one a static atom relates to another argument of the atom
+    (``calibrated(s, t)`` where ``t`` is always ``s``'s calibration target)."""
+    if not static or not per_atom:
+        return 0
+    arity = len(next(iter(per_atom))[1])
+    count = 0
+    for k in range(arity):
+        ok = True
+        for ti, atom in per_atom:
+            others = set(atom[:k] + atom[k + 1:])
+            found = False
+            for st in static[ti]:
+                name, objs = st[0], st[1:]
+                if atom[k] not in objs or not others.intersection(objs):
+                    continue
+                pos = objs.index(atom[k])
+                rivals = [x for x in static[ti] if x[0] == name and len(x) == len(st)
+                          and all(x[1 + i] == objs[i] for i in range(len(objs)) if i != pos)]
+                if len(rivals) == 1:
+                    found = True
+                    break
+            if not found:
+                ok = False
+                break
+        count += ok
+    return count
+
+
 def _partition(per_atom: Mapping[tuple[int, tuple[str, ...]], list[tuple[int, int, str]]]) -> frozenset:
     """The hypothesis' events as a set of per-atom event sets (atom names left out)."""
     return frozenset((ti, frozenset((k, kind) for k, kind, _ in evs)) for (ti, _), evs in per_atom.items())
@@ -495,50 +549,52 @@ def _partition(per_atom: Mapping[tuple[int, tuple[str, ...]], list[tuple[int, in
 
 def _merge_equivalent(cands: Sequence[Candidate], keep_larger: bool = True,
                       stats: DatasetStats | None = None) -> list[Candidate]:
-    """Of candidates whose events fall on atoms in exactly the same way, with one's types a
-    sub-multiset of the other's (``held(b)`` and ``holding(r, b)`` when one robot does everything),
-    keep one: by default the one with more parameters. The extra parameters carry no information
-    in the demonstrations, but they tie the predicate to more controller arguments: its derived
-    forms keep those arguments (``forall t: not on(t, tab)`` is about ``?tab``), so the intersection
-    rule can only make it a precondition of operators over them — a nullary ``forall t: not
-    on(t)`` would become a precondition of every operator the demonstrations happened to run
-    with the table empty.
+    """Of candidates whose events fall on atoms in exactly the same way (``held(b)`` and
+    ``holding(r, b)`` when one robot does everything; ``on(t, tab)`` and ``on(r, t)`` from
+    ``pick-toy-from-table(r, t, tab)``), over types where one is a sub-multiset of the other or
+    the two differ in one type, keep the best: the extra parameters carry no information in the
+    demonstrations, but which objects a predicate is about decides where its derived forms can
+    become preconditions (the intersection rule lifts only atoms over an operator's arguments).
 
-    Of equivalent candidates left with the same types up to one exchanged type (``on(t, tab)``
-    against ``on(r, t)`` from ``pick-toy-from-table(r, t, tab)``), those whose mapped controller
-    arguments change least often are kept (with ``stats``): a relation to an object the controller
-    leaves alone (the table) is a relation between the two objects, while one to the acting object
-    (the robot, which moves) restates the robot's own predicates and makes their derived forms
-    ("no toy on the table" as a property of the robot) preconditions of every robot action."""
+    With ``stats``: fewest *moving* arguments first (summed over its effects, how often each mapped
+    controller argument's observation changes), then more parameters. A relation to an object the
+    controller leaves alone is kept (``on(t, tab)``: "no toy on ``?tab``" is then about the table,
+    not a nullary fact every operator the demonstrations ran with an empty table would require),
+    while the acting object is left out (``held(b)``, not ``holding(r, b)``: a robot argument adds
+    nothing the robot's own predicates do not say, only noise for the classifier). Without
+    ``stats``: more parameters first (``keep_larger``) or fewer. Before the size, fewer *pinned*
+    arguments (ones a given static predicate fixes from the others, ``calibrated(s, t)`` with ``t``
+    the calibration target of ``s``): the static predicate already says which object it is, and the
+    classifier would have to re-learn that relation from features."""
     by_part: dict[frozenset, list[Candidate]] = {}
     for c in cands:
         by_part.setdefault(c.partition, []).append(c)
 
-    def sub(small: tuple[str, ...], big: tuple[str, ...]) -> bool:
-        rest = list(big)
-        for t in small:
-            if t not in rest:
-                return False
-            rest.remove(t)
-        return True
+    def diff(a: tuple[str, ...], b: tuple[str, ...]) -> tuple[int, int]:
+        rest = list(b)
+        extra = 0
+        for t in a:
+            if t in rest:
+                rest.remove(t)
+            else:
+                extra += 1
+        return extra, len(rest)
 
-    def subsumed(c: Candidate, p: Candidate) -> bool:
-        a, b = (c, p) if keep_larger else (p, c)
-        return a.hypothesis.arity < b.hypothesis.arity and sub(a.hypothesis.types, b.hypothesis.types)
-
-    kept = [c for c in cands if not any(subsumed(c, p) for p in by_part[c.partition])]
-    if stats is None:
-        return kept
+    def comparable(a: Candidate, b: Candidate) -> bool:
+        x, y = diff(a.hypothesis.types, b.hypothesis.types)
+        return min(x, y) == 0 or (x, y) == (1, 1)
 
     def moving(c: Candidate) -> float:
-        return sum(stats.controllers[e.controller].change_fraction.get((i,), 0.0)
-                   for e in c.hypothesis.effects if e.controller in stats.controllers for i in e.arg_map)
+        if stats is None:
+            return 0.0
+        return round(sum(stats.controllers[e.controller].change_fraction.get((i,), 0.0)
+                         for e in c.hypothesis.effects if e.controller in stats.controllers for i in e.arg_map), 9)
 
-    group: dict[tuple[frozenset, int], float] = {}
-    for c in kept:
-        key = (c.partition, c.hypothesis.arity)
-        group[key] = min(group.get(key, math.inf), moving(c))
-    return [c for c in kept if moving(c) <= group[(c.partition, c.hypothesis.arity)] + 1e-9]
+    def rank(c: Candidate) -> tuple[float, int, int]:
+        return moving(c), c.pinned, (-c.hypothesis.arity if keep_larger else c.hypothesis.arity)
+
+    return [c for c in cands if not any(p is not c and comparable(p, c) and rank(p) < rank(c)
+                                        for p in by_part[c.partition])]
 
 
 def make_proposer(options: Mapping[str, Any] | None = None) -> OfflineProposer:
