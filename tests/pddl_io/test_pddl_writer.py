@@ -160,3 +160,20 @@ def test_names_that_cannot_be_one_symbol_are_refused() -> None:
         write_domain(bad)
     with pytest.raises(ValueError, match="as a PDDL name"):
         write_domain(dataclasses.replace(_hand_built(), constants=(Object("a(b)", ("toy",)),)))
+
+
+def test_an_action_with_a_quantified_effect_and_no_precondition_is_accepted_by_val(tmp_path: Path) -> None:
+    from unipred_pddl.planning import run_val
+
+    text = """(define (domain looking) (:requirements :strips :typing)
+      (:types sat tgt) (:predicates (sees ?s - sat ?t - tgt))
+      (:action look :parameters (?s - sat ?t - tgt)
+        :effect (and (forall (?o - tgt) (not (sees ?s ?o))) (sees ?s ?t))))"""
+    written = write_domain(parse_domain(text))
+    assert ":precondition (and)" in written  # without it VAL says "Problem in domain definition"
+    assert parse_domain(written) == parse_domain(text)
+    (tmp_path / "d.pddl").write_text(written)
+    (tmp_path / "p.pddl").write_text("(define (problem p) (:domain looking) (:objects a - sat b c - tgt)"
+                                     " (:init (sees a c)) (:goal (and (sees a b) (not (sees a c)))))")
+    (tmp_path / "plan").write_text("(look a b)\n")
+    assert run_val(tmp_path / "d.pddl", tmp_path / "p.pddl", tmp_path / "plan").valid is True

@@ -240,6 +240,9 @@ def write_domain(domain: Domain) -> str:
         lines = [f"  (:action {_token(op.name)}", f"    :parameters {_flat(_vars(op.parameters))}"]
         if op.precondition != TRUE:
             lines.append("    :precondition " + layout(formula_sx(op.precondition), 18))
+        elif any(e.variables for e in op.effects):
+            # VAL rejects the domain when an action with a quantified effect has no precondition
+            lines.append("    :precondition (and)")
         lines.append("    :effect " + layout(effect_sx(op), 12) + ")")
         out.append("\n".join(lines))
     return "\n".join(out) + ")\n"
