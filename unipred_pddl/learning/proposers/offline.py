@@ -28,15 +28,18 @@ worth training.
    touch the same ground atom is the union of two independent predicates (both candidates
    themselves) and is dropped; ψ and ¬ψ are both kept by default (operators are built from
    basic predicates, so which form is basic matters to selection); argument
-   orders are canonical; a hypothesis whose events fall on atoms exactly as those of one with
-   fewer parameters over some of its types (``holding(r, b)`` against ``held(b)`` when one robot
-   does everything) is dropped.
+   orders are canonical. Of hypotheses whose events fall on atoms in exactly the same way, over
+   nested types or types that differ in one (``held(b)`` / ``holding(r, b)`` when one robot does
+   everything; ``on(t, tab)`` / ``on(r, t)``), one is kept (``_merge_equivalent``): fewest moving
+   arguments, then fewest arguments a given static predicate pins, then more parameters — which
+   objects a predicate is about decides which operators its derived forms can constrain.
 4. **Screen.** Each hypothesis fixes the truth value of every atom it touches in every state of a
    demonstration (before its first event, between events, after the last). How far these labels
    are from a function of the atom's observations is measured without training anything: the
-   smaller of the nearest-neighbour disagreement (over standardised features, the neighbour taken
-   from another stretch of constant label) and the error of the best one-feature threshold — a
-   statistic of how features and the hypothesised changes co-occur.
+   smaller of the nearest-neighbour disagreement (over standardised features and, for objects with
+   an RGB crop, an 8x8 grey thumbnail of it; the neighbour taken from another stretch of constant
+   label) and the error of the best one-feature threshold — a statistic of how features and the
+   hypothesised changes co-occur. Tiers are relative to the best candidate of the same signature.
 5. **Feedback.** Each signature's candidates are ranked (screen tier, then the number of events
    they explain) and trained in chunks, all open signatures in the same round (the invention loop
    stacks each signature; chunks grow geometrically, since a stacked training costs little more
