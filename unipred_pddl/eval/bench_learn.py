@@ -22,6 +22,17 @@ PAPER = {"satellites": (99.6, 95.2), "blocks": (99.2, 81.6), "tools": (100.0, 10
          "packing": (100.0, 100.0), "table_clean": (96.0, 93.4)}
 
 
+def _evaluation(run: Path, config: EvalConfig, env) -> dict:  # type: ignore[no-untyped-def]
+    """The run's ``eval_<split>.json`` when it was made with these tasks and seed, else a new evaluation
+    (a rerun of the benchmark only collects the table)."""
+    done = run / f"eval_{config.split}.json"
+    if done.is_file():
+        res = json.loads(done.read_text())
+        if res.get("tasks") == config.tasks and res.get("config", {}).get("seed") == config.seed:
+            return res  # type: ignore[no-any-return]
+    return evaluate_run(run, config, env)
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--domains", default=",".join(DEMOS))
@@ -46,7 +57,7 @@ def main() -> int:
         try:
             run_pipeline(run, LearnConfig(domain=d, demos=n, seed=args.seed, proposer=args.proposer), env,
                          progress=lambda stage, msg, d=d: print(f"[{d}] {stage}: {msg}", flush=True))
-            res = {s: evaluate_run(run, EvalConfig(s, args.tasks, args.seed), env) for s in ("train", "test")}
+            res = {s: _evaluation(run, EvalConfig(s, args.tasks, args.seed), env) for s in ("train", "test")}
         except Exception as e:  # a benchmark row, not a crash: say what failed
             rows.append(f"| {d} | {n} | - | - | {PAPER.get(d, '-')} | - | failed: {type(e).__name__}: {e} | - |")
             continue
