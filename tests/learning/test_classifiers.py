@@ -2,19 +2,26 @@
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 import pytest
 import torch
 from toyworld import make_dataset, truth_hand_empty, truth_holding
 
+from unipred_pddl.data import Action, ControllerSpec, Dataset, State, Trajectory
 from unipred_pddl.learning import ControllerEffect, DatasetIndex, EffectHypothesis, EffectKind
 from unipred_pddl.learning.classifiers import (
     LearnedClassifier,
     TrainConfig,
     Trainer,
+    orientation_columns,
+    pose_inputs,
+    position_columns,
     train_hypotheses,
     train_sequential,
 )
+from unipred_pddl.logic import Object, Type
 
 ADD, DEL = EffectKind.ADD, EffectKind.DELETE
 HOLDING = EffectHypothesis(("robot", "ball"), (ControllerEffect("pick", ADD, (0, 1)),
@@ -121,3 +128,123 @@ def test_pair_differences_use_same_named_features(toy: tuple, tmp_path) -> None:
     assert np.allclose(back.probabilities(s)[1], r.classifier.probabilities(s)[1], atol=1e-6)
     plain = train_hypotheses(Trainer(index, TrainConfig(epochs=1, pair_differences=False)), [hyp])[0]
     assert plain.classifier.net.pairs == ()
+
+
+# -- pose features: a "target in my narrow field of view" concept on synthetic SE2 data ---------------
+
+VIEWER = Type("viewer", ("object",), ("x", "y", "cos_theta", "sin_theta", "busy"))
+THING = Type("thing", ("object",), ("x", "y", "size"))
+SE2_FN = {t.name: t.feature_names for t in (VIEWER, THING)}
+SE2_CONTROLLERS = (ControllerSpec("turn-to", ("viewer", "thing")), ControllerSpec("poke", ("viewer", "thing")))
+SEES = EffectHypothesis(("viewer", "thing"), (ControllerEffect("turn-to", ADD, (0, 1), exclusive=1),))
+
+
+def _se2_state(objs: tuple[Object, ...], vals: dict[str, list[float]]) -> State:
+    return State(objs, {k: np.asarray(v, np.float32) for k, v in vals.items()}, SE2_FN)
+
+
+def _bearing(v: list[float], t: list[float]) -> float:
+    return float(np.arctan2(t[1] - v[1], t[0] - v[0]) - np.arctan2(v[3], v[2]) + np.pi) % (2 * np.pi) - np.pi
+
+
+def se2_world(n_traj: int, n_things: int = 3, steps: int = 8, seed: int = 0) -> Dataset:
+    """``turn-to(v, t)`` flies the viewer to a random spot 1.2-2.6 from t and faces it (no other thing
+    within 0.3 rad of the heading, nor at first); ``poke(v, t)`` does nothing visible. The hidden concept:
+    sees(v, t) = t within 0.12 rad of the heading and 0.8-3.0 away."""
+    rng = np.random.default_rng(seed)
+    trajs = []
+    for _ in range(n_traj):
+        things = tuple(Object(f"t{i}", ("thing",)) for i in range(n_things))
+        objs = (Object("v", ("viewer",)), *things)
+        pts: list[np.ndarray] = []
+        while len(pts) < n_things:  # spread out, so that every thing can be faced alone
+            p = rng.uniform(0, 10, 2)
+            if all(np.hypot(*(p - q)) > 1.6 for q in pts):
+                pts.append(p)
+        vals = {t.name: [*p.tolist(), float(rng.uniform(0.2, 0.4))] for t, p in zip(things, pts, strict=True)}
+        while True:  # at first the viewer faces nothing
+            th = float(rng.uniform(-np.pi, np.pi))
+            vals["v"] = [*rng.uniform(0, 10, 2).tolist(), np.cos(th), np.sin(th), 0.0]
+            if all(abs(_bearing(vals["v"], vals[t.name])) > 0.3 for t in things):
+                break
+        states, actions, seen = [_se2_state(objs, vals)], [], None
+        for _ in range(steps):
+            if seen is not None and rng.random() < 0.3:
+                actions.append(Action("poke", ("v", seen)))
+            else:
+                t = str(rng.choice([x.name for x in things if x.name != seen]))
+                while True:
+                    a, r = rng.uniform(-np.pi, np.pi), rng.uniform(1.2, 2.6)
+                    x, y = vals[t][0] - r * np.cos(a), vals[t][1] - r * np.sin(a)
+                    cand = [float(x), float(y), float(np.cos(a)), float(np.sin(a)), 0.0]
+                    if all(abs(_bearing(cand, vals[o.name])) > 0.3 for o in things if o.name != t):
+                        break
+                vals["v"], seen = cand, t
+                actions.append(Action("turn-to", ("v", t)))
+            states.append(_se2_state(objs, {k: list(v) for k, v in vals.items()}))
+        trajs.append(Trajectory(objs, tuple(states), tuple(actions), ()))
+    return Dataset("se2", (VIEWER, THING), trajs, SE2_CONTROLLERS)
+
+
+def truth_sees(state: State, objs: tuple[Object, ...]) -> bool:
+    v, t = state.features[objs[0].name].tolist(), state.features[objs[1].name].tolist()
+    return abs(_bearing(v, t)) <= 0.12 and 0.8 <= float(np.hypot(t[0] - v[0], t[1] - v[1])) <= 3.0
+
+
+def test_pose_inputs_follow_the_feature_name_convention() -> None:
+    assert orientation_columns(("x", "y", "cos_theta", "sin_theta")) == (2, 3)
+    assert orientation_columns(("theta", "x", "y")) == (0,)
+    assert orientation_columns(("x", "y", "size")) is None
+    assert position_columns(("a", "y", "x")) == (2, 1) and position_columns(("x", "z")) is None
+    th = np.array([0.3, -2.0, 3.0], np.float32)
+    fi_cs = torch.as_tensor(np.stack([[1.0, 2.0, np.cos(t), np.sin(t)] for t in th]), dtype=torch.float32)
+    fi_th = torch.as_tensor(np.stack([[t, 1.0, 2.0] for t in th]), dtype=torch.float32)
+    fj = torch.as_tensor([[2.0, 3.0], [0.0, 2.0], [1.0, 1.5]])
+    a = pose_inputs(fi_cs, fj, (0, 1, (0, 1), (2, 3), (0, 1)))
+    b = pose_inputs(fi_th, fj, (0, 1, (1, 2), (0,), (0, 1)))
+    for k in range(3):
+        dx, dy = float(fj[k, 0]) - 1.0, float(fj[k, 1]) - 2.0
+        fwd, lat = dx * np.cos(th[k]) + dy * np.sin(th[k]), dy * np.cos(th[k]) - dx * np.sin(th[k])
+        want = [fwd, lat, np.hypot(dx, dy), np.arctan2(lat, fwd)]
+        assert a[k].tolist() == pytest.approx(want, abs=1e-5)
+        assert b[k].tolist() == pytest.approx(want, abs=1e-5)
+
+
+def test_pose_features_learn_a_narrow_field_of_view_that_pair_differences_do_not(tmp_path) -> None:
+    # 32 trajectories of 8 steps: with pose inputs the loss ends near 1e-3 (seeds 0-3 measured: 6e-4
+    # to 3e-3); from pair differences alone 0.09-0.3 (they need products of dx, dy and cos/sin theta)
+    index = DatasetIndex(se2_world(32, seed=1))
+    cfg = TrainConfig(epochs=60, seed=1)
+    with_pose = train_hypotheses(Trainer(index, cfg), [SEES])[0]
+    without = train_hypotheses(Trainer(index, replace(cfg, pose_features=False)), [SEES])[0]
+    net = with_pose.classifier.net
+    assert net.poses == ((0, 1, (0, 1), (2, 3), (0, 1)),)  # thing's position in the viewer's frame only
+    assert without.classifier.net.poses == ()
+    assert with_pose.val_loss < 0.005 < without.val_loss
+    assert without.val_loss > 10 * with_pose.val_loss
+    test = se2_world(6, n_things=4, seed=7)  # more things than in training
+    agree = total = 0
+    for tr in test.trajectories:
+        for s in tr.states[1:]:
+            for objs, p in zip(*with_pose.classifier.probabilities(s), strict=True):
+                agree += (p >= 0.5) == truth_sees(s, objs)
+                total += 1
+    assert agree / total > 0.97
+    with_pose.classifier.save(tmp_path / "s.pt")
+    back = LearnedClassifier.load(tmp_path / "s.pt")
+    assert back.net.poses == net.poses
+    s = test.trajectories[0].states[3]
+    assert np.allclose(back.probabilities(s)[1], with_pose.classifier.probabilities(s)[1], atol=1e-6)
+
+
+def test_batched_training_equals_sequential_with_pose_inputs() -> None:
+    index = DatasetIndex(se2_world(8, seed=2))
+    cfg = TrainConfig(epochs=4, seed=2)
+    plain = EffectHypothesis(("viewer", "thing"), (ControllerEffect("turn-to", ADD, (0, 1)),))
+    batched = train_hypotheses(Trainer(index, cfg), [SEES, plain])
+    seq = train_sequential(Trainer(index, cfg), [SEES, plain])
+    for b, s in zip(batched, seq, strict=True):
+        assert b.classifier.net.poses and b.classifier.net.poses == s.classifier.net.poses
+        assert b.val_loss == pytest.approx(s.val_loss, rel=1e-4, abs=1e-6)
+        s0 = index.dataset.trajectories[0].states[3]
+        assert np.allclose(b.classifier.probabilities(s0)[1], s.classifier.probabilities(s0)[1], atol=1e-4)

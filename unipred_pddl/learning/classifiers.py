@@ -11,6 +11,14 @@ Determinism: a hypothesis's initial weights depend only on (seed, hypothesis key
 order only on (seed, signature), so a hypothesis trains to the same weights whether it is trained
 alone, in any group, or in a resumed run. ``torch.set_num_threads(config.threads)`` (default 1) is
 set before training: on small shared machines more threads collapse under contention.
+
+Relational inputs (generic, read off feature names; see docs/dataset.md, "Feature names the learner reads"): for
+every pair of arguments the differences of their same-named features (``pair_differences``), and
+for every ordered pair (i, j) where argument i has an orientation (features ``cos_theta`` and
+``sin_theta``, else ``theta``) and both have positions ``x``, ``y``, j's position in i's frame:
+forward, lateral, distance and bearing (``pose_features``). "j lies within ±ε of i's heading" is a
+threshold on one bearing input, where from (dx, dy, cos θ, sin θ) a ReLU MLP would have to form
+products — which it learns poorly from a few hundred transitions.
 """
 
 from __future__ import annotations
@@ -67,6 +75,7 @@ class TrainConfig:
     eval_batch_transitions: int = 2048
     pair_differences: bool = True  # feed same-named feature differences of argument pairs to the head
     pair_fine_scale: float = 10.0  # also tanh(scale * difference / std) (0: off)
+    pose_features: bool = True  # feed the other argument's position in an oriented argument's frame
 
     def encoder(self, type_name: str) -> EncoderConfig:
         return self.encoders.get(type_name, EncoderConfig())
@@ -78,7 +87,7 @@ class TrainConfig:
                 "encoders": {k: v.to_json() for k, v in sorted(self.encoders.items())},
                 "max_group": self.max_group, "threads": self.threads,
                 "js_reduction": self.loss.js_reduction, "pair_differences": self.pair_differences,
-                "pair_fine_scale": self.pair_fine_scale}
+                "pair_fine_scale": self.pair_fine_scale, "pose_features": self.pose_features}
 
 
 def _seed_of(*parts: Any) -> int:
@@ -90,19 +99,56 @@ def _seed_of(*parts: Any) -> int:
 Pair = tuple[int, int, tuple[int, ...], tuple[int, ...]]
 """Argument positions (i, j) and the positions of their shared feature names in each one's features."""
 
+Pose = tuple[int, int, tuple[int, int], tuple[int, ...], tuple[int, int]]
+"""Argument i (oriented), argument j, then feature columns: i's (x, y), i's orientation —
+(cos_theta, sin_theta) or (theta,) — and j's (x, y)."""
+
+POSE_DIMS = 4  # forward, lateral, distance, bearing
+POSE_FINE = (0, 1, 3)  # the ones with a sharp "zero" (ahead / on the heading line); distance has none
+
+
+def orientation_columns(names: Sequence[str]) -> tuple[int, ...] | None:
+    """The feature columns that orient an object of a type with these feature names (the convention
+    of docs/dataset.md): (cos_theta, sin_theta) if both are named, else (theta,), else None."""
+    if "cos_theta" in names and "sin_theta" in names:
+        return (list(names).index("cos_theta"), list(names).index("sin_theta"))
+    if "theta" in names:
+        return (list(names).index("theta"),)
+    return None
+
+
+def position_columns(names: Sequence[str]) -> tuple[int, int] | None:
+    return (list(names).index("x"), list(names).index("y")) if "x" in names and "y" in names else None
+
+
+def pose_inputs(fi: torch.Tensor, fj: torch.Tensor, pose: Pose) -> torch.Tensor:
+    """[M, 4]: j's position relative to i in i's frame — forward, lateral (left positive), distance —
+    and the bearing atan2(lateral, forward) in (-π, π], from raw feature rows of i and j."""
+    _, _, (xi, yi), ori, (xj, yj) = pose
+    if len(ori) == 2:
+        c, s = fi[:, ori[0]], fi[:, ori[1]]
+    else:
+        c, s = torch.cos(fi[:, ori[0]]), torch.sin(fi[:, ori[0]])
+    dx, dy = fj[:, xj] - fi[:, xi], fj[:, yj] - fi[:, yi]
+    fwd, lat = dx * c + dy * s, dy * c - dx * s
+    return torch.stack([fwd, lat, torch.sqrt(dx * dx + dy * dy + 1e-12), torch.atan2(lat, fwd)], dim=-1)
+
 
 class PredicateNet(nn.Module):
     """Embeds each argument with its type's extractor, concatenates, MLP head → one logit.
 
     With ``pairs``, the head also reads, for every pair of arguments, the differences of their
     same-named raw features (standardised) — a generic relational input (e.g. relative positions)
-    that an MLP on concatenated standardised features finds hard to form from few data.
+    that an MLP on concatenated standardised features finds hard to form from few data. With
+    ``poses``, it reads ``pose_inputs`` of each (standardised). With ``fine_scale`` > 0 both also
+    come as a fine copy tanh(scale · value / std) (not the distance: it has no sharp zero).
     """
 
     def __init__(self, arg_types: Sequence[str], extractors: Mapping[str, FeatureExtractor],
                  hidden: Sequence[int], pairs: Sequence[Pair] = (),
                  pair_mean: np.ndarray | None = None, pair_std: np.ndarray | None = None,
-                 fine_scale: float = 0.0) -> None:
+                 fine_scale: float = 0.0, poses: Sequence[Pose] = (),
+                 pose_mean: np.ndarray | None = None, pose_std: np.ndarray | None = None) -> None:
         super().__init__()
         if not arg_types:
             raise ValueError("nullary predicates are not supported by PredicateNet")
@@ -121,6 +167,18 @@ class PredicateNet(nn.Module):
             self.pair_norm = None
         self.fine = float(fine_scale)
         n_in = n_pair * (2 if self.pairs and self.fine > 0 else 1) if self.pairs else 0
+        self.poses: tuple[Pose, ...] = tuple((int(i), int(j), (int(a[0]), int(a[1])), tuple(int(x) for x in o),
+                                              (int(b[0]), int(b[1]))) for i, j, a, o, b in poses)
+        if self.poses:
+            n_pose = POSE_DIMS * len(self.poses)
+            mean = np.zeros(n_pose, np.float32) if pose_mean is None else pose_mean
+            std = np.ones(n_pose, np.float32) if pose_std is None else pose_std
+            self.pose_norm: nn.Module | None = _Standardise(mean, std)
+            fine_cols = [POSE_DIMS * k + d for k in range(len(self.poses)) for d in POSE_FINE]
+            self._pose_fine_cols = torch.as_tensor(fine_cols, dtype=torch.int64)
+            n_in += n_pose + (len(fine_cols) if self.fine > 0 else 0)
+        else:
+            self.pose_norm = None
         dims = [sum(extractors[t].out_dim for t in arg_types) + n_in, *hidden]
         layers: list[nn.Module] = []
         for a, b in itertools.pairwise(dims):
@@ -138,6 +196,13 @@ class PredicateNet(nn.Module):
             parts.append(fi[:, a] - fj[:, b])
         return torch.cat(parts, dim=-1)
 
+    def pose_features(self, inputs: Mapping[str, Mapping[str, torch.Tensor]],
+                      index: Sequence[torch.Tensor]) -> torch.Tensor:
+        """Raw ``pose_inputs`` of every pose [M, 4 * n_pose] (before standardisation)."""
+        return torch.cat([pose_inputs(inputs[self.arg_types[p[0]]]["features"][index[p[0]]],
+                                      inputs[self.arg_types[p[1]]]["features"][index[p[1]]], p)
+                          for p in self.poses], dim=-1)
+
     def forward(self, inputs: Mapping[str, Mapping[str, torch.Tensor]],
                 index: Sequence[torch.Tensor]) -> torch.Tensor:
         emb = {t: self.extractors[self.slot[t]](inputs[t]) for t in self.type_names}
@@ -148,6 +213,12 @@ class PredicateNet(nn.Module):
             if self.fine > 0:
                 # a fine-resolution copy around zero difference: "same place" relations are sharp
                 cols.append(torch.tanh(d * (self.fine / self.pair_norm.std)))
+        if self.pose_norm is not None:
+            q = self.pose_features(inputs, index)
+            cols.append(self.pose_norm(q))
+            if self.fine > 0:
+                fc = self._pose_fine_cols
+                cols.append(torch.tanh(q[:, fc] * (self.fine / self.pose_norm.std[fc])))
         return self.head(torch.cat(cols, dim=-1)).squeeze(-1)
 
 
@@ -164,6 +235,9 @@ class _Prepared:
     pairs: tuple[Pair, ...] = ()
     pair_mean: np.ndarray | None = None
     pair_std: np.ndarray | None = None
+    poses: tuple[Pose, ...] = ()
+    pose_mean: np.ndarray | None = None
+    pose_std: np.ndarray | None = None
 
 
 class Trainer:
@@ -194,6 +268,8 @@ class Trainer:
             prep = _Prepared(key, g, inputs, raw, nump, fdims)
             if self.config.pair_differences:
                 self._fit_pairs(prep)
+            if self.config.pose_features:
+                self._fit_poses(prep)
             self._prepared[key] = prep
         return self._prepared[key]
 
@@ -217,11 +293,30 @@ class Trainer:
         prep.pairs = tuple(pairs)
         prep.pair_mean, prep.pair_std = feature_stats(diffs)
 
+    def _fit_poses(self, prep: _Prepared) -> None:
+        g = prep.groundings
+        poses: list[Pose] = []
+        for i, j in itertools.permutations(range(len(g.arg_types)), 2):
+            ti, tj = g.arg_types[i], g.arg_types[j]
+            if self.config.encoder(ti).kind == "dino" or self.config.encoder(tj).kind == "dino":
+                continue
+            ni, nj = self.index.tables[ti].feature_names, self.index.tables[tj].feature_names
+            pi, oi, pj = position_columns(ni), orientation_columns(ni), position_columns(nj)
+            if pi is not None and oi is not None and pj is not None:
+                poses.append((i, j, pi, oi, pj))
+        if not poses:
+            return
+        rows = np.arange(g.rows) if g.rows <= 50_000 else np.linspace(0, g.rows - 1, 50_000).astype(np.int64)
+        feats = [torch.as_tensor(prep.raw[t]["features"][g.before[rows, k]]) for k, t in enumerate(g.arg_types)]
+        q = torch.cat([pose_inputs(feats[p[0]], feats[p[1]], p) for p in poses], dim=-1).numpy()
+        prep.poses = tuple(poses)
+        prep.pose_mean, prep.pose_std = feature_stats(q)
+
     def new_net(self, prep: _Prepared, h: EffectHypothesis) -> PredicateNet:
         torch.manual_seed(_seed_of(self.config.seed, h.key))
         ex = {t: build_extractor(self.config.encoder(t), prep.raw[t]) for t in set(prep.groundings.arg_types)}
         return PredicateNet(prep.groundings.arg_types, ex, self.config.hidden, prep.pairs, prep.pair_mean,
-                            prep.pair_std, self.config.pair_fine_scale)
+                            prep.pair_std, self.config.pair_fine_scale, prep.poses, prep.pose_mean, prep.pose_std)
 
     # -- minibatches ----------------------------------------------------------------------------
     def batch(self, prep: _Prepared, trans: np.ndarray) -> tuple[dict, list[torch.Tensor], np.ndarray, np.ndarray]:
@@ -503,6 +598,7 @@ class LearnedClassifier:
                 "feature_dims": dict(sorted(self.feature_dims.items())), "hidden": list(self.hidden),
                 "threshold": self.threshold, "pairs": [[i, j, list(a), list(b)] for i, j, a, b in self.net.pairs],
                 "fine_scale": self.net.fine,
+                "poses": [[i, j, list(a), list(o), list(b)] for i, j, a, o, b in self.net.poses],
                 "predicate": None if self.predicate is None else self.predicate.name}
 
     def save(self, path: Path | str) -> None:
@@ -518,7 +614,8 @@ class LearnedClassifier:
         encs = {t: EncoderConfig.from_json(e) for t, e in m["encoders"].items()}
         ex = {t: empty_extractor(encs[t], int(m["feature_dims"][t])) for t in set(m["arg_types"])}
         net = PredicateNet(m["arg_types"], ex, m["hidden"], [tuple(p) for p in m.get("pairs", [])],
-                           fine_scale=float(m.get("fine_scale", 0.0)))
+                           fine_scale=float(m.get("fine_scale", 0.0)),
+                           poses=[tuple(p) for p in m.get("poses", [])])
         net.load_state_dict(torch.load(path, map_location="cpu", weights_only=True))
         clf = LearnedClassifier(m["types"], m["arg_types"], net, encs, m["num_points"], m["feature_dims"],
                                 m["hidden"], float(m.get("threshold", 0.5)))
