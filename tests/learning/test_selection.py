@@ -116,3 +116,33 @@ def test_given_goal_predicates_offer_their_forall_not_forms(setting) -> None:  #
     off = Selector("tc", ds.types, ds.controllers, demos, env.given_predicates, cands,
                    SelectionConfig(max_selected=1, given_forms=())).run()
     assert set(off.curve[0].candidates) == first - want
+
+
+def test_one_misgrounded_state_does_not_drop_a_precondition_below_full_support(setting) -> None:  # type: ignore[no-untyped-def]
+    import copy
+
+    from unipred_pddl.learning.operators import learn_operators
+
+    env, ds, demos, cands = setting
+    by = {c.name: c for c in cands}
+    noisy = copy.copy(demos)
+    noisy.atoms = dict(demos.atoms)
+    free = [list(traj) for traj in demos.atoms["q-free"]]
+    # the classifier misses "hand free" in the state before the first demonstration's first pick
+    ti, t = next((i, k) for i, task in enumerate(demos.tasks) for k, (c, _) in enumerate(task.steps)
+                 if c == "pick-toy-from-table")
+    assert free[ti][t]
+    free[ti][t] = frozenset()
+    noisy.atoms["q-free"] = free
+    names = [p.name for p in env.given_predicates] + ["q-free", "q-held"]
+    hyps = {n: by[n].hypothesis for n in ("q-free", "q-held")}
+    data = [p.name for p in env.given_predicates if p.kind is not PredicateKind.STATIC]
+
+    def pick_pre(support: float) -> set:
+        ops = {o.name: o for o in learn_operators(ds.controllers, noisy, names, hyps, data, support)}
+        return _atoms(ops["pick-toy-from-table"].precondition)
+
+    picks = sum(c == "pick-toy-from-table" for task in demos.tasks for c, _ in task.steps)
+    assert ("q-free", "?r") not in pick_pre(1.0)  # the plain intersection rule loses it
+    assert ("q-free", "?r") in pick_pre(1.0 - 1.5 / picks)
+    assert ("q-held", "?r", "?t") not in pick_pre(1.0 - 1.5 / picks)  # never true before a pick

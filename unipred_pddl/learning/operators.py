@@ -162,8 +162,14 @@ def learn_operators(
     predicates: Sequence[str],
     hypotheses: Mapping[str, EffectHypothesis],
     data_effects: Sequence[str] = (),
+    precondition_support: float = 1.0,
 ) -> tuple[Operator, ...]:
     """One operator per demonstrated controller over ``predicates`` (names grounded in ``demos``).
+
+    Preconditions: the lifted atoms true before at least ``precondition_support`` of the
+    controller's demonstrated steps (1.0: the intersection rule). Below 1, one misgrounded state
+    of a learned classifier among hundreds no longer drops a precondition every other step shows
+    (Satellites' "sees the calibration target" before calibrate).
 
     ``hypotheses`` gives the effects of the basic predicates; ``data_effects`` names the predicates
     whose effects are read off the data (consistent lifted adds/deletes). Every other predicate
@@ -172,6 +178,8 @@ def learn_operators(
     names = sorted(set(predicates))
     data_names = sorted(set(data_effects) & set(names))
     pre: dict[str, frozenset[Atom] | None] = {c.name: None for c in controllers}
+    seen: dict[str, dict[Atom, int]] = {c.name: {} for c in controllers}
+    steps: dict[str, int] = {c.name: 0 for c in controllers}
     adds: dict[str, frozenset[Atom] | None] = {c.name: None for c in controllers}
     dels: dict[str, frozenset[Atom] | None] = {c.name: None for c in controllers}
     params = {c.name: controller_variables(c) for c in controllers}
@@ -183,6 +191,11 @@ def learn_operators(
             before = demos.state(i, t, names)
             lifted = _lift(before, binding)
             pre[cname] = lifted if pre[cname] is None else pre[cname] & lifted  # type: ignore[operator]
+            if precondition_support < 1.0:
+                steps[cname] += 1
+                counts = seen[cname]
+                for a in lifted:
+                    counts[a] = counts.get(a, 0) + 1
             if data_names:
                 b = demos.state(i, t, data_names)
                 a = demos.state(i, t + 1, data_names)
@@ -211,6 +224,9 @@ def learn_operators(
             (add if e.kind is EffectKind.ADD else delete).add(Atom(pred, terms))
             if e.exclusive is not None:
                 exclusive.append(exclusive_delete(pred, terms, e.exclusive, h.types[e.exclusive], vs))
+        if precondition_support < 1.0:
+            need = precondition_support * steps[c.name] - 1e-9
+            pre[c.name] = frozenset(a for a, k in seen[c.name].items() if k >= need)
         precondition = conjunction(sorted(pre[c.name], key=_atom_key))  # type: ignore[arg-type]
         effect = EffectClause(tuple(sorted(add, key=_atom_key)), tuple(sorted(delete, key=_atom_key)))
         clauses = ((effect,) if (add or delete) else ()) + tuple(

@@ -99,14 +99,18 @@ def select(dataset: Dataset, env, pool: Sequence[LearnedPredicate], config: Sele
 
 
 def build_model(dataset: Dataset, env, pool: Sequence[LearnedPredicate], selection: SelectionResult,  # type: ignore[no-untyped-def]
-                sampler_config: SamplerConfig | None = None, meta: dict | None = None) -> LearnedModel:
-    """Operators (intersection rule) over the selected predicates, samplers, and the model."""
+                sampler_config: SamplerConfig | None = None, meta: dict | None = None,
+                precondition_support: float | None = None) -> LearnedModel:
+    """Operators (intersection rule, ``SelectionConfig.precondition_support`` unless given) over the
+    selected predicates, samplers, and the model."""
+    if precondition_support is None:
+        precondition_support = SelectionConfig().precondition_support
     sampler_config = sampler_config or SamplerConfig()
     chosen = [b for b in pool if b.name in set(selection.basic)]
     demos = ground_demos(dataset, env, chosen)
     cands = [BasicCandidate(b.predicate, b.hypothesis, b.val_loss) for b in chosen]
     sym = assemble(_domain_name(env.name), dataset.types, dataset.controllers, demos, env.given_predicates,
-                   cands, selection.derived, selection.derived_aware)
+                   cands, selection.derived, selection.derived_aware, precondition_support)
     samplers = learn_samplers(dataset, dataset.controllers, sampler_config)
     return LearnedModel(env.name, tuple(dataset.types), tuple(dataset.controllers), tuple(env.given_predicates),
                         chosen, sym.derived, sym.derived_aware, sym.domain, samplers, env.classifiers(),
@@ -120,8 +124,10 @@ def _domain_name(env_name: str) -> str:
 def learn_from_pool(dataset: Dataset, env, pool: Sequence[LearnedPredicate],  # type: ignore[no-untyped-def]
                     selection: SelectionConfig | None = None,
                     samplers: SamplerConfig | None = None) -> tuple[LearnedModel, SelectionResult]:
-    sel = select(dataset, env, pool, selection or SelectionConfig())
-    return build_model(dataset, env, pool, sel, samplers, {"selection": sel.to_json()}), sel
+    selection = selection or SelectionConfig()
+    sel = select(dataset, env, pool, selection)
+    return build_model(dataset, env, pool, sel, samplers, {"selection": sel.to_json()},
+                       selection.precondition_support), sel
 
 
 # -- the resumable run --------------------------------------------------------------------------------------
@@ -275,7 +281,8 @@ def run_pipeline(folder: Path | str, config: LearnConfig, env=None,  # type: ign
         say("skills", "operators and samplers")
         t0 = time.perf_counter()
         model = build_model(ds, env, pool, sel, config.samplers,
-                            {"selection": sel.to_json(), "config": config.to_json()})
+                            {"selection": sel.to_json(), "config": config.to_json()},
+                            config.selection.precondition_support)
         model.save(run.model_dir)
         tau = time.perf_counter() - t0
         run.save_stage("skills", {"operators": [o.name for o in model.domain.operators], "seconds": tau})

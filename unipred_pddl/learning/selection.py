@@ -53,6 +53,9 @@ class SelectionConfig:
     # "no block on it", over the given ``on``); the other forms of goal predicates ("every toy is
     # in the box") mostly restate the demonstrations' order and over-constrain the operators.
     given_forms: tuple[str, ...] = ("forall-not",)
+    # an operator's precondition: lifted atoms true before at least this share of its demonstrated
+    # steps (1.0 is the plain intersection rule; learned classifiers misground a state now and then)
+    precondition_support: float = 0.98
     score: ScoreConfig = field(default_factory=ScoreConfig)
 
 
@@ -112,6 +115,7 @@ def assemble(
     basics: Sequence[BasicCandidate],
     derived: Sequence[DerivedForm],
     derived_aware: bool = True,
+    precondition_support: float = 1.0,
 ) -> SymbolicModel:
     """Operators and domain of the given predicates, ``basics`` and ``derived`` (all grounded in ``demos``)."""
     forms = tuple(d if derived_aware else d.as_basic() for d in derived)
@@ -122,7 +126,7 @@ def assemble(
     data = [p.name for p in given if p.kind is not PredicateKind.STATIC]
     if not derived_aware:
         data += [f.name for f in forms]
-    ops = learn_operators(controllers, demos, state_preds, hyps, data)
+    ops = learn_operators(controllers, demos, state_preds, hyps, data, precondition_support)
     axioms: list[Axiom] = [f.axiom for f in forms] if derived_aware else []
     preds = [*given, *(b.predicate for b in basics), *(f.predicate for f in forms)]
     domain = build_domain(name, types, preds, ops, axioms)
@@ -154,7 +158,7 @@ class Selector:
     def model(self, names: Sequence[str], forms: dict[str, DerivedForm]) -> SymbolicModel:
         basics, derived = self._split(names, forms)
         return assemble(self.name, self.types, self.controllers, self.demos, self.given, basics, derived,
-                        self.config.derived_aware)
+                        self.config.derived_aware, self.config.precondition_support)
 
     def evaluate(self, names: Sequence[str], forms: dict[str, DerivedForm]) -> ScoreResult:
         self.evaluations += 1
