@@ -205,14 +205,14 @@ def test_pose_inputs_follow_the_feature_name_convention() -> None:
     for k in range(3):
         dx, dy = float(fj[k, 0]) - 1.0, float(fj[k, 1]) - 2.0
         fwd, lat = dx * np.cos(th[k]) + dy * np.sin(th[k]), dy * np.cos(th[k]) - dx * np.sin(th[k])
-        want = [fwd, lat, np.hypot(dx, dy), np.arctan2(lat, fwd)]
+        want = [fwd, lat, np.hypot(dx, dy), np.arctan2(lat, fwd), abs(np.arctan2(lat, fwd))]
         assert a[k].tolist() == pytest.approx(want, abs=1e-5)
         assert b[k].tolist() == pytest.approx(want, abs=1e-5)
 
 
 def test_pose_features_learn_a_narrow_field_of_view_that_pair_differences_do_not(tmp_path) -> None:
-    # 32 trajectories of 8 steps: with pose inputs the loss ends near 1e-3 (seeds 0-3 measured: 6e-4
-    # to 3e-3); from pair differences alone 0.09-0.3 (they need products of dx, dy and cos/sin theta)
+    # 32 trajectories of 8 steps: with pose inputs the loss ends near 1e-3 (seeds 0-3 measured: 3e-4
+    # to 1.5e-3); from pair differences alone 0.09-0.3 (they need products of dx, dy and cos/sin theta)
     index = DatasetIndex(se2_world(32, seed=1))
     cfg = TrainConfig(epochs=60, seed=1)
     with_pose = train_hypotheses(Trainer(index, cfg), [SEES])[0]

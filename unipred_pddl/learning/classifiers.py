@@ -16,8 +16,8 @@ Relational inputs (generic, read off feature names; see docs/dataset.md, "Featur
 every pair of arguments the differences of their same-named features (``pair_differences``), and
 for every ordered pair (i, j) where argument i has an orientation (features ``cos_theta`` and
 ``sin_theta``, else ``theta``) and both have positions ``x``, ``y``, j's position in i's frame:
-forward, lateral, distance and bearing (``pose_features``). "j lies within ±ε of i's heading" is a
-threshold on one bearing input, where from (dx, dy, cos θ, sin θ) a ReLU MLP would have to form
+forward, lateral, distance, bearing and |bearing| (``pose_features``). "j lies within ±ε of i's
+heading" is a threshold on one input, where from (dx, dy, cos θ, sin θ) a ReLU MLP would have to form
 products — which it learns poorly from a few hundred transitions.
 """
 
@@ -103,8 +103,8 @@ Pose = tuple[int, int, tuple[int, int], tuple[int, ...], tuple[int, int]]
 """Argument i (oriented), argument j, then feature columns: i's (x, y), i's orientation —
 (cos_theta, sin_theta) or (theta,) — and j's (x, y)."""
 
-POSE_DIMS = 4  # forward, lateral, distance, bearing
-POSE_FINE = (0, 1, 3)  # the ones with a sharp "zero" (ahead / on the heading line); distance has none
+POSE_DIMS = 5  # forward, lateral, distance, bearing, |bearing|
+POSE_FINE = (0, 1, 3, 4)  # the ones with a sharp "zero" (ahead / on the heading line); distance has none
 
 
 def orientation_columns(names: Sequence[str]) -> tuple[int, ...] | None:
@@ -122,8 +122,11 @@ def position_columns(names: Sequence[str]) -> tuple[int, int] | None:
 
 
 def pose_inputs(fi: torch.Tensor, fj: torch.Tensor, pose: Pose) -> torch.Tensor:
-    """[M, 4]: j's position relative to i in i's frame — forward, lateral (left positive), distance —
-    and the bearing atan2(lateral, forward) in (-π, π], from raw feature rows of i and j."""
+    """[M, 5]: j's position relative to i in i's frame — forward, lateral (left positive), distance —
+    the bearing atan2(lateral, forward) in (-π, π] and its size |bearing|, from raw feature rows of
+    i and j. |bearing| (and its fine copy) makes "within ±ε of the heading" one threshold instead of
+    two (Satellites' exclusive sees, 100/200/500 demonstrations, 3-4 seeds each: 7 of 10 runs below the
+    0.005 acceptance threshold with it, 5 of 10 without)."""
     _, _, (xi, yi), ori, (xj, yj) = pose
     if len(ori) == 2:
         c, s = fi[:, ori[0]], fi[:, ori[1]]
@@ -131,7 +134,8 @@ def pose_inputs(fi: torch.Tensor, fj: torch.Tensor, pose: Pose) -> torch.Tensor:
         c, s = torch.cos(fi[:, ori[0]]), torch.sin(fi[:, ori[0]])
     dx, dy = fj[:, xj] - fi[:, xi], fj[:, yj] - fi[:, yi]
     fwd, lat = dx * c + dy * s, dy * c - dx * s
-    return torch.stack([fwd, lat, torch.sqrt(dx * dx + dy * dy + 1e-12), torch.atan2(lat, fwd)], dim=-1)
+    b = torch.atan2(lat, fwd)
+    return torch.stack([fwd, lat, torch.sqrt(dx * dx + dy * dy + 1e-12), b, b.abs()], dim=-1)
 
 
 class PredicateNet(nn.Module):
