@@ -29,7 +29,7 @@ import itertools
 import json
 import math
 import time
-from collections.abc import Mapping, Sequence
+from collections.abc import Iterable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -277,14 +277,20 @@ class Trainer:
             self._prepared[key] = prep
         return self._prepared[key]
 
+    def _named(self, g: SignatureGroundings, pairs: Iterable[tuple[int, int]]
+               ) -> Iterator[tuple[int, int, tuple[str, ...], tuple[str, ...]]]:
+        """Argument pairs with their types' feature names, skipping ``dino`` arguments (their
+        "features" start with embeddings, not named features)."""
+        for i, j in pairs:
+            ti, tj = g.arg_types[i], g.arg_types[j]
+            if self.config.encoder(ti).kind == "dino" or self.config.encoder(tj).kind == "dino":
+                continue
+            yield i, j, tuple(self.index.tables[ti].feature_names), tuple(self.index.tables[tj].feature_names)
+
     def _fit_pairs(self, prep: _Prepared) -> None:
         g = prep.groundings
         pairs: list[Pair] = []
-        for i, j in itertools.combinations(range(len(g.arg_types)), 2):
-            ti, tj = g.arg_types[i], g.arg_types[j]
-            if self.config.encoder(ti).kind == "dino" or self.config.encoder(tj).kind == "dino":
-                continue  # their "features" start with embeddings, not named features
-            ni, nj = self.index.tables[ti].feature_names, self.index.tables[tj].feature_names
+        for i, j, ni, nj in self._named(g, itertools.combinations(range(len(g.arg_types)), 2)):
             common = [n for n in ni if n in nj]
             if common:
                 pairs.append((i, j, tuple(ni.index(n) for n in common), tuple(nj.index(n) for n in common)))
@@ -300,11 +306,7 @@ class Trainer:
     def _fit_poses(self, prep: _Prepared) -> None:
         g = prep.groundings
         poses: list[Pose] = []
-        for i, j in itertools.permutations(range(len(g.arg_types)), 2):
-            ti, tj = g.arg_types[i], g.arg_types[j]
-            if self.config.encoder(ti).kind == "dino" or self.config.encoder(tj).kind == "dino":
-                continue
-            ni, nj = self.index.tables[ti].feature_names, self.index.tables[tj].feature_names
+        for i, j, ni, nj in self._named(g, itertools.permutations(range(len(g.arg_types)), 2)):
             pi, oi, pj = position_columns(ni), orientation_columns(ni), position_columns(nj)
             if pi is not None and oi is not None and pj is not None:
                 poses.append((i, j, pi, oi, pj))
