@@ -155,6 +155,21 @@ def dataset_stats(dataset: Dataset, atol: float = 1e-6) -> DatasetStats:
                         {t: int(max(v)) for t, v in sorted(counts.items())})
 
 
+def type_signatures(context: ProposerContext, max_arity: int) -> list[tuple[str, ...]]:
+    """Every multiset of up to ``max_arity`` types that some controller acts on and that some
+    demonstration has enough objects of (sorted type names, shortest first)."""
+    hier = context.hierarchy
+    present = [t for t, n in context.stats.objects_per_type.items() if n > 0]
+    acted = sorted({t for t in present
+                    if any(hier.is_subtype(t, a) for c in context.controllers for a in c.arg_types)})
+    out = []
+    for k in range(1, max_arity + 1):
+        for combo in itertools.combinations_with_replacement(acted, k):
+            if all(context.stats.at_most(t) >= combo.count(t) for t in set(combo)):
+                out.append(combo)
+    return out
+
+
 def build_context(dataset: Dataset, given_predicates: Sequence[Predicate] = (),
                   given_classifiers: Mapping[str, Any] | None = None) -> ProposerContext:
     """The proposer context of a dataset (types, controllers, statistics) and the given predicates;

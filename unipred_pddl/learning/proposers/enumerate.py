@@ -26,13 +26,12 @@ run continues exactly where it stopped.
 
 from __future__ import annotations
 
-import itertools
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 
 from ..effects import ControllerEffect, EffectHypothesis, EffectKind, arg_maps
-from .base import ControllerStats, History, HistoryEntry, ProposerContext
+from .base import ControllerStats, History, HistoryEntry, ProposerContext, type_signatures
 
 Choice = tuple[EffectKind, tuple[int, ...], int | None] | None  # kind, arg_map, exclusive
 
@@ -65,18 +64,10 @@ class EnumerateProposer:
     # -- the search space -----------------------------------------------------------------------
     def signatures(self, context: ProposerContext) -> list[_Signature]:
         hier = context.hierarchy
-        present = [t for t, n in context.stats.objects_per_type.items() if n > 0]
-        acted = sorted({t for t in present
-                        if any(hier.is_subtype(t, a) for c in context.controllers for a in c.arg_types)})
         if self.config.signatures is not None:
             cands = [tuple(s) for s in self.config.signatures]
         else:
-            cands = []
-            for k in range(1, self.config.max_arity + 1):
-                for combo in itertools.combinations_with_replacement(acted, k):
-                    need = {t: combo.count(t) for t in combo}
-                    if all(context.stats.at_most(t) >= n for t, n in need.items()):
-                        cands.append(combo)
+            cands = type_signatures(context, self.config.max_arity)
         out = []
         for types in cands:
             fixed, branching, options = [], [], []

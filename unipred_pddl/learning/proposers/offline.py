@@ -69,7 +69,7 @@ from typing import Any
 import numpy as np
 
 from ..effects import ControllerEffect, EffectHypothesis, EffectKind, arg_maps
-from .base import DatasetStats, History, ProposerContext, _observation_changed
+from .base import DatasetStats, History, ProposerContext, _observation_changed, type_signatures
 
 Option = tuple[EffectKind, tuple[int, ...], int | None]  # kind, arg_map, exclusive parameter
 Event = tuple[int, int, tuple[str, ...], int]  # trajectory, step, atom, +1 add | -1 delete | 0 reset
@@ -226,17 +226,7 @@ class OfflineProposer:
         return 1 + math.floor((rel - self.config.first_tier) / self.config.tier_width)
 
     def _signatures(self, context: ProposerContext) -> list[tuple[str, ...]]:
-        hier = context.hierarchy
-        present = [t for t, n in context.stats.objects_per_type.items() if n > 0]
-        acted = sorted({t for t in present
-                        if any(hier.is_subtype(t, a) for c in context.controllers for a in c.arg_types)})
-        out = []
-        for k in range(1, self.config.max_arity + 1):
-            for combo in itertools.combinations_with_replacement(acted, k):
-                need = {t: combo.count(t) for t in combo}
-                if all(context.stats.at_most(t) >= n for t, n in need.items()):
-                    out.append(combo)
-        return out
+        return type_signatures(context, self.config.max_arity)
 
     def _options(self, context: ProposerContext, types: tuple[str, ...]) -> dict[str, list[Option]]:
         out: dict[str, list[Option]] = {}
