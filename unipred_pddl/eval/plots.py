@@ -85,15 +85,8 @@ def plot_runs(runs: Sequence[Path | str], out: Path | str, labels: Sequence[str]
     ax.set_xlabel("invention iteration")
     ax.set_ylabel("valid predicates (cumulative)")
     ax.set_title("Predicate invention")
-    if drawn or target is not None:
-        ax.legend(fontsize=8)
-    else:
-        ax.text(0.5, 0.5, "no invention iterations recorded", ha="center", va="center", transform=ax.transAxes)
-    fig.tight_layout()
-    f = out / "valid_predicates.png"
-    fig.savefig(f, dpi=120)
-    plt.close(fig)
-    written.append(f)
+    written.append(_finish(fig, ax, drawn or target is not None, "no invention iterations recorded",
+                           out / "valid_predicates.png"))
 
     fig, ax = plt.subplots(figsize=(5.5, 3.6))
     drawn = False
@@ -105,15 +98,7 @@ def plot_runs(runs: Sequence[Path | str], out: Path | str, labels: Sequence[str]
     ax.set_xlabel("hill-climbing step")
     ax.set_ylabel("selection score J (lower is better)")
     ax.set_title("Derived-aware predicate selection")
-    if drawn:
-        ax.legend(fontsize=8)
-    else:
-        ax.text(0.5, 0.5, "no selection steps recorded", ha="center", va="center", transform=ax.transAxes)
-    fig.tight_layout()
-    f = out / "selection_score.png"
-    fig.savefig(f, dpi=120)
-    plt.close(fig)
-    written.append(f)
+    written.append(_finish(fig, ax, drawn, "no selection steps recorded", out / "selection_score.png"))
     return written
 
 
@@ -132,3 +117,17 @@ def plot_cmd(runs: list[Path], out: Path | None = None, target: int | None = Non
 def register(app: Any) -> None:
     """Add ``unipred plot RUN [RUN ...] [--out DIR] [--target N]`` to the typer app."""
     app.command("plot")(plot_cmd)
+
+
+def _finish(fig: Any, ax: Any, legend: bool, empty: str, path: Path) -> Path:
+    """A legend (or the ``empty`` message when nothing was drawn), then save and close."""
+    import matplotlib.pyplot as plt
+
+    if legend:
+        ax.legend(fontsize=8)
+    else:
+        ax.text(0.5, 0.5, empty, ha="center", va="center", transform=ax.transAxes)
+    fig.tight_layout()
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+    return path

@@ -397,13 +397,17 @@ class _Validator:
 
 # -- 3-5. completions ------------------------------------------------------------------------------
 
+def _nothing_found(what: str, answer: str) -> str:
+    """The rejection reason of an answer without the expected form: its size and how it starts."""
+    return f"{what} in the answer ({len(answer)} characters{': ' + repr(answer[:60]) if answer.strip() else ', empty'})"
+
+
 def parse_completion(answer: str, dom: PromptDomain, origin: str = "llm:completion") -> ParseResult:
     """Hypotheses from a completed domain in ``answer`` (see the module docstring)."""
     res = ParseResult()
     blocks = find_blocks(answer, "define")
     if not blocks:
-        res.rejected = (f"no (define (domain ...)) block in the answer ({len(answer)} characters"
-                        f"{': ' + repr(answer[:60]) if answer.strip() else ', empty'})")
+        res.rejected = _nothing_found("no (define (domain ...)) block", answer)
         return res
     last_error = ""
     for block in reversed(blocks):  # the last complete block is the model's final word
@@ -622,8 +626,7 @@ def parse_patterns(answer: str, dom: PromptDomain, origin: str = "llm:pattern") 
     res = ParseResult()
     blocks = find_blocks(answer, ":pattern")
     if not blocks:
-        res.rejected = (f"no (:pattern ...) form in the answer ({len(answer)} characters"
-                        f"{': ' + repr(answer[:60]) if answer.strip() else ', empty'})")
+        res.rejected = _nothing_found("no (:pattern ...) form", answer)
         return res
     val = _Validator(dom, origin)
     given = {p.name for p in dom.predicates}
