@@ -8,8 +8,7 @@ from __future__ import annotations
 
 from unipred_pddl.data import State
 from unipred_pddl.learning.effects import ControllerEffect, EffectHypothesis, EffectKind
-from unipred_pddl.learning.model import LearnedPredicate
-from unipred_pddl.learning.selection import BasicCandidate
+from unipred_pddl.learning.learned_predicate import LearnedPredicate
 from unipred_pddl.logic import Object, Predicate, PredicateKind, Variable
 
 ADD, DEL = EffectKind.ADD, EffectKind.DELETE
@@ -56,11 +55,11 @@ class Threshold:
         return bool(SPECS[self.name][1](state, objs))
 
 
-def threshold_pool() -> tuple[list[BasicCandidate], dict]:
+def threshold_pool() -> tuple[list[LearnedPredicate], dict]:
     """Candidates and ``{name: classifier(state, objs) -> bool}``."""
     pool, cls = [], {}
     for name, (types, fn, effs) in SPECS.items():
-        pool.append(BasicCandidate(_pred(name, *types), _hyp(types, *effs), 0.0))
+        pool.append(LearnedPredicate(_pred(name, *types), _hyp(types, *effs), val_loss=0.0))
         cls[name] = fn
     return pool, cls
 

@@ -35,7 +35,7 @@ _LAZY = {
     "train_hypotheses": "classifiers", "train_sequential": "classifiers", "Trainer": "classifiers",
     "PredicateNet": "classifiers",
     # invention.py
-    "InventionConfig": "invention", "PredicatePool": "invention", "PoolEntry": "invention",
+    "InventionConfig": "invention", "PredicatePool": "invention", "LearnedPredicate": "learned_predicate",
     "invent_predicates": "invention", "make_proposer": "invention",
     # proposers
     "EnumerateProposer": "proposers.enumerate", "EnumerateConfig": "proposers.enumerate",

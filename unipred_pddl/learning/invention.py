@@ -16,7 +16,6 @@ Learning reads only the dataset, the types, the controllers and the given predic
 from __future__ import annotations
 
 import json
-import math
 import os
 import time
 from collections.abc import Callable, Mapping, Sequence
@@ -28,16 +27,18 @@ from typing import Any
 import numpy as np
 
 from unipred_pddl.data import Dataset, State
-from unipred_pddl.logic import GroundAtom, Object, Predicate
+from unipred_pddl.logic import Object, Predicate
 
 from .classifiers import LearnedClassifier, TrainConfig, Trainer, train_hypotheses
 from .effects import EffectHypothesis
 from .encoders import EncoderConfig, auto_encoders
 from .grounding_index import DatasetIndex
+from .learned_predicate import LearnedPredicate, PredicateFolderError, load_predicates, save_predicates
 from .loss import score_from_loss
 from .proposers.base import History, HistoryEntry, Proposer, ProposerContext, build_context
 
 CHECKPOINT = "invention.json"
+POOL_FOLDER = "classifiers"
 
 
 @dataclass(frozen=True)
@@ -101,27 +102,8 @@ class InventionConfig:
 
 
 @dataclass
-class PoolEntry:
-    """One accepted basic predicate."""
-
-    predicate: Predicate
-    classifier: LearnedClassifier
-    hypothesis: EffectHypothesis
-    val_loss: float
-    train_loss: float = math.nan
-    score: float = math.nan
-
-    @property
-    def name(self) -> str:
-        return self.predicate.name
-
-    def ground(self, states: Sequence[State]) -> list[frozenset[GroundAtom]]:
-        return self.classifier.ground_states(states)
-
-
-@dataclass
 class PredicatePool:
-    entries: list[PoolEntry]
+    entries: list[LearnedPredicate]
     history: History
     metrics: dict[str, Any]
 
@@ -132,7 +114,7 @@ class PredicatePool:
     def predicates(self) -> tuple[Predicate, ...]:
         return tuple(e.predicate for e in self.entries)
 
-    def entry(self, name: str) -> PoolEntry:
+    def entry(self, name: str) -> LearnedPredicate:
         for e in self.entries:
             if e.name == name:
                 return e
@@ -140,17 +122,14 @@ class PredicatePool:
 
     # -- disk -----------------------------------------------------------------------------
     def save(self, folder: Path | str, config: InventionConfig | None = None) -> Path:
+        """The accepted predicates in ``folder/classifiers`` (``save_predicates``) and the history,
+        metrics and config in ``folder/invention.json`` (written last, atomically: a checkpoint is
+        complete once that file exists)."""
         folder = Path(folder)
-        (folder / "classifiers").mkdir(parents=True, exist_ok=True)
-        pool = []
-        for e in self.entries:
-            f = folder / "classifiers" / f"{e.name}.pt"
-            if not f.exists():
-                e.classifier.save(f)
-            pool.append({"name": e.name, "hypothesis": e.hypothesis.to_json(), "val_loss": e.val_loss,
-                         "train_loss": e.train_loss, "score": e.score, "file": f"classifiers/{e.name}.pt"})
-        doc = {"format": "unipred-invention", "version": 1, "pool": pool, "history": self.history.to_json(),
-               "metrics": self.metrics, "config": None if config is None else config.to_json()}
+        save_predicates(self.entries, folder / POOL_FOLDER)
+        doc = {"format": "unipred-invention", "version": 2, "pool": [e.name for e in self.entries],
+               "history": self.history.to_json(), "metrics": self.metrics,
+               "config": None if config is None else config.to_json()}
         tmp = folder / (CHECKPOINT + ".tmp")
         tmp.write_text(json.dumps(doc, indent=1, sort_keys=True) + "\n")
         os.replace(tmp, folder / CHECKPOINT)
@@ -163,16 +142,16 @@ class PredicatePool:
         try:
             doc = json.loads(path.read_text())
         except (OSError, json.JSONDecodeError) as e:
-            raise ValueError(f"{path}: cannot read the invention checkpoint ({e})") from None
-        entries = []
-        for p in doc["pool"]:
-            h = EffectHypothesis.from_json(p["hypothesis"])
-            pred = h.predicate(p["name"])
-            clf = LearnedClassifier.load(folder / p["file"])
-            clf.predicate = pred
-            entries.append(PoolEntry(pred, clf, h, float(p["val_loss"]), float(p.get("train_loss", math.nan)),
-                                     float(p.get("score", math.nan))))
-        return PredicatePool(entries, History.from_json(doc["history"]), dict(doc.get("metrics") or {}))
+            raise PredicateFolderError(f"{path}: cannot read the invention checkpoint ({e})") from None
+        if doc.get("version") != 2:
+            raise PredicateFolderError(f"{path}: an invention checkpoint of another version "
+                                       f"({doc.get('version')}); delete {folder} to restart invention")
+        by_name = {e.name: e for e in load_predicates(folder / POOL_FOLDER)}
+        missing = [n for n in doc["pool"] if n not in by_name]
+        if missing:
+            raise PredicateFolderError(f"{path}: predicates {missing} are missing from {folder / POOL_FOLDER}")
+        return PredicatePool([by_name[n] for n in doc["pool"]], History.from_json(doc["history"]),
+                             dict(doc.get("metrics") or {}))
 
     @staticmethod
     def exists(folder: Path | str) -> bool:
@@ -288,7 +267,7 @@ def invent_predicates(
                     name += "x"
                 pred = r.hypothesis.predicate(name)
                 r.classifier.predicate = pred
-                pool.entries.append(PoolEntry(pred, r.classifier, r.hypothesis, r.val_loss, r.train_loss, score))
+                pool.entries.append(LearnedPredicate(pred, r.hypothesis, r.classifier, r.val_loss, r.train_loss, score))
                 names.add(name)
                 accepted_canon.add(r.hypothesis.canonical().key)
                 new_acc += 1
@@ -414,8 +393,6 @@ def run_for_pipeline(dataset: Dataset, env: Any, config: Any, checkpoint: Path,
     """The pipeline's invention stage: ``config`` is its ``LearnConfig`` (``proposer``, ``seed`` and
     the ``invention`` dict: ``InventionConfig`` / ``TrainConfig`` keys plus ``proposer_options``).
     Given predicates come from ``env.given_predicates`` (goal and static only)."""
-    from .model import LearnedPredicate
-
     opts = dict(getattr(config, "invention", {}) or {})
     popts = dict(opts.pop("proposer_options", {}))
     if str(getattr(config, "proposer", "")) in ("llm", "replay"):  # transcript and log beside the checkpoint
@@ -428,5 +405,4 @@ def run_for_pipeline(dataset: Dataset, env: Any, config: Any, checkpoint: Path,
     classifiers = env.classifiers() if callable(getattr(env, "classifiers", None)) else {}
     pool = invent_predicates(dataset, proposer, tuple(env.given_predicates), icfg, checkpoint, say,
                              given_classifiers=classifiers)
-    out = [LearnedPredicate(e.predicate, e.hypothesis, e.classifier, e.val_loss) for e in pool.entries]
-    return out, dict(pool.metrics)
+    return list(pool.entries), dict(pool.metrics)

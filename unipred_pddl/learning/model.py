@@ -38,105 +38,12 @@ from unipred_pddl.logic import (
 )
 
 from .derived_forms import DerivedForm
-from .effects import EffectHypothesis
+from .learned_predicate import LearnedPredicate, load_predicates, save_predicates
 from .operators import StateGrounder, classifier_grounder
 from .samplers import ParamSampler
 
 MODEL_FORMAT = "unipred-learned-model"
 MODEL_VERSION = 1
-
-
-def as_grounder(pred: Predicate, classifier: Any) -> StateGrounder:
-    """A ``StateGrounder`` for ``pred`` from what a classifier offers: ``ground_states(states)``,
-    ``probabilities_batch(states)`` with a ``threshold`` (``learning.classifiers.LearnedClassifier``:
-    one forward pass for all states), ``holds(state, objects)``, or a callable ``(state, objects)``."""
-    batch = getattr(classifier, "probabilities_batch", None)
-    if callable(batch):
-        thr = float(getattr(classifier, "threshold", 0.5))
-
-        def run(states: Sequence[State]) -> list[frozenset[GroundAtom]]:
-            return [frozenset(GroundAtom(pred, tuple(c)) for c, p in zip(gs, ps, strict=True) if p >= thr)
-                    for gs, ps in batch(list(states))]
-
-        return run
-    for meth in ("ground_states",):
-        fn = getattr(classifier, meth, None)
-        if callable(fn):
-            return fn  # type: ignore[no-any-return]
-    holds = getattr(classifier, "holds", None)
-    if callable(holds):
-        return classifier_grounder(pred, holds)
-    if callable(classifier):
-        return classifier_grounder(pred, classifier)
-    raise TypeError(f"{pred.name}: classifier {type(classifier).__name__} offers no way to ground states")
-
-
-@dataclass
-class LearnedPredicate:
-    predicate: Predicate
-    hypothesis: EffectHypothesis
-    classifier: Any
-    val_loss: float = math.nan
-
-    @property
-    def name(self) -> str:
-        return self.predicate.name
-
-
-def save_predicates(preds: Sequence[LearnedPredicate], folder: Path | str) -> Path:
-    """Write basic predicates to ``folder``: ``predicates.json`` (signatures, hypotheses, losses) and
-    one classifier file each — through the classifier's own ``save``/``load`` (state dicts, robust to
-    code changes) where it has them, pickled otherwise."""
-    folder = Path(folder)
-    folder.mkdir(parents=True, exist_ok=True)
-    entries = []
-    for i, b in enumerate(preds):
-        clf = b.classifier
-        cls = type(clf)
-        stem = f"{i:03d}-{b.name}"
-        if callable(getattr(clf, "save", None)) and callable(getattr(cls, "load", None)):
-            clf.save(folder / f"{stem}.pt")
-            how = {"kind": "saved", "class": f"{cls.__module__}:{cls.__qualname__}", "file": f"{stem}.pt"}
-        else:
-            with open(folder / f"{stem}.pkl", "wb") as fh:
-                pickle.dump(clf, fh, protocol=4)
-            how = {"kind": "pickle", "file": f"{stem}.pkl"}
-        entries.append({"name": b.name, "parameters": [[v.name, list(v.types)] for v in b.predicate.parameters],
-                        "hypothesis": b.hypothesis.to_json(),
-                        "val_loss": None if math.isnan(b.val_loss) else b.val_loss, "classifier": how})
-    (folder / "predicates.json").write_text(json.dumps(entries, indent=1) + "\n")
-    return folder
-
-
-def load_predicates(folder: Path | str) -> list[LearnedPredicate]:
-    import importlib
-
-    from unipred_pddl.logic import PredicateKind, Variable
-
-    folder = Path(folder)
-    path = folder / "predicates.json"
-    if not path.is_file():
-        raise FileNotFoundError(f"{folder}: no predicates.json")
-    out = []
-    for k, e in enumerate(json.loads(path.read_text())):
-        how = e["classifier"]
-        try:
-            if how["kind"] == "saved":
-                mod, _, qual = how["class"].partition(":")
-                cls = getattr(importlib.import_module(mod), qual)
-                clf = cls.load(folder / how["file"])
-            else:
-                with open(folder / how["file"], "rb") as fh:
-                    clf = pickle.load(fh)
-        except Exception as err:  # a file of another code version: say which one
-            raise ValueError(f"{path}: entry {k} ({e['name']}): cannot load its classifier "
-                             f"{how['file']} ({type(err).__name__}: {err})") from None
-        pred = Predicate(e["name"], tuple(Variable(n, tuple(t)) for n, t in e["parameters"]), PredicateKind.BASIC)
-        if getattr(clf, "predicate", "absent") is None:
-            clf.predicate = pred
-        out.append(LearnedPredicate(pred, EffectHypothesis.from_json(e["hypothesis"]), clf,
-                                    math.nan if e["val_loss"] is None else float(e["val_loss"])))
-    return out
 
 
 def _pddl_name(s: str) -> str:
@@ -184,7 +91,7 @@ class LearnedModel:
                                    f"its environment")
                 cached.append((p, classifier_grounder(p, self.given_classifiers[p.name])))
             for b in self.basics:
-                cached.append((b.predicate, as_grounder(b.predicate, b.classifier)))
+                cached.append((b.predicate, b.grounder()))
             self.__dict__["_grounder_cache"] = cached
         return cached
 

@@ -32,11 +32,12 @@ from typing import Any
 from unipred_pddl.data import Dataset, load_dataset
 from unipred_pddl.logic import TypeHierarchy
 
-from .model import LearnedModel, LearnedPredicate, as_grounder, load_predicates, save_predicates
+from .learned_predicate import LearnedPredicate, load_predicates, save_predicates
+from .model import LearnedModel
 from .operators import AbstractDemos, classifier_grounder
 from .samplers import SamplerConfig, learn_samplers
 from .score import ScoreConfig
-from .selection import BasicCandidate, SelectionConfig, SelectionResult, Selector, assemble
+from .selection import SelectionConfig, SelectionResult, Selector, assemble
 
 STAGES = ("data", "invention", "selection", "skills")
 
@@ -86,16 +87,15 @@ def ground_demos(dataset: Dataset, env, pool: Sequence[LearnedPredicate]) -> Abs
     for p in env.given_predicates:
         demos.add_grounded(p, classifier_grounder(p, given[p.name]))
     for b in pool:
-        demos.add_grounded(b.predicate, as_grounder(b.predicate, b.classifier))
+        demos.add_grounded(b.predicate, b.grounder())
     return demos
 
 
 def select(dataset: Dataset, env, pool: Sequence[LearnedPredicate], config: SelectionConfig,  # type: ignore[no-untyped-def]
            progress: Callable[[int, str, float], None] | None = None) -> SelectionResult:
     demos = ground_demos(dataset, env, pool)
-    cands = [BasicCandidate(b.predicate, b.hypothesis, b.val_loss) for b in pool]
     return Selector(f"{env.name}-learned", dataset.types, dataset.controllers, demos,
-                    env.given_predicates, cands, config).run(progress)
+                    env.given_predicates, pool, config).run(progress)
 
 
 def build_model(dataset: Dataset, env, pool: Sequence[LearnedPredicate], selection: SelectionResult,  # type: ignore[no-untyped-def]
@@ -108,9 +108,8 @@ def build_model(dataset: Dataset, env, pool: Sequence[LearnedPredicate], selecti
     sampler_config = sampler_config or SamplerConfig()
     chosen = [b for b in pool if b.name in set(selection.basic)]
     demos = ground_demos(dataset, env, chosen)
-    cands = [BasicCandidate(b.predicate, b.hypothesis, b.val_loss) for b in chosen]
     sym = assemble(_domain_name(env.name), dataset.types, dataset.controllers, demos, env.given_predicates,
-                   cands, selection.derived, selection.derived_aware, precondition_support)
+                   chosen, selection.derived, selection.derived_aware, precondition_support)
     samplers = learn_samplers(dataset, dataset.controllers, sampler_config)
     return LearnedModel(env.name, tuple(dataset.types), tuple(dataset.controllers), tuple(env.given_predicates),
                         chosen, sym.derived, sym.derived_aware, sym.domain, samplers, env.classifiers(),

@@ -25,22 +25,9 @@ from unipred_pddl.data import ControllerSpec
 from unipred_pddl.logic import Axiom, Domain, Predicate, PredicateKind, Type
 
 from .derived_forms import DerivedForm, derived_forms
-from .effects import EffectHypothesis
+from .learned_predicate import LearnedPredicate
 from .operators import AbstractDemos, learn_operators
 from .score import ScoreConfig, ScoreResult, build_domain, score_model
-
-
-@dataclass(frozen=True)
-class BasicCandidate:
-    """A basic predicate of the pool: the invented predicate and its accepted effect hypothesis."""
-
-    predicate: Predicate
-    hypothesis: EffectHypothesis
-    val_loss: float = math.nan
-
-    @property
-    def name(self) -> str:
-        return self.predicate.name
 
 
 @dataclass(frozen=True)
@@ -112,7 +99,7 @@ def assemble(
     controllers: Sequence[ControllerSpec],
     demos: AbstractDemos,
     given: Sequence[Predicate],
-    basics: Sequence[BasicCandidate],
+    basics: Sequence[LearnedPredicate],
     derived: Sequence[DerivedForm],
     derived_aware: bool = True,
     precondition_support: float = 1.0,
@@ -137,7 +124,7 @@ class Selector:
     """Algorithm 1 over a pool of basic candidates grounded in ``demos``."""
 
     def __init__(self, name: str, types: Sequence[Type], controllers: Sequence[ControllerSpec],
-                 demos: AbstractDemos, given: Sequence[Predicate], pool: Sequence[BasicCandidate],
+                 demos: AbstractDemos, given: Sequence[Predicate], pool: Sequence[LearnedPredicate],
                  config: SelectionConfig = SelectionConfig()) -> None:
         self.name = name
         self.types = tuple(types)
@@ -151,7 +138,7 @@ class Selector:
                 raise KeyError(f"predicate {n} is not grounded in the demonstrations")
         self.evaluations = 0
 
-    def _split(self, names: Sequence[str], forms: dict[str, DerivedForm]) -> tuple[list[BasicCandidate],
+    def _split(self, names: Sequence[str], forms: dict[str, DerivedForm]) -> tuple[list[LearnedPredicate],
                                                                                 list[DerivedForm]]:
         return ([self.pool[n] for n in names if n in self.pool], [forms[n] for n in names if n in forms])
 
