@@ -25,7 +25,7 @@ from typing import TYPE_CHECKING, Any, ClassVar
 
 import numpy as np
 
-from unipred_pddl.data import Action, ControllerSpec, Dataset, GoalAtom, ParamSpace, State, Trajectory
+from unipred_pddl.data import Action, ControllerSpec, Dataset, GivenDomain, GoalAtom, ParamSpace, State, Trajectory
 from unipred_pddl.logic import Object, Predicate, PredicateKind, Type, Variable
 
 if TYPE_CHECKING:
@@ -136,6 +136,12 @@ class Env(ABC):
     @property
     def feature_names(self) -> dict[str, tuple[str, ...]]:
         return {t.name: t.feature_names for t in self.types}
+
+    def given_domain(self) -> GivenDomain:
+        """What learning may read of this environment: no oracle, no hidden state."""
+        pddl = self.partial_pddl_path
+        return GivenDomain(self.name, tuple(self.types), tuple(self.controllers), tuple(self.given_predicates),
+                           dict(self.classifiers()), pddl if pddl.is_file() else None)
 
     def controller(self, name: str) -> ControllerSpec:
         for c in self.controllers:

@@ -16,7 +16,7 @@ from functools import cached_property
 
 import numpy as np
 
-from unipred_pddl.data import Action, Dataset, State, Trajectory
+from unipred_pddl.data import Action, Dataset, DemoSource, State, Trajectory
 from unipred_pddl.logic import And, Domain, GroundAtom, Object, PredicateKind, Problem, Task
 
 from .base import Env, EnvTask, GoalAtom, ground_atoms
@@ -313,3 +313,12 @@ def _reorder(gt, ops, rng: np.random.Generator, attempts: int) -> list[int]:  # 
 if __name__ == "__main__":
     main()
 
+
+
+def demo_source(env: Env, config: OracleConfig | None = None) -> DemoSource:
+    """Oracle demonstrations of ``env`` as the learning pipeline asks for them (``split, n, seed``)."""
+
+    def demos(split: str, n: int, seed: int) -> tuple[Dataset, dict[str, object]]:
+        return collect_demos(env, split, n, seed, config)
+
+    return demos

@@ -19,8 +19,9 @@ import numpy as np
 from rich.console import Console
 
 from envs2d import make_env
+from unipred_pddl.api import learn
 from unipred_pddl.eval.learned import EVAL_OFFSET, EvalConfig, evaluate_run, markdown_table
-from unipred_pddl.learning.pipeline import LearnConfig, run_pipeline
+from unipred_pddl.learning.config import DataConfig, LearnConfig, ProposerConfig
 
 
 def main() -> int:
@@ -40,8 +41,9 @@ def main() -> int:
     env = make_env("table_clean")
 
     console.rule("[bold]1. learn")
-    cfg = LearnConfig(domain="table_clean", demos=args.demos, seed=args.seed, proposer=args.proposer)
-    model = run_pipeline(args.out, cfg, env, progress=lambda stage, msg: console.log(f"[bold]{stage}[/] {msg}"))
+    cfg = LearnConfig(seed=args.seed, data=DataConfig(domain="table_clean", demos=args.demos),
+                      proposer=ProposerConfig(name=args.proposer))
+    model = learn(cfg, args.out, env, progress=lambda stage, msg: console.log(f"[bold]{stage}[/] {msg}"))
     metrics = json.loads((args.out / "metrics.json").read_text())
     console.print(f"selected predicates: {', '.join(metrics['selected_predicates'])}")
     console.print({k: metrics.get(k) for k in ("classifier_trainings", "tau_predinv_s", "tau_predsel_s",

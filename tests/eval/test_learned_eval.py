@@ -13,7 +13,8 @@ from typer.testing import CliRunner
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "learning"))
 from tc_pool import learned_pool, mixed_demos
 
-from unipred_pddl.learning.pipeline import LearnConfig, run_pipeline
+from unipred_pddl.learning.config import DataConfig, LearnConfig
+from unipred_pddl.learning.pipeline import run_pipeline
 from unipred_pddl.learning.samplers import SamplerConfig
 
 
@@ -22,8 +23,8 @@ def run_dir(tmp_path_factory):  # type: ignore[no-untyped-def]
     tmp = tmp_path_factory.mktemp("run")
     env, ds = mixed_demos(9, seed=2)
     ds.save(tmp / "data")
-    cfg = LearnConfig(domain="table_clean", data=str(tmp / "data"), samplers=SamplerConfig(epochs=120))
-    run_pipeline(tmp / "run", cfg, env, lambda *a: (learned_pool(), {"classifier_trainings": 6}))
+    cfg = LearnConfig(data=DataConfig(domain="table_clean", data=str(tmp / "data")), samplers=SamplerConfig(epochs=120))
+    run_pipeline(tmp / "run", cfg, env.given_domain(), invent=lambda *a: (learned_pool(), {"classifier_trainings": 6}))
     return tmp / "run"
 
 

@@ -14,6 +14,7 @@ import torch
 
 from unipred_pddl.data import Action, ControllerSpec, Dataset, State, Trajectory
 from unipred_pddl.learning.classifiers import TrainConfig, Trainer, train_hypotheses
+from unipred_pddl.learning.domain_builder import build_domain
 from unipred_pddl.learning.effects import FALSE_AFTER, ControllerEffect, EffectHypothesis, EffectKind
 from unipred_pddl.learning.grounding_index import DatasetIndex, ground_effect_vectors
 from unipred_pddl.learning.invention import InventionConfig, invent_predicates
@@ -21,7 +22,6 @@ from unipred_pddl.learning.operators import AbstractDemos, classifier_grounder, 
 from unipred_pddl.learning.proposers import History, build_context
 from unipred_pddl.learning.proposers.enumerate import EnumerateConfig, EnumerateProposer
 from unipred_pddl.learning.proposers.offline import OfflineConfig, OfflineProposer
-from unipred_pddl.learning.score import build_domain
 from unipred_pddl.logic import (
     And,
     GroundAtom,

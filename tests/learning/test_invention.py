@@ -10,6 +10,7 @@ from toyworld import make_dataset, truth_hand_empty, truth_holding
 
 from unipred_pddl.learning import EnumerateConfig, EnumerateProposer, build_context
 from unipred_pddl.learning.classifiers import TrainConfig
+from unipred_pddl.learning.config_io import config_from_json
 from unipred_pddl.learning.invention import (
     InventionConfig,
     PredicatePool,
@@ -105,14 +106,15 @@ def test_resume_retrains_nothing_finished(data, full, tmp_path) -> None:  # type
     assert loaded.entries[0].classifier.predicate == loaded.entries[0].predicate
 
 
-def test_config_from_loose_options_and_proposer_registry() -> None:
-    c = InventionConfig.from_dict({"epochs": 7, "accept_threshold": 0.01, "train": {"hidden": [8]},
-                                   "encoders": {"ball": {"kind": "pointnet"}}})
+def test_config_from_json_and_proposer_registry() -> None:
+    c = config_from_json(InventionConfig, {"accept_threshold": 0.01, "train": {
+        "epochs": 7, "hidden": [8], "encoders": {"ball": {"kind": "pointnet"}}}})
     assert c.train.epochs == 7 and c.accept_threshold == 0.01 and c.train.hidden == (8,)
     assert c.train.encoder("ball").kind == "pointnet" and c.train.encoder("robot").kind == "vector"
-    with pytest.raises(ValueError, match="unknown options"):
-        InventionConfig.from_dict({"epoch": 3})
-    assert make_proposer("enumerate", {"max_arity": 1}).config.max_arity == 1  # type: ignore[attr-defined]
+    with pytest.raises(ValueError, match="unknown option epoch"):
+        config_from_json(InventionConfig, {"epoch": 3})
+    proposer = make_proposer("enumerate", {"max_arity": 1})
+    assert isinstance(proposer, EnumerateProposer) and proposer.config.max_arity == 1
     with pytest.raises(ValueError, match="unknown proposer"):
         make_proposer("nope")
 

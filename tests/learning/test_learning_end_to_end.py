@@ -6,15 +6,17 @@ import pytest
 from tc_pool import mixed_demos, sample_test_tasks
 
 from unipred_pddl.learning.bilevel import BilevelPlanner
-from unipred_pddl.learning.pipeline import LearnConfig, run_pipeline
+from unipred_pddl.learning.config import DataConfig, LearnConfig, ProposerConfig
+from unipred_pddl.learning.pipeline import run_pipeline
 
 
 @pytest.mark.slow
 def test_invented_model_solves_unseen_three_toy_tasks(tmp_path) -> None:  # type: ignore[no-untyped-def]
     env, ds = mixed_demos(20, seed=0)
     ds.save(tmp_path / "data")
-    cfg = LearnConfig(domain="table_clean", data=str(tmp_path / "data"))
-    model = run_pipeline(tmp_path / "run", cfg, env)
+    cfg = LearnConfig(data=DataConfig(domain="table_clean", data=str(tmp_path / "data")),
+                      proposer=ProposerConfig(name="enumerate"))
+    model = run_pipeline(tmp_path / "run", cfg, env.given_domain())
     assert model.domain.axioms  # quantified concepts were selected as :derived axioms
     planner = BilevelPlanner(model, env)
     tasks = sample_test_tasks(env, 10)

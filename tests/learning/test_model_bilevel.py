@@ -21,14 +21,14 @@ ABLATION = SelectionConfig(derived_aware=False, given_forms=())
 @pytest.fixture(scope="module")
 def learned():  # type: ignore[no-untyped-def]
     env, ds = mixed_demos(12, seed=0)
-    aware, _ = learn_from_pool(ds, env, learned_pool(), AWARE, FAST)
-    ablation, _ = learn_from_pool(ds, env, learned_pool(), ABLATION, FAST)
+    aware, _ = learn_from_pool(ds, env.given_domain(), learned_pool(), AWARE, FAST)
+    ablation, _ = learn_from_pool(ds, env.given_domain(), learned_pool(), ABLATION, FAST)
     return env, ds, aware, ablation
 
 
 def test_same_seed_gives_a_byte_identical_domain(learned, tmp_path) -> None:  # type: ignore[no-untyped-def]
     env, ds, aware, _ = learned
-    again, _ = learn_from_pool(ds, env, learned_pool(), AWARE, FAST)
+    again, _ = learn_from_pool(ds, env.given_domain(), learned_pool(), AWARE, FAST)
     tasks = [(t.name + str(i), env.observe(t.init), t.goal) for i, (t, _) in enumerate(sample_test_tasks(env, 3))]
     a = aware.export_pddl(tmp_path / "a", tasks)
     b = again.export_pddl(tmp_path / "b", tasks)
@@ -39,9 +39,9 @@ def test_same_seed_gives_a_byte_identical_domain(learned, tmp_path) -> None:  # 
 
 
 def test_ground_and_save_load_round_trip(learned, tmp_path) -> None:  # type: ignore[no-untyped-def]
-    _, ds, aware, _ = learned
+    env, ds, aware, _ = learned
     aware.save(tmp_path / "m")
-    back = LearnedModel.load(tmp_path / "m")
+    back = LearnedModel.load(tmp_path / "m", env.classifiers())
     assert back.domain_pddl() == aware.domain_pddl()
     s = ds.trajectories[0].states[0]
     atoms = aware.ground(s)

@@ -3,11 +3,16 @@
 from __future__ import annotations
 
 import json
+from collections.abc import Callable
+from pathlib import Path
 
 import pytest
 from tc_pool import learned_pool, mixed_demos
 
-from unipred_pddl.learning.pipeline import LearnConfig, run_pipeline
+from unipred_pddl.data import Dataset, GivenDomain
+from unipred_pddl.learning.config import DataConfig, LearnConfig
+from unipred_pddl.learning.learned_predicate import LearnedPredicate
+from unipred_pddl.learning.pipeline import RunFolderError, run_pipeline
 from unipred_pddl.learning.samplers import SamplerConfig
 
 
@@ -15,18 +20,20 @@ class Interrupt(Exception):
     pass
 
 
-def test_interrupted_run_resumes_and_retrains_nothing_finished(tmp_path) -> None:  # type: ignore[no-untyped-def]
+def test_interrupted_run_resumes_and_retrains_nothing_finished(tmp_path: Path) -> None:
     env, ds = mixed_demos(9, seed=1)
     ds.save(tmp_path / "data")
     calls = {"invent": 0}
 
-    def invent(dataset, env_, config, ckpt, say):  # type: ignore[no-untyped-def]
+    def invent(dataset: Dataset, given: GivenDomain, config: LearnConfig, ckpt: Path,
+               say: Callable[[str], None]) -> tuple[list[LearnedPredicate], dict[str, int]]:
         calls["invent"] += 1
         say("hand-made pool")
         return learned_pool(), {"classifier_trainings": 6}
 
-    cfg = LearnConfig(domain="table_clean", data=str(tmp_path / "data"), seed=0,
+    cfg = LearnConfig(seed=0, data=DataConfig(domain="table_clean", data=str(tmp_path / "data")),
                       samplers=SamplerConfig(epochs=60))
+    given = env.given_domain()
     run = tmp_path / "run"
     seen: list[tuple[str, str]] = []
 
@@ -36,12 +43,12 @@ def test_interrupted_run_resumes_and_retrains_nothing_finished(tmp_path) -> None
             raise Interrupt
 
     with pytest.raises(Interrupt):
-        run_pipeline(run, cfg, env, invent, stop_in_selection)
+        run_pipeline(run, cfg, given, invent=invent, progress=stop_in_selection)
     assert calls["invent"] == 1
     assert (run / "stages" / "invention.json").is_file() and not (run / "stages" / "selection.json").exists()
 
     seen.clear()
-    model = run_pipeline(run, cfg, env, invent, lambda s, m: seen.append((s, m)))
+    model = run_pipeline(run, cfg, given, invent=invent, progress=lambda s, m: seen.append((s, m)))
     assert calls["invent"] == 1  # invention was finished: loaded, not retrained
     assert not any(s == "invention" and m.startswith("inventing") for s, m in seen)
     assert any(s == "selection" and m.startswith("hill climbing") for s, m in seen)
@@ -56,22 +63,17 @@ def test_interrupted_run_resumes_and_retrains_nothing_finished(tmp_path) -> None
     stamp = (run / "model" / "model.pkl").stat().st_mtime_ns
 
     seen.clear()
-    run_pipeline(run, cfg, env, invent, lambda s, m: seen.append((s, m)))
+    run_pipeline(run, cfg, given, invent=invent, progress=lambda s, m: seen.append((s, m)))
     assert calls["invent"] == 1
     assert not any(m.startswith(("inventing", "hill climbing", "operators and")) for _, m in seen)
     assert (run / "model" / "model.pkl").stat().st_mtime_ns == stamp
     assert "stage selection finished" in (run / "log.txt").read_text()
 
 
-def test_a_run_folder_refuses_a_different_config(tmp_path) -> None:  # type: ignore[no-untyped-def]
+def test_a_run_folder_refuses_a_different_config(tmp_path: Path) -> None:
     from unipred_pddl.learning.pipeline import Run
 
     Run(tmp_path, LearnConfig(seed=0))
     Run(tmp_path, LearnConfig(seed=0))  # same config: fine
-    with pytest.raises(ValueError, match="seed"):
+    with pytest.raises(RunFolderError, match="seed"):
         Run(tmp_path, LearnConfig(seed=1))
-
-
-def test_config_json_round_trip() -> None:
-    cfg = LearnConfig(domain="table_clean", demos=7, derived_aware=False, samplers=SamplerConfig(epochs=3))
-    assert LearnConfig.from_json(json.loads(json.dumps(cfg.to_json()))) == cfg

@@ -7,9 +7,10 @@ import pytest
 from tc_pool import learned_pool, mixed_demos
 
 from unipred_pddl.learning.derived_forms import derived_form
+from unipred_pddl.learning.domain_builder import assemble
 from unipred_pddl.learning.learned_predicate import LearnedPredicate
 from unipred_pddl.learning.pipeline import ground_demos
-from unipred_pddl.learning.selection import SelectionConfig, Selector, assemble
+from unipred_pddl.learning.selection import SelectionConfig, Selector
 from unipred_pddl.logic import Atom, PredicateKind
 
 
@@ -17,7 +18,7 @@ from unipred_pddl.logic import Atom, PredicateKind
 def setting():  # type: ignore[no-untyped-def]
     env, ds = mixed_demos(12, seed=0)
     pool = learned_pool()
-    demos = ground_demos(ds, env, pool)
+    demos = ground_demos(ds, env.given_domain(), pool)
     cands = [LearnedPredicate(b.predicate, b.hypothesis) for b in pool]
     return env, ds, demos, cands
 

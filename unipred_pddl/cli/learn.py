@@ -53,26 +53,35 @@ def learn_cmd(
     """Learn predicates, operators and samplers from demonstrations into a run folder."""
     from rich.console import Console
 
-    from unipred_pddl.learning.pipeline import LearnConfig, run_pipeline
+    from envs2d.oracle import demo_source
+    from unipred_pddl.errors import InputError
+    from unipred_pddl.learning.config import DataConfig, EndpointConfig, LearnConfig, ProposerConfig
+    from unipred_pddl.learning.pipeline import run_pipeline
+    from unipred_pddl.learning.proposers.llm import LLMProposerConfig
     from unipred_pddl.learning.samplers import SamplerConfig
+    from unipred_pddl.learning.selection import SelectionConfig
     from unipred_pddl.llm import ReplayMiss
 
     if data is not None and not (data / "manifest.json").is_file():
         raise _err(f"{data}: not a dataset folder (no manifest.json)")
     env = _env(domain)
-    options: dict[str, object] = {k: v for k, v in (
-        ("no_completion", no_completion), ("no_feedback", no_feedback), ("single_shot", single_shot),
-        ("no_semantics", no_semantics), ("base_url", llm_base_url), ("model", llm_model),
-        ("api_key_env", llm_api_key_env)) if v}
     if replay is not None:
-        proposer, options["transcript"] = "replay", str(replay)
+        proposer = "replay"
     elif proposer == "auto":
         from unipred_pddl.learning.proposers.llm import default_proposer
 
         proposer = "llm" if llm_base_url else default_proposer()
-    cfg = LearnConfig(domain=domain, data=str(data) if data else None, demos=demos, proposer=proposer,
-                      seed=seed, derived_aware=derived_aware, samplers=SamplerConfig(epochs=sampler_epochs),
-                      invention={"proposer_options": options} if options else {})
+    try:
+        prop = ProposerConfig(
+            name=proposer, transcript=str(replay) if replay is not None else None,
+            llm=LLMProposerConfig(no_completion=no_completion, no_feedback=no_feedback, single_shot=single_shot,
+                                  no_semantics=no_semantics),
+            endpoint=EndpointConfig(base_url=llm_base_url, model=llm_model, api_key_env=llm_api_key_env))
+    except InputError as e:
+        raise _err(str(e)) from None
+    cfg = LearnConfig(seed=seed, data=DataConfig(domain=domain, data=str(data) if data else None, demos=demos),
+                      proposer=prop, selection=SelectionConfig(derived_aware=derived_aware),
+                      samplers=SamplerConfig(epochs=sampler_epochs))
     console = Console(stderr=True)
     with console.status("starting") as status:
         def progress(stage: str, msg: str) -> None:
@@ -81,8 +90,8 @@ def learn_cmd(
                 console.log(f"[bold]{stage}[/bold] {msg}")
 
         try:
-            run_pipeline(out, cfg, env, progress=progress)
-        except (ValueError, ReplayMiss) as e:  # a replay miss: the options or data differ from the recording
+            run_pipeline(out, cfg, env.given_domain(), demo_source(env), progress=progress)
+        except (InputError, ReplayMiss) as e:  # a replay miss: the options or data differ from the recording
             raise _err(str(e)) from None
         except ModuleNotFoundError as e:
             raise _err(f"{e} (a pipeline stage is not available in this installation)", 1) from None
@@ -137,8 +146,8 @@ def export_cmd(
 
     if not (run / "model" / "model.json").is_file():
         raise _err(f"{run}: no learned model (run `unipred learn --out {run}` first)")
-    model = LearnedModel.load(run / "model")
-    env = _env(model.env_name)
+    env = _env(LearnedModel.env_name_of(run / "model"))
+    model = LearnedModel.load(run / "model", env.classifiers())
     try:
         model.check_env(env)
     except ValueError as e:

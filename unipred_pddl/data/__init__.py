@@ -13,10 +13,11 @@ from .dataset import (
     merge_datasets,
     save_dataset,
 )
+from .given import DemoSource, GivenClassifier, GivenDomain, Simulator
 from .state import Action, GoalAtom, GroundController, State, Trajectory
 
 __all__ = [
-    "FORMAT_NAME", "FORMAT_VERSION", "Action", "ControllerSpec", "Dataset", "DatasetFormatError",
-    "GoalAtom", "GroundController", "ParamSpace", "State", "Trajectory", "load_dataset",
-    "merge_datasets", "save_dataset",
+    "FORMAT_NAME", "FORMAT_VERSION", "Action", "ControllerSpec", "Dataset", "DatasetFormatError", "DemoSource",
+    "GivenClassifier", "GivenDomain", "GoalAtom", "GroundController", "ParamSpace", "Simulator", "State",
+    "Trajectory", "load_dataset", "merge_datasets", "save_dataset",
 ]

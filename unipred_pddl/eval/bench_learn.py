@@ -13,8 +13,9 @@ import argparse
 import json
 from pathlib import Path
 
+from unipred_pddl.api import learn
 from unipred_pddl.eval.learned import EvalConfig, evaluate_run
-from unipred_pddl.learning.pipeline import LearnConfig, run_pipeline
+from unipred_pddl.learning.config import DataConfig, LearnConfig, ProposerConfig
 
 # the paper's demonstration counts and UniPred train/test success (%)
 DEMOS = {"satellites": 500, "blocks": 500, "tools": 500, "packing": 50, "table_clean": 50}
@@ -55,8 +56,9 @@ def main() -> int:
         n = args.demos or DEMOS.get(d, 50)
         run = args.out / d
         try:
-            run_pipeline(run, LearnConfig(domain=d, demos=n, seed=args.seed, proposer=args.proposer), env,
-                         progress=lambda stage, msg, d=d: print(f"[{d}] {stage}: {msg}", flush=True))
+            learn(LearnConfig(seed=args.seed, data=DataConfig(domain=d, demos=n),
+                              proposer=ProposerConfig(name=args.proposer)), run, env,
+                  progress=lambda stage, msg, d=d: print(f"[{d}] {stage}: {msg}", flush=True))
             res = {s: _evaluation(run, EvalConfig(s, args.tasks, args.seed), env) for s in ("train", "test")}
         except Exception as e:  # a benchmark row, not a crash: say what failed
             rows.append(f"| {d} | {n} | - | - | {PAPER.get(d, '-')} | - | failed: {type(e).__name__}: {e} | - |")

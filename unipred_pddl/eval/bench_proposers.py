@@ -47,15 +47,17 @@ def run_one(out: Path, domain: str, proposer: str, demos: int, tasks: int, seed:
             data: Path | None) -> dict[str, Any]:
     import torch
 
+    from unipred_pddl.api import learn
     from unipred_pddl.eval.learned import EvalConfig, evaluate_run
-    from unipred_pddl.learning.pipeline import LearnConfig, run_pipeline
+    from unipred_pddl.learning.config import DataConfig, LearnConfig, ProposerConfig
 
     torch.set_num_threads(1)
     folder = out / domain / proposer
-    cfg = LearnConfig(domain=domain, data=str(data) if data else None, demos=demos, proposer=proposer, seed=seed)
+    cfg = LearnConfig(seed=seed, data=DataConfig(domain=domain, data=str(data) if data else None, demos=demos),
+                      proposer=ProposerConfig(name=proposer))
     t0 = time.perf_counter()
-    run_pipeline(folder, cfg, progress=lambda stage, msg: print(f"[{domain}/{proposer}] {stage}: {msg}",
-                                                                  file=sys.stderr, flush=True))
+    learn(cfg, folder, progress=lambda stage, msg: print(f"[{domain}/{proposer}] {stage}: {msg}",
+                                                        file=sys.stderr, flush=True))
     learn_s = time.perf_counter() - t0
     row: dict[str, Any] = {"domain": domain, "proposer": proposer, "learn_s": learn_s}
     m = json.loads((folder / "metrics.json").read_text())

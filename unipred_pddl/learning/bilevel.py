@@ -25,7 +25,7 @@ from typing import Literal
 
 import numpy as np
 
-from unipred_pddl.data import Action, State
+from unipred_pddl.data import Action, Simulator, State
 
 from .model import LearnedModel
 
@@ -72,7 +72,7 @@ class BilevelPlanner:
     """Plans with a ``LearnedModel`` in an environment (``env.step`` simulates, ``env.observe``
     gives what the classifiers see, ``env.goal_reached`` checks the given goal classifiers)."""
 
-    def __init__(self, model: LearnedModel, env, config: BilevelConfig = BilevelConfig()) -> None:  # type: ignore[no-untyped-def]
+    def __init__(self, model: LearnedModel, env: Simulator, config: BilevelConfig = BilevelConfig()) -> None:
         model.check_env(env)
         self.model = model
         self.env = env

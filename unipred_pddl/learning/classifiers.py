@@ -80,14 +80,6 @@ class TrainConfig:
     def encoder(self, type_name: str) -> EncoderConfig:
         return self.encoders.get(type_name, EncoderConfig())
 
-    def to_json(self) -> dict[str, Any]:
-        return {"epochs": self.epochs, "batch_transitions": self.batch_transitions, "lr": self.lr,
-                "weight_decay": self.weight_decay, "hidden": list(self.hidden),
-                "val_fraction": self.val_fraction, "seed": self.seed,
-                "encoders": {k: v.to_json() for k, v in sorted(self.encoders.items())},
-                "max_group": self.max_group, "threads": self.threads,
-                "js_reduction": self.loss.js_reduction, "pair_differences": self.pair_differences,
-                "pair_fine_scale": self.pair_fine_scale, "pose_features": self.pose_features}
 
 
 def _seed_of(*parts: Any) -> int:

@@ -50,12 +50,16 @@ class EncoderConfig:
             raise ValueError("encoder kind 'dino' needs dino_path (a local state-dict file)")
 
     def to_json(self) -> dict[str, Any]:
-        return {"kind": self.kind, "out_dim": self.out_dim, "hidden": self.hidden,
-                "with_features": self.with_features, "dino_path": self.dino_path, "dino_heads": self.dino_heads}
+        from .config_io import config_to_json
+
+        out: dict[str, Any] = config_to_json(self)
+        return out
 
     @staticmethod
     def from_json(d: Mapping[str, Any]) -> EncoderConfig:
-        return EncoderConfig(**dict(d))
+        from .config_io import config_from_json
+
+        return config_from_json(EncoderConfig, d)
 
 
 class FeatureExtractor(nn.Module):

@@ -19,10 +19,10 @@ import json
 import os
 import time
 from collections.abc import Callable, Mapping, Sequence
-from dataclasses import dataclass, field, fields, replace
+from dataclasses import dataclass, field, replace
 from itertools import permutations
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
@@ -30,12 +30,18 @@ from unipred_pddl.data import Dataset, State
 from unipred_pddl.logic import Object, Predicate
 
 from .classifiers import LearnedClassifier, TrainConfig, Trainer, train_hypotheses
+from .config_io import config_to_json
 from .effects import EffectHypothesis
-from .encoders import EncoderConfig, auto_encoders
+from .encoders import auto_encoders
 from .grounding_index import DatasetIndex
 from .learned_predicate import LearnedPredicate, PredicateFolderError, load_predicates, save_predicates
 from .loss import score_from_loss
 from .proposers.base import History, HistoryEntry, Proposer, ProposerContext, build_context
+
+if TYPE_CHECKING:
+    from unipred_pddl.data import GivenDomain
+
+    from .config import LearnConfig
 
 CHECKPOINT = "invention.json"
 POOL_FOLDER = "classifiers"
@@ -71,35 +77,6 @@ class InventionConfig:
     def score(self, loss: float) -> float:
         return score_from_loss(loss, self.score_best, self.score_worst)
 
-    def to_json(self) -> dict[str, Any]:
-        return {"accept_threshold": self.accept_threshold, "target": self.target,
-                "max_iterations": self.max_iterations, "max_trainings": self.max_trainings,
-                "train": self.train.to_json(), "score_best": self.score_best, "score_worst": self.score_worst,
-                "dedupe_equivalent": self.dedupe_equivalent, "dedupe_negations": self.dedupe_negations,
-                "dedupe_agreement": self.dedupe_agreement, "dedupe_states": self.dedupe_states,
-                "dedupe_given": self.dedupe_given, "given_agreement": self.given_agreement,
-                "auto_encoders": self.auto_encoders}
-
-    @staticmethod
-    def from_dict(d: Mapping[str, Any]) -> InventionConfig:
-        """From loose options (e.g. a CLI/pipeline dict): keys of this class, ``train`` as a dict of
-        ``TrainConfig`` fields (``encoders`` as ``{type: EncoderConfig fields}``), or flat
-        ``TrainConfig`` keys such as ``epochs``."""
-        own = {f.name for f in fields(InventionConfig)}
-        tkeys = {f.name for f in fields(TrainConfig)}
-        top = {k: v for k, v in d.items() if k in own and k != "train"}
-        tr = dict(d.get("train") or {})
-        tr.update({k: v for k, v in d.items() if k in tkeys})
-        unknown = set(d) - own - tkeys
-        if unknown:
-            raise ValueError(f"invention config: unknown options {sorted(unknown)}")
-        if "encoders" in tr:
-            tr["encoders"] = {t: e if isinstance(e, EncoderConfig) else EncoderConfig(**e)
-                              for t, e in tr["encoders"].items()}
-        if "hidden" in tr:
-            tr["hidden"] = tuple(tr["hidden"])
-        return InventionConfig(**top, train=TrainConfig(**tr))
-
 
 @dataclass
 class PredicatePool:
@@ -129,7 +106,7 @@ class PredicatePool:
         save_predicates(self.entries, folder / POOL_FOLDER)
         doc = {"format": "unipred-invention", "version": 2, "pool": [e.name for e in self.entries],
                "history": self.history.to_json(), "metrics": self.metrics,
-               "config": None if config is None else config.to_json()}
+               "config": None if config is None else config_to_json(config)}
         tmp = folder / (CHECKPOINT + ".tmp")
         tmp.write_text(json.dumps(doc, indent=1, sort_keys=True) + "\n")
         os.replace(tmp, folder / CHECKPOINT)
@@ -370,39 +347,37 @@ def _truth_values(clf: LearnedClassifier, states: Sequence[State]) -> np.ndarray
 
 
 def make_proposer(name: str, options: Mapping[str, Any] | None = None) -> Proposer:
-    """A proposer by name (``enumerate`` here; others register as their modules land)."""
+    """A proposer by name: ``enumerate``, or the ``make_proposer(options)`` of the module
+    ``learning.proposers.<name>`` (offline, llm, replay)."""
     opts = dict(options or {})
     if name == "enumerate":
         from .proposers.enumerate import EnumerateConfig, EnumerateProposer
 
         return EnumerateProposer(EnumerateConfig(**opts))
-    try:
-        import importlib
+    import importlib
 
+    try:
         mod = importlib.import_module(f"unipred_pddl.learning.proposers.{name}")
     except ImportError:
         raise ValueError(f"unknown proposer {name!r}") from None
     factory = getattr(mod, "make_proposer", None)
     if factory is None:
         raise ValueError(f"proposer module {name!r} has no make_proposer(options)")
-    return factory(opts)  # type: ignore[no-any-return]
+    proposer: Proposer = factory(opts)
+    return proposer
 
 
-def run_for_pipeline(dataset: Dataset, env: Any, config: Any, checkpoint: Path,
-                     say: Callable[[str], None]) -> tuple[list[Any], dict[str, Any]]:
-    """The pipeline's invention stage: ``config`` is its ``LearnConfig`` (``proposer``, ``seed`` and
-    the ``invention`` dict: ``InventionConfig`` / ``TrainConfig`` keys plus ``proposer_options``).
-    Given predicates come from ``env.given_predicates`` (goal and static only)."""
-    opts = dict(getattr(config, "invention", {}) or {})
-    popts = dict(opts.pop("proposer_options", {}))
-    if str(getattr(config, "proposer", "")) in ("llm", "replay"):  # transcript and log beside the checkpoint
-        popts.setdefault("log_dir", str(checkpoint))
-        if getattr(env, "partial_pddl_path", None) is not None and Path(env.partial_pddl_path).is_file():
-            popts.setdefault("partial_pddl", str(env.partial_pddl_path))
-    opts.setdefault("seed", int(getattr(config, "seed", 0)))
-    icfg = InventionConfig.from_dict(opts)
-    proposer = make_proposer(str(getattr(config, "proposer", "enumerate")), popts)
-    classifiers = env.classifiers() if callable(getattr(env, "classifiers", None)) else {}
-    pool = invent_predicates(dataset, proposer, tuple(env.given_predicates), icfg, checkpoint, say,
-                             given_classifiers=classifiers)
+def run_for_pipeline(dataset: Dataset, given: GivenDomain, config: LearnConfig, checkpoint: Path,
+                     say: Callable[[str], None]) -> tuple[list[LearnedPredicate], dict[str, Any]]:
+    """The pipeline's invention stage: the proposer of ``config.proposer`` (the llm and replay
+    proposers keep their transcript beside the checkpoint and read the partial PDDL, when the
+    domain has one), the loop of ``config.invention``, the given predicates and classifiers."""
+    options = config.proposer.options()
+    if config.proposer.name in ("llm", "replay"):
+        options["log_dir"] = str(checkpoint)
+        if given.partial_pddl_path is not None and given.partial_pddl_path.is_file():
+            options["partial_pddl"] = str(given.partial_pddl_path)
+    proposer = make_proposer(config.proposer.name, options)
+    pool = invent_predicates(dataset, proposer, given.given_predicates, config.invention, checkpoint, say,
+                             given_classifiers=given.given_classifiers)
     return list(pool.entries), dict(pool.metrics)

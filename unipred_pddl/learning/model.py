@@ -17,12 +17,13 @@ from __future__ import annotations
 import json
 import math
 import pickle
-from collections.abc import Callable, Iterable, Mapping, Sequence
+from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from unipred_pddl.data import ControllerSpec, State
+from unipred_pddl.data import ControllerSpec, GivenClassifier, GivenDomain, Simulator, State
+from unipred_pddl.errors import InputError
 from unipred_pddl.logic import (
     And,
     Domain,
@@ -46,6 +47,10 @@ MODEL_FORMAT = "unipred-learned-model"
 MODEL_VERSION = 1
 
 
+class ModelFolderError(InputError, ValueError):
+    """A saved model that cannot be read or used as asked."""
+
+
 def _pddl_name(s: str) -> str:
     out = "".join(c if c.isalnum() or c in "-_" else "-" for c in s.lower())
     return out if out and out[0].isalpha() else "t" + out
@@ -62,18 +67,18 @@ class LearnedModel:
     derived_aware: bool
     domain: Domain
     samplers: dict[str, ParamSampler]
-    given_classifiers: Mapping[str, Callable[[State, tuple[Object, ...]], bool]] = field(default_factory=dict)
+    given_classifiers: Mapping[str, GivenClassifier] = field(default_factory=dict)
     meta: dict[str, Any] = field(default_factory=dict)
 
-    def check_env(self, env) -> None:  # type: ignore[no-untyped-def]
+    def check_env(self, env: Simulator | GivenDomain) -> None:
         """Raise ``ValueError`` unless ``env`` observes the objects the model was learned on (same
         types with the same feature names): classifiers and samplers read features by position."""
         have = {t.name: tuple(t.feature_names) for t in env.types}
         for t in self.types:
             if t.name not in have:
-                raise ValueError(f"the model's type {t.name!r} is not a type of environment {env.name}")
+                raise ModelFolderError(f"the model's type {t.name!r} is not a type of environment {env.name}")
             if have[t.name] != tuple(t.feature_names):
-                raise ValueError(f"type {t.name!r}: the model was learned on features {list(t.feature_names)}, "
+                raise ModelFolderError(f"type {t.name!r}: the model was learned on features {list(t.feature_names)}, "
                                  f"environment {env.name} observes {list(have[t.name])}; relearn the model")
 
     # -- grounding ------------------------------------------------------------------------------
@@ -87,8 +92,9 @@ class LearnedModel:
             cached = []
             for p in self.given:
                 if p.name not in self.given_classifiers:
-                    raise KeyError(f"no classifier for the given predicate {p.name}; load the model with "
-                                   f"its environment")
+                    raise ModelFolderError(f"no classifier for the given predicate {p.name}: load the model "
+                                           "with its environment's classifiers (LearnedModel.load(folder, "
+                                           "env.classifiers()))")
                 cached.append((p, classifier_grounder(p, self.given_classifiers[p.name])))
             for b in self.basics:
                 cached.append((b.predicate, b.grounder()))
@@ -185,32 +191,38 @@ class LearnedModel:
         return folder
 
     @staticmethod
-    def load(folder: Path | str, given_classifiers: Mapping[str, Callable] | None = None) -> LearnedModel:
-        """Read a saved model; the given classifiers come from ``given_classifiers`` or, by default,
-        from the environment the model was learned in (``envs2d.make_env(env_name)``)."""
+    def load(folder: Path | str, given_classifiers: Mapping[str, GivenClassifier] | None = None) -> LearnedModel:
+        """Read a saved model. The given predicates' classifiers are not stored with it: pass those
+        of its environment (``env.classifiers()``) to ground states; without them the model can be
+        inspected and exported, and grounding says what is missing."""
         folder = Path(folder)
         js = folder / "model.json"
         if not js.is_file() or not (folder / "model.pkl").is_file():
             raise FileNotFoundError(f"{folder}: not a saved model (model.json / model.pkl missing)")
         summary = json.loads(js.read_text())
         if summary.get("format") != MODEL_FORMAT or summary.get("format_version") != MODEL_VERSION:
-            raise ValueError(f"{js}: field 'format': expected {MODEL_FORMAT} version {MODEL_VERSION}")
+            raise ModelFolderError(f"{js}: field 'format': expected {MODEL_FORMAT} version {MODEL_VERSION}")
         try:
             with open(folder / "model.pkl", "rb") as fh:
                 d = pickle.load(fh)
         except Exception as err:
-            raise ValueError(f"{folder / 'model.pkl'}: cannot be read ({type(err).__name__}: {err}); "
+            raise ModelFolderError(f"{folder / 'model.pkl'}: cannot be read ({type(err).__name__}: {err}); "
                              "was it written by another version? relearn the model") from None
         try:
             d["basics"] = load_predicates(folder / "classifiers")
         except FileNotFoundError:
-            raise ValueError(f"{folder}: no classifiers/ folder (a model saved by an older version?); "
+            raise ModelFolderError(f"{folder}: no classifiers/ folder (a model saved by an older version?); "
                              "relearn the model") from None
         by_name = {c.name: c for c in d["controllers"]}
         samplers = {k: ParamSampler.from_json(v, by_name[k]) for k, v in summary["samplers"].items()}
-        if given_classifiers is None:
-            from envs2d.registry import make_env
-
-            given_classifiers = make_env(d["env_name"]).classifiers()
         return LearnedModel(d["env_name"], d["types"], d["controllers"], d["given"], d["basics"], d["derived"],
-                            d["derived_aware"], d["domain"], samplers, dict(given_classifiers), d["meta"])
+                            d["derived_aware"], d["domain"], samplers, dict(given_classifiers or {}), d["meta"])
+
+    @staticmethod
+    def env_name_of(folder: Path | str) -> str:
+        """The name of the environment a saved model was learned in (from its ``model.json``)."""
+        js = Path(folder) / "model.json"
+        try:
+            return str(json.loads(js.read_text())["env"])
+        except (OSError, json.JSONDecodeError, KeyError, TypeError) as e:
+            raise ModelFolderError(f"{js}: cannot read the model's environment ({e})") from None

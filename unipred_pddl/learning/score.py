@@ -33,19 +33,13 @@ from dataclasses import dataclass, field
 
 from unipred_pddl.logic import (
     And,
-    Axiom,
     Domain,
     GroundAtom,
-    Operator,
-    Predicate,
     Problem,
     Task,
-    Type,
 )
 
 from .operators import AbstractDemos, DemoTask
-
-REQUIREMENTS = (":strips", ":typing")
 
 
 @dataclass(frozen=True)
@@ -88,13 +82,6 @@ class ScoreResult:
     def admitted_fraction(self) -> float:
         total = sum(t.weight for t in self.tasks)
         return sum(t.weight for t in self.tasks if t.admitted) / total if total else 0.0
-
-
-def build_domain(name: str, types: Sequence[Type], predicates: Sequence[Predicate],
-                 operators: Sequence[Operator], axioms: Sequence[Axiom]) -> Domain:
-    preds = tuple(sorted({p.name: p for p in predicates}.values(), key=lambda p: p.name))
-    return Domain(name, REQUIREMENTS, types=tuple(types), predicates=preds, operators=tuple(operators),
-                  axioms=tuple(sorted(axioms, key=lambda a: a.predicate.name)))
 
 
 def demo_problem(domain: Domain, task: DemoTask, init: frozenset[GroundAtom], name: str) -> Problem:

@@ -22,12 +22,13 @@ from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 
 from unipred_pddl.data import ControllerSpec
-from unipred_pddl.logic import Axiom, Domain, Predicate, PredicateKind, Type
+from unipred_pddl.logic import Predicate, PredicateKind, Type
 
 from .derived_forms import DerivedForm, derived_forms
+from .domain_builder import SymbolicModel, assemble
 from .learned_predicate import LearnedPredicate
-from .operators import AbstractDemos, learn_operators
-from .score import ScoreConfig, ScoreResult, build_domain, score_model
+from .operators import AbstractDemos
+from .score import ScoreConfig, ScoreResult, score_model
 
 
 @dataclass(frozen=True)
@@ -60,17 +61,6 @@ class SelectionStep:
 
 
 @dataclass
-class SymbolicModel:
-    """What a selected set turns into: the planning domain and how to ground its states."""
-
-    domain: Domain
-    state_predicates: tuple[str, ...]  # grounded from classifiers or definitions (not closure)
-    basic: tuple[str, ...]
-    derived: tuple[DerivedForm, ...]  # axioms (derived-aware) or definitions grounded as basic
-    derived_aware: bool
-
-
-@dataclass
 class SelectionResult:
     basic: list[str]
     derived: list[DerivedForm]
@@ -91,33 +81,6 @@ class SelectionResult:
                 "empty_J": self.empty_J, "curve": [s.to_json() for s in self.curve],
                 "derived_aware": self.derived_aware, "evaluations": self.evaluations,
                 "stopped_because": self.stopped_because, "last_round": self.last_round}
-
-
-def assemble(
-    name: str,
-    types: Sequence[Type],
-    controllers: Sequence[ControllerSpec],
-    demos: AbstractDemos,
-    given: Sequence[Predicate],
-    basics: Sequence[LearnedPredicate],
-    derived: Sequence[DerivedForm],
-    derived_aware: bool = True,
-    precondition_support: float = 1.0,
-) -> SymbolicModel:
-    """Operators and domain of the given predicates, ``basics`` and ``derived`` (all grounded in ``demos``)."""
-    forms = tuple(d if derived_aware else d.as_basic() for d in derived)
-    for f in forms:
-        demos.add_derived(f)
-    state_preds = tuple([p.name for p in given] + [b.name for b in basics] + [f.name for f in forms])
-    hyps = {b.name: b.hypothesis for b in basics}
-    data = [p.name for p in given if p.kind is not PredicateKind.STATIC]
-    if not derived_aware:
-        data += [f.name for f in forms]
-    ops = learn_operators(controllers, demos, state_preds, hyps, data, precondition_support)
-    axioms: list[Axiom] = [f.axiom for f in forms] if derived_aware else []
-    preds = [*given, *(b.predicate for b in basics), *(f.predicate for f in forms)]
-    domain = build_domain(name, types, preds, ops, axioms)
-    return SymbolicModel(domain, state_preds, tuple(b.name for b in basics), forms, derived_aware)
 
 
 class Selector:

@@ -24,7 +24,7 @@ from __future__ import annotations
 
 import json
 from collections.abc import Mapping, Sequence
-from dataclasses import asdict, dataclass, field, fields
+from dataclasses import dataclass, field, fields
 from pathlib import Path
 from typing import Any
 
@@ -61,7 +61,10 @@ class LLMProposerConfig:
     accept_score: float = 70.0  # the score of the acceptance threshold (for the prompt's wording)
 
     def to_json(self) -> dict[str, Any]:
-        return asdict(self)
+        from ..config_io import config_to_json
+
+        out: dict[str, Any] = config_to_json(self)
+        return out
 
 
 def prompt_domain(context: ProposerContext, partial: Domain | None = None,

@@ -63,7 +63,7 @@ from __future__ import annotations
 import itertools
 import math
 from collections.abc import Mapping, Sequence
-from dataclasses import asdict, dataclass
+from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
@@ -99,7 +99,10 @@ class OfflineConfig:
     seed: int = 0
 
     def to_json(self) -> dict[str, Any]:
-        return asdict(self)
+        from ..config_io import config_to_json
+
+        out: dict[str, Any] = config_to_json(self)
+        return out
 
 
 @dataclass(frozen=True)
