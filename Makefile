@@ -4,8 +4,10 @@ VENV := .venv
 BIN := $(VENV)/bin
 STAMP := $(VENV)/.installed
 PYTEST_WORKERS ?= 2
+# what mypy checks (configuration: [tool.mypy] in pyproject.toml)
+TYPED := unipred_pddl envs2d domains_pddl examples
 
-.PHONY: demo demo-pddl test test-all lint bench-pddl bench-planner bench-learn bench-proposers clean
+.PHONY: demo demo-pddl test test-all lint typecheck bench-pddl bench-planner bench-learn bench-proposers clean
 
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PY) -m venv $(VENV)
@@ -28,6 +30,7 @@ demo-pddl: $(STAMP)
 
 test: $(STAMP)
 	$(BIN)/ruff check unipred_pddl envs2d tests examples
+	$(BIN)/mypy $(TYPED)
 	$(BIN)/python -m pytest -q -n $(PYTEST_WORKERS) tests
 
 test-all: $(STAMP)
@@ -35,6 +38,9 @@ test-all: $(STAMP)
 
 lint: $(STAMP)
 	$(BIN)/ruff check unipred_pddl envs2d tests examples
+
+typecheck: $(STAMP)
+	$(BIN)/mypy $(TYPED)
 
 bench-pddl: $(STAMP)
 	$(BIN)/python -m unipred_pddl.eval.bench_pddl
@@ -49,4 +55,4 @@ bench-proposers: $(STAMP)
 	$(BIN)/python -m unipred_pddl.eval.bench_proposers
 
 clean:
-	rm -rf $(VENV) .pytest_cache .ruff_cache
+	rm -rf $(VENV) .pytest_cache .ruff_cache .mypy_cache
