@@ -14,14 +14,17 @@ from __future__ import annotations
 
 from collections.abc import Iterable
 from dataclasses import dataclass
+from typing import cast
 
+from ..errors import InputError
 from .formulas import Exists, Formula, Universe, atoms_with_polarity, evaluate, free_variables
 from .predicates import Atom, GroundAtom, Predicate
 from .terms import Variable
 
 
-class UnstratifiableAxiomsError(ValueError):
-    """Axioms whose derived predicates depend negatively on themselves through a cycle."""
+class UnstratifiableAxiomsError(InputError, ValueError):
+    """Axioms whose derived predicates depend negatively on themselves through a cycle (bad input
+    when the axioms come from a user's domain file)."""
 
     def __init__(self, cycle: list[str]) -> None:
         self.cycle = cycle
@@ -53,7 +56,8 @@ class Axiom:
 
     @property
     def head_variables(self) -> tuple[Variable, ...]:
-        return self.head.terms  # type: ignore[return-value]
+        # __post_init__ rejects a head with a non-variable term
+        return cast("tuple[Variable, ...]", self.head.terms)
 
     @property
     def free_body_variables(self) -> tuple[Variable, ...]:

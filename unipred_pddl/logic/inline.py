@@ -11,6 +11,7 @@ from __future__ import annotations
 from collections.abc import Iterable, Mapping
 from itertools import count
 
+from ..errors import InputError
 from .axioms import Axiom
 from .formulas import (
     And,
@@ -28,7 +29,10 @@ from .predicates import Atom, GroundAtom, Predicate
 from .terms import Term, Variable
 
 
-class RecursiveAxiomsError(ValueError):
+class RecursiveAxiomsError(InputError, ValueError):
+    """Recursive derived predicates, which have no finite inlined form: the domain needs a planner
+    with axiom support."""
+
     def __init__(self, cycle: list[str]) -> None:
         self.cycle = cycle
         super().__init__(

@@ -51,8 +51,9 @@ class Predicate:
         (a nullary ``p()`` gives a ground atom; ``Atom(p, ())`` is its lifted form)."""
         if len(terms) == 1 and isinstance(terms[0], (list, tuple)):
             terms = tuple(terms[0])
-        if all(isinstance(t, Object) for t in terms):
-            return GroundAtom(self, tuple(terms))  # type: ignore[arg-type]
+        objects = tuple(t for t in terms if isinstance(t, Object))
+        if len(objects) == len(terms):
+            return GroundAtom(self, objects)
         return Atom(self, tuple(terms))
 
     def __str__(self) -> str:

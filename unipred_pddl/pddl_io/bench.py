@@ -15,8 +15,10 @@ import subprocess
 import sys
 import time
 import warnings
+from collections.abc import Callable
 from pathlib import Path
 
+from ..logic import Domain, Problem
 from . import PDDLError, parse_domain, parse_problem, read_domain, read_problem, write_domain, write_problem
 
 
@@ -32,7 +34,7 @@ def _children_cpu() -> float:
     return r.ru_utime + r.ru_stime
 
 
-def _best(fn, repeat: int, clock=time.process_time) -> float:  # type: ignore[no-untyped-def]
+def _best(fn: Callable[[], object], repeat: int, clock: Callable[[], float] = time.process_time) -> float:
     """Best of ``repeat`` runs; CPU time by default, so other jobs on the machine do not count."""
     best = float("inf")
     for _ in range(repeat):
@@ -64,7 +66,7 @@ def main(argv: list[str] | None = None) -> int:
         def read(dpath: Path = dpath, ppath: Path = ppath) -> None:
             read_problem(ppath, read_domain(dpath))
 
-        def round_trip(d=d, p=p) -> None:  # type: ignore[no-untyped-def]
+        def round_trip(d: Domain = d, p: Problem = p) -> None:
             d2 = parse_domain(write_domain(d))
             parse_problem(write_problem(p), d2)
 

@@ -5,8 +5,10 @@ from __future__ import annotations
 import difflib
 from collections.abc import Iterable
 
+from ..errors import InputError
 
-class PDDLError(ValueError):
+
+class PDDLError(InputError, ValueError):
     """Bad PDDL input, with where it is and what was expected there.
 
     ``str(err)`` reads like a compiler message:

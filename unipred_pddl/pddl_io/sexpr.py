@@ -19,6 +19,7 @@ files and on mutated ones.
 
 from __future__ import annotations
 
+import builtins
 import os
 import re
 from typing import Any
@@ -61,7 +62,7 @@ WS: /\s+/
 """
 
 
-class SList(list):  # type: ignore[type-arg]
+class SList(list["Token | SList"]):
     """A parenthesised list of ``Token`` and ``SList`` items, with the position of its ``(``."""
 
     __slots__ = ("column", "end_column", "end_line", "line")
@@ -104,15 +105,15 @@ def _lark_parser() -> Any:
         def tok(t: Any) -> Token:
             return Token(t.type, str(t), t.line, t.column, t.end_line, t.end_column)
 
-        class _Build(Transformer):  # type: ignore[type-arg,misc]
-            def list(self, children: list[Any]) -> SList:
+        class _Build(Transformer):
+            def list(self, children: builtins.list[Any]) -> SList:  # the grammar rule's name
                 lpar, rpar = children[0], children[-1]
                 out = SList(tok(c) if not isinstance(c, SList) else c for c in children[1:-1])
                 out.line, out.column = lpar.line, lpar.column
                 out.end_line, out.end_column = rpar.line, rpar.column
                 return out
 
-            def start(self, children: list[Any]) -> list[Expr]:
+            def start(self, children: builtins.list[Any]) -> builtins.list[Expr]:
                 return [tok(c) if not isinstance(c, SList) else c for c in children]
 
         _LARK = Lark(_GRAMMAR, parser="lalr", lexer="basic", transformer=_Build(),
@@ -247,7 +248,7 @@ def parse_sexprs_lark(text: str, filename: str = "<string>") -> list[Expr]:
 
     original = text
     try:
-        return _lark_parser().parse(_prepare(text))  # type: ignore[no-any-return]
+        return _lark_parser().parse(_prepare(text))
     except (UnexpectedEOF, UnexpectedToken) as e:
         tok = getattr(e, "token", None)
         if tok is not None and tok.type == "RPAR":

@@ -293,8 +293,8 @@ class DomainReader(Reader):
         if costs:
             if len(costs) == 1:
                 cost = costs[0][1]
-            elif all(isinstance(c, (int, float)) for _, c in costs):
-                cost = sum(c for _, c in costs)  # type: ignore[misc]
+            elif len(numbers := [c for _, c in costs if isinstance(c, (int, float))]) == len(costs):
+                cost = sum(numbers)
             else:
                 raise self.error(costs[1][0], "only one '(increase (total-cost) ...)' per action is "
                                               "supported when the cost is a function term")

@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from typing import cast
+
 from ..logic import (
     OBJECT_TYPE,
     Domain,
@@ -154,4 +156,5 @@ class ProblemReader(Reader):
             self.warn(a[0], f"initial facts of derived predicate {quote(h)} are ignored "
                             "(derived atoms are computed from the axioms)")
             return
-        init.add(GroundAtom(pred, objs))  # type: ignore[arg-type]
+        # a problem's Formulas rejects free variables, so an initial fact's arguments are objects
+        init.add(GroundAtom(pred, cast("tuple[Object, ...]", objs)))
