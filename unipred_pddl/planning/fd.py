@@ -16,6 +16,12 @@ import tempfile
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
+from typing import TYPE_CHECKING
+
+from ..errors import ToolMissingError
+
+if TYPE_CHECKING:
+    from ..logic import Task
 
 DEFAULT_SEARCH = "lazy_greedy([ff()], preferred=[ff()])"
 
@@ -44,8 +50,8 @@ _STATUS_BY_CODE = {
 }
 
 
-class FastDownwardNotFound(RuntimeError):
-    pass
+class FastDownwardNotFound(ToolMissingError, RuntimeError):
+    """Fast Downward (the ``up_fast_downward`` package) is not installed."""
 
 
 @dataclass(frozen=True)
@@ -163,13 +169,13 @@ def _last_error(log: str) -> str:
     return lines[-1].strip() if lines else ""
 
 
-def solve_task(task: object, *, timeout: float | None = 60.0, search: str | None = DEFAULT_SEARCH,
+def solve_task(task: Task, *, timeout: float | None = 60.0, search: str | None = DEFAULT_SEARCH,
                alias: str | None = None) -> ExternalPlanResult:
     """Write a core ``Task`` as PDDL and run FD on it."""
     from ..pddl_io import write_domain, write_problem
 
     with tempfile.TemporaryDirectory(prefix="unipred-fd-task-") as tmp:
         d, p = Path(tmp) / "domain.pddl", Path(tmp) / "problem.pddl"
-        d.write_text(write_domain(task.domain))  # type: ignore[attr-defined]
-        p.write_text(write_problem(task.problem, task.domain))  # type: ignore[attr-defined]
+        d.write_text(write_domain(task.domain))
+        p.write_text(write_problem(task.problem, task.domain))
         return solve_files(d, p, timeout=timeout, search=search, alias=alias)

@@ -24,6 +24,7 @@ from collections.abc import Iterable
 from dataclasses import dataclass, field
 from functools import cached_property
 
+from ..errors import InputError
 from ..logic import (
     And,
     Atom,
@@ -37,6 +38,7 @@ from ..logic import (
     IsOfType,
     Not,
     Object,
+    Operator,
     Or,
     Task,
     Variable,
@@ -51,7 +53,7 @@ G_TRUE: GFormula = ("T",)
 G_FALSE: GFormula = ("F",)
 
 
-class GroundingError(ValueError):
+class GroundingError(InputError, ValueError):
     """The task cannot be grounded (e.g. an action cost refers to an undefined numeric value)."""
 
 
@@ -278,11 +280,11 @@ class _Grounder:
                               (*ax.head_variables, *ax.free_body_variables), ax.body,
                               record=True, tag=("ax", k))
         initial = []
-        for a in self.task.init:
-            name = a.predicate.name
+        for fact in self.task.init:
+            name = fact.predicate.name
             if name in self.derived:
                 continue
-            tup = tuple(o.name for o in a.objects)
+            tup = tuple(o.name for o in fact.objects)
             if name in self.static:
                 self.static_facts.add((name, *tup))
             initial.append((name, tup))
@@ -546,7 +548,7 @@ def _flat_literals(f: Formula, params: tuple[Variable, ...]) -> list[tuple] | No
     out: list[tuple] = []
     for p in parts:
         negated = isinstance(p, Not)
-        g = p.body if negated else p
+        g = p.body if isinstance(p, Not) else p
         if isinstance(g, (Atom, GroundAtom)):
             sp = _specs(_terms(g), params)
             if sp is None:
@@ -562,12 +564,12 @@ def _flat_literals(f: Formula, params: tuple[Variable, ...]) -> list[tuple] | No
     return out
 
 
-def _simple_effects(op: object) -> tuple[list, list] | None:
+def _simple_effects(op: Operator) -> tuple[list, list] | None:
     """Unconditional, quantifier-free effects as (add specs, delete specs); None otherwise."""
     adds: list = []
     dels: list = []
-    params = op.parameters  # type: ignore[attr-defined]
-    for e in op.effects:  # type: ignore[attr-defined]
+    params = op.parameters
+    for e in op.effects:
         if not e.is_unconditional:
             return None
         for a in e.add:

@@ -33,6 +33,7 @@ from __future__ import annotations
 import heapq
 import math
 from collections.abc import Callable
+from typing import cast
 
 from .bitset import bits
 from .grounding import GroundTask
@@ -107,14 +108,22 @@ class RelaxedExploration:
             p = lits(op.pre_pos, op.pre_neg)
             e = effs(op.add, op.delete)
             if e:
-                pre.append(p), eff.append(e), cost.append(c), opid.append(i)
+                pre.append(p)
+                eff.append(e)
+                cost.append(c)
+                opid.append(i)
             for ce in op.cond_effects:
                 e2 = effs(ce.add, ce.delete)
                 if e2:
                     pre.append(tuple(dict.fromkeys(p + lits(ce.pos, ce.neg))))
-                    eff.append(e2), cost.append(c), opid.append(i)
+                    eff.append(e2)
+                    cost.append(c)
+                    opid.append(i)
         for h, pos, neg, _ in strata_rules:
-            pre.append(lits(pos, neg)), eff.append((h,)), cost.append(0.0), opid.append(-1)
+            pre.append(lits(pos, neg))
+            eff.append((h,))
+            cost.append(0.0)
+            opid.append(-1)
         cyc_mask = _mask(cyclic)
         for a in sorted(need):
             if a not in derived:
@@ -131,13 +140,21 @@ class RelaxedExploration:
                 n_facts += 1
                 clauses.append(nb)
                 for f in negs:
-                    pre.append((f,)), eff.append((nb,)), cost.append(0.0), opid.append(-1)
-            pre.append(tuple(dict.fromkeys(clauses))), eff.append((neg_fact[a],)), cost.append(0.0)
+                    pre.append((f,))
+                    eff.append((nb,))
+                    cost.append(0.0)
+                    opid.append(-1)
+            pre.append(tuple(dict.fromkeys(clauses)))
+            eff.append((neg_fact[a],))
+            cost.append(0.0)
             opid.append(-1)
         self.goal_fact = n_facts
         n_facts += 1
         self.goal_facts = lits(gt.goal_pos, gt.goal_neg)
-        pre.append(self.goal_facts), eff.append((self.goal_fact,)), cost.append(0.0), opid.append(-1)
+        pre.append(self.goal_facts)
+        eff.append((self.goal_fact,))
+        cost.append(0.0)
+        opid.append(-1)
         self.n_facts = n_facts
         pre, eff, cost, opid = _relevant_rules(n_facts, self.goal_fact, pre, eff, cost, opid)
         self.hmax = False  # True: max instead of sum over preconditions (facts pop in cost order)
@@ -171,7 +188,7 @@ class RelaxedExploration:
         best = [-1] * nf
         closed = bytearray(nf)
         cnt = self.pre_count[:]
-        acc = [0] * len(cnt)
+        acc: list[float] = [0] * len(cnt)
         rcost, reff, watch = self.cost, self.eff, self.watch
         zero: list[int] = []
         bs = bin(s)[:1:-1]
@@ -219,7 +236,8 @@ class RelaxedExploration:
                             else:
                                 push(heap, (nc, e))
         if self.int_costs:
-            return self._buckets(heap, fcost, best, closed, cnt, acc)
+            # integer rule costs (__init__ converted them) sum to integers
+            return self._buckets(heap, fcost, best, closed, cnt, cast("list[int]", acc))
         hmax = self.hmax
         while heap:
             c, f = pop(heap)
@@ -243,10 +261,11 @@ class RelaxedExploration:
         return fcost[goal]
 
     def _buckets(self, heap: list[tuple[float, int]], fcost: list[float], best: list[int],
-                 closed: bytearray, cnt: list[int], acc: list[float]) -> float:
+                 closed: bytearray, cnt: list[int], acc: list[int]) -> float:
         """The costly phase with integer costs: buckets per cost value (a dict, so large or
         sparse costs stay cheap) and a small heap of the distinct costs still pending."""
-        rcost, reff, watch, goal = self.cost, self.eff, self.watch, self.goal_fact
+        rcost = cast("list[int]", self.cost)  # int_costs: __init__ made every rule cost an int
+        reff, watch, goal = self.eff, self.watch, self.goal_fact
         hmax = self.hmax
         buckets: dict[int, list[int]] = {}
         for c, f in heap:

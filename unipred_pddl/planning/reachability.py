@@ -33,6 +33,7 @@ from ..logic import (
     IsOfType,
     Not,
     Or,
+    Term,
     Universe,
     Variable,
     substitute,
@@ -146,7 +147,7 @@ class RuleBuilder:
     def rules(
         self,
         head_rel: RelKey,
-        head_terms: tuple[Variable | object, ...],
+        head_terms: tuple[Term, ...],
         variables: Iterable[Variable],
         condition: Formula,
         extra_atoms: Iterable[tuple[RelKey, tuple[Variable, ...]]] = (),
@@ -161,12 +162,12 @@ class RuleBuilder:
             idx = {v: i for i, v in enumerate(vs)}
             domains = [self.objs_of(v.types) for v in vs]
 
-            def spec(t: object, idx: dict[Variable, int] = idx) -> Spec:
+            def spec(t: Term, idx: dict[Variable, int] = idx) -> Spec:
                 if isinstance(t, Variable):
                     if t not in idx:
                         raise ValueError(f"free variable {t.name} in a condition")
                     return idx[t]
-                return t.name  # type: ignore[attr-defined]
+                return t.name
 
             rule = Rule(head_rel, tuple(spec(t) for t in head_terms), tuple(vs), domains,
                         [(rel, tuple(spec(t) for t in ts)) for rel, ts in extra],
@@ -174,7 +175,7 @@ class RuleBuilder:
             ok = True
             for lit in lits:
                 neg = isinstance(lit, Not)
-                g = lit.body if neg else lit
+                g = lit.body if isinstance(lit, Not) else lit
                 if isinstance(g, (Atom, GroundAtom)):
                     terms = g.terms if isinstance(g, Atom) else g.objects
                     a = (g.predicate.name, tuple(spec(t) for t in terms))
@@ -357,15 +358,15 @@ class Fixpoint:
                 if vx is not None and vy is not None:
                     if vx != vy:
                         return
-                elif vx is not None:
-                    if vx not in rule.domains[y]:  # type: ignore[index]
+                elif vx is not None and isinstance(y, int):  # vy is None: y is an unbound variable
+                    if vx not in rule.domains[y]:
                         return
-                    b[y] = vx  # type: ignore[index]
+                    b[y] = vx
                     changed = True
-                elif vy is not None:
-                    if vy not in rule.domains[x]:  # type: ignore[index]
+                elif vy is not None and isinstance(x, int):
+                    if vy not in rule.domains[x]:
                         return
-                    b[x] = vy  # type: ignore[index]
+                    b[x] = vy
                     changed = True
                 else:
                     rest.append((x, y))

@@ -12,7 +12,7 @@ import math
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
-from typing import Literal
+from typing import Literal, Protocol, runtime_checkable
 
 from ..logic import Task
 from .grounding import GroundTask, ground
@@ -142,12 +142,21 @@ def _budget(stats: SearchStats, config: SearchConfig, deadline: float | None) ->
     return None
 
 
+@runtime_checkable
+class MultiValued(Protocol):
+    """A heuristic that, once called on a state, also exposes several values for it (``hadd+hff``):
+    the lazy search keeps one open list per value."""
+
+    values: tuple[float, ...]
+
+
 def _gbfs(gt: GroundTask, h: Callable[[int], float], config: SearchConfig, stats: SearchStats,
           deadline: float | None) -> PlanResult:
     """Eager GBFS: successors are evaluated when generated; the goal test is on generation."""
     ops = gt.operators
     op_pos = {id(op): i for i, op in enumerate(ops)}
-    use_pref = config.preferred and isinstance(h, HAdd)
+    pref_h = h if config.preferred and isinstance(h, HAdd) else None  # leaves preferred operators
+    use_pref = pref_h is not None
     s0 = gt.init
     parents: dict[int, tuple[int, int]] = {s0: (s0, -1)}
     if gt.is_goal(s0):
@@ -160,7 +169,7 @@ def _gbfs(gt: GroundTask, h: Callable[[int], float], config: SearchConfig, stats
     tick = 0
     open_ = _Alternation(2 if use_pref else 1)
     open_.push(0, (h0, 0, s0))
-    pref_of: dict[int, list[int]] = {s0: list(h.preferred) if use_pref else []}  # type: ignore[attr-defined]
+    pref_of: dict[int, list[int]] = {s0: list(pref_h.preferred) if pref_h is not None else []}
     best_h = h0
     while True:
         why = _budget(stats, config, deadline)
@@ -195,8 +204,8 @@ def _gbfs(gt: GroundTask, h: Callable[[int], float], config: SearchConfig, stats
                     open_.boost(1, config.boost)
             tick += 1
             open_.push(0, (ht, tick, t))
-            if use_pref:
-                pref_of[t] = h.preferred  # type: ignore[attr-defined]
+            if pref_h is not None:
+                pref_of[t] = pref_h.preferred
                 if oi in pset:
                     open_.push(1, (ht, tick, t))
     return PlanResult("unsolvable", None, None, stats, "search space exhausted")
@@ -235,9 +244,10 @@ def _lazy_gbfs(gt: GroundTask, h: Callable[[int], float], config: SearchConfig, 
     per value, alternated."""
     ops = gt.operators
     op_pos = {id(op): i for i, op in enumerate(ops)}
-    use_pref = config.preferred and isinstance(h, HAdd)
-    multi = hasattr(h, "values")
-    k = len(h.values) if multi else 1  # type: ignore[attr-defined]
+    pref_h = h if config.preferred and isinstance(h, HAdd) else None  # leaves preferred operators
+    use_pref = pref_h is not None
+    multi_h = h if isinstance(h, MultiValued) else None
+    k = len(multi_h.values) if multi_h is not None else 1
     s0 = gt.init
     parents: dict[int, tuple[int, int]] = {}
     if gt.is_goal(s0):
@@ -272,7 +282,7 @@ def _lazy_gbfs(gt: GroundTask, h: Callable[[int], float], config: SearchConfig, 
         if ht == math.inf:
             continue
         stats.expanded += 1
-        vals = h.values if multi else (ht,)  # type: ignore[attr-defined]
+        vals = multi_h.values if multi_h is not None else (ht,)
         progress = False
         for i, v in enumerate(vals):
             if v < best[i]:
@@ -281,7 +291,7 @@ def _lazy_gbfs(gt: GroundTask, h: Callable[[int], float], config: SearchConfig, 
         if progress and use_pref:
             for i in range(k, 2 * k):
                 open_.boost(i, config.boost)
-        pref = set(h.preferred) if use_pref else ()  # type: ignore[attr-defined]
+        pref = set(pref_h.preferred) if pref_h is not None else set()
         succ = gt.applicable(t)
         if pref:
             succ = [op for op in succ if op_pos[id(op)] in pref] + [op for op in succ if op_pos[id(op)] not in pref]

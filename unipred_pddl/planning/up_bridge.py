@@ -11,6 +11,7 @@ from __future__ import annotations
 import time
 from typing import Any
 
+from ..errors import InputError
 from ..logic import (
     OBJECT_TYPE,
     And,
@@ -33,8 +34,8 @@ from ..logic.inline import inline_derived
 from .fd import ExternalPlanResult
 
 
-class UnsupportedForUP(ValueError):
-    """The task uses something unified-planning cannot represent."""
+class UnsupportedForUP(InputError, ValueError):
+    """The task uses something unified-planning cannot represent (choose another planner)."""
 
 
 class UPTranslation:
