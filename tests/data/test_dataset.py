@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -43,6 +44,14 @@ def _dataset(with_extras: bool = True) -> Dataset:
         trajs.append(Trajectory(OBJS, states, acts, (("near", "r", "a"),), {"seed": k}))
     ctrl = ControllerSpec("move", ("robot", "toy"), ParamSpace.of(dx=(-1, 1), dy=(-2, 2)))
     return Dataset("toy-domain", TYPES, trajs, (ctrl,), {"note": "test"})
+
+
+def test_saving_a_trajectory_with_images_on_some_states_only_names_it(tmp_path: Path) -> None:
+    ds = _dataset()
+    tr = ds.trajectories[1]
+    ds.trajectories[1] = replace(tr, states=(replace(tr.states[0], image=None), *tr.states[1:]))
+    with pytest.raises(ValueError, match=r"trajectory 1: 2 of 3 states have an image"):
+        ds.save(tmp_path / "d")
 
 
 def test_round_trip_is_exact(tmp_path: Path) -> None:

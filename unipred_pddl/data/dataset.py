@@ -27,6 +27,7 @@ from typing import Any
 
 import numpy as np
 
+from unipred_pddl.errors import InputError
 from unipred_pddl.logic import Object, Type
 
 from .controllers import ControllerSpec
@@ -37,7 +38,7 @@ FORMAT_VERSION = 1
 MANIFEST = "manifest.json"
 
 
-class DatasetFormatError(ValueError):
+class DatasetFormatError(InputError, ValueError):
     """A dataset on disk that does not follow the format; says which file and field."""
 
     def __init__(self, file: Path | str, fld: str, message: str) -> None:
@@ -117,8 +118,12 @@ def save_dataset(ds: Dataset, folder: Path | str) -> Path:
         crop_objs = sorted(set().union(*(s.crops.keys() for s in tr.states)))
         for n in crop_objs:
             arrays[f"crops/{n}"] = np.stack([tr.states[k].crops[n] for k in range(len(tr.states))])
-        if any(s.image is not None for s in tr.states):
-            arrays["image"] = np.stack([s.image for s in tr.states])  # type: ignore[misc]
+        images = [s.image for s in tr.states if s.image is not None]
+        if images:
+            if len(images) != len(tr.states):
+                raise ValueError(f"trajectory {i}: {len(images)} of {len(tr.states)} states have an image "
+                                 "(all or none must)")
+            arrays["image"] = np.stack(images)
         write_npz(folder / fname, arrays)
         entries.append({
             "file": fname,

@@ -20,7 +20,7 @@ from unipred_pddl.logic import Object
 
 
 def _frozen_array(a: Any, dtype: type) -> np.ndarray:
-    arr = np.array(a, dtype=dtype, copy=True)
+    arr: np.ndarray = np.array(a, dtype=dtype, copy=True)
     arr.setflags(write=False)
     return arr
 
@@ -66,7 +66,7 @@ class State:
             object.__setattr__(self, "image", _frozen_array(self.image, np.uint8))
         object.__setattr__(self, "hidden", MappingProxyType(dict(self.hidden)))
 
-    def __reduce__(self) -> tuple:  # type: ignore[type-arg]
+    def __reduce__(self) -> tuple[type[State], tuple[Any, ...]]:
         # mapping proxies do not pickle: rebuild from plain dicts (multiprocessing, caches)
         return (State, (self.objects, dict(self.features), dict(self.feature_names), dict(self.points),
                         dict(self.crops), self.image, dict(self.hidden)))
@@ -134,9 +134,9 @@ class State:
         if not (same(self.features, other.features) and same(self.points, other.points)
                 and same(self.crops, other.crops)):
             return False
-        if (self.image is None) != (other.image is None):
-            return False
-        return self.image is None or np.array_equal(self.image, other.image)  # type: ignore[arg-type]
+        if self.image is None or other.image is None:
+            return self.image is None and other.image is None
+        return np.array_equal(self.image, other.image)
 
     def pretty(self) -> str:
         lines = []
