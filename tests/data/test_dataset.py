@@ -107,7 +107,7 @@ def test_state_rejects_wrong_feature_count() -> None:
         State(OBJS, {"r": np.zeros(3), "a": np.zeros(3), "b": np.zeros(2)}, FN)
 
 
-def _corrupt_manifest(folder: Path, edit) -> None:  # type: ignore[no-untyped-def]
+def _corrupt_manifest(folder: Path, edit) -> None:
     m = json.loads((folder / "manifest.json").read_text())
     edit(m)
     (folder / "manifest.json").write_text(json.dumps(m))
@@ -131,7 +131,7 @@ def _corrupt_manifest(folder: Path, edit) -> None:  # type: ignore[no-untyped-de
         (lambda m: m["trajectories"][2]["actions"][2].update(params=[1.0]), "trajectories[2].actions[2].params"),
     ],
 )
-def test_malformed_manifest_names_file_and_field(tmp_path: Path, edit, fld: str) -> None:  # type: ignore[no-untyped-def]
+def test_malformed_manifest_names_file_and_field(tmp_path: Path, edit, fld: str) -> None:
     _dataset().save(tmp_path / "d")
     _corrupt_manifest(tmp_path / "d", edit)
     with pytest.raises(DatasetFormatError) as ei:

@@ -18,7 +18,7 @@ from unipred_pddl.learning.samplers import SamplerConfig
 
 
 @pytest.fixture(scope="module")
-def run_dir(tmp_path_factory):  # type: ignore[no-untyped-def]
+def run_dir(tmp_path_factory):
     tmp = tmp_path_factory.mktemp("run")
     env, ds = mixed_demos(9, seed=2)
     ds.save(tmp / "data")
@@ -27,7 +27,7 @@ def run_dir(tmp_path_factory):  # type: ignore[no-untyped-def]
     return tmp / "run"
 
 
-def test_eval_writes_json_and_markdown(run_dir) -> None:  # type: ignore[no-untyped-def]
+def test_eval_writes_json_and_markdown(run_dir) -> None:
     from unipred_pddl.cli import app
 
     r = CliRunner().invoke(app, ["eval", str(run_dir), "--split", "test", "--tasks", "4"])
@@ -41,7 +41,7 @@ def test_eval_writes_json_and_markdown(run_dir) -> None:  # type: ignore[no-unty
     assert "| table_clean | test | 4 |" in md
 
 
-def test_eval_rejects_a_bad_split_and_a_missing_run(tmp_path, run_dir) -> None:  # type: ignore[no-untyped-def]
+def test_eval_rejects_a_bad_split_and_a_missing_run(tmp_path, run_dir) -> None:
     from unipred_pddl.cli import app
 
     r = CliRunner().invoke(app, ["eval", str(run_dir), "--split", "val"])
@@ -50,7 +50,7 @@ def test_eval_rejects_a_bad_split_and_a_missing_run(tmp_path, run_dir) -> None: 
     assert r.exit_code == 2 and "no learned model" in r.output
 
 
-def test_export_writes_domain_and_problems(run_dir, tmp_path) -> None:  # type: ignore[no-untyped-def]
+def test_export_writes_domain_and_problems(run_dir, tmp_path) -> None:
     from unipred_pddl.cli import app
     from unipred_pddl.pddl_io import read_task
     from unipred_pddl.planning import plan
@@ -64,7 +64,7 @@ def test_export_writes_domain_and_problems(run_dir, tmp_path) -> None:  # type: 
     assert plan(read_task(dom, probs[0]), time_limit=30).solved
 
 
-def test_selection_curve_is_recorded_per_step(run_dir) -> None:  # type: ignore[no-untyped-def]
+def test_selection_curve_is_recorded_per_step(run_dir) -> None:
     from unipred_pddl.eval.plots import selection_curve
 
     curve = selection_curve(run_dir)  # (step, J, added); step 0 is the empty set

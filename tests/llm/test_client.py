@@ -26,8 +26,8 @@ MSG = [ChatMessage("system", "be brief"), ChatMessage("user", "say hi")]
 
 def make_client(url: str, tmp: Path | None = None, sleeps: list[float] | None = None,
                 **kw: object) -> OpenAICompatibleClient:
-    cfg = LLMConfig(url, "test-model", api_key_env="TEST_LLM_KEY", timeout_s=kw.pop("timeout_s", 2.0),  # type: ignore[arg-type]
-                    backoff_s=0.01, **kw)  # type: ignore[arg-type]
+    cfg = LLMConfig(url, "test-model", api_key_env="TEST_LLM_KEY", timeout_s=kw.pop("timeout_s", 2.0),
+                    backoff_s=0.01, **kw)
     rec = Recorder(tmp / "llm_calls.jsonl") if tmp else None
     return OpenAICompatibleClient(cfg, rec, environ={"TEST_LLM_KEY": KEY},
                                   sleep=(sleeps.append if sleeps is not None else (lambda s: None)))

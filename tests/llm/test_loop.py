@@ -68,7 +68,7 @@ def run_llm(url: str, folder: Path) -> tuple[PredicatePool, LLMProposer]:
     return pool, prop
 
 
-def effects(h) -> set:  # type: ignore[no-untyped-def]
+def effects(h) -> set:
     return {(e.controller, int(e.kind), e.arg_map) for e in h.effects}
 
 
@@ -81,7 +81,7 @@ def recorded(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, PredicateP
     return folder, pool, prop, srv
 
 
-def test_loop_finishes_keeps_what_it_learned_and_logs_every_bad_answer(recorded) -> None:  # type: ignore[no-untyped-def]
+def test_loop_finishes_keeps_what_it_learned_and_logs_every_bad_answer(recorded) -> None:
     folder, pool, prop, srv = recorded
     assert len(srv.requests) == MAX_CALLS  # the budget, not the script, ended the LLM's part
     got = [effects(e.hypothesis) for e in pool.entries]
@@ -109,7 +109,7 @@ def test_loop_finishes_keeps_what_it_learned_and_logs_every_bad_answer(recorded)
     assert KEY not in (folder / "llm_calls.jsonl").read_text()
 
 
-def test_recorded_run_replays_to_identical_pool_and_classifiers(recorded, tmp_path: Path) -> None:  # type: ignore[no-untyped-def]
+def test_recorded_run_replays_to_identical_pool_and_classifiers(recorded, tmp_path: Path) -> None:
     folder, pool, _, _ = recorded
     prop = replay.make_proposer({"transcript": str(folder), "log_dir": str(tmp_path),
                                  **{k: v for k, v in FAMILY_CFG.to_json().items()}})

@@ -43,7 +43,7 @@ class Stub:
 CTX = build_context(make_dataset(n_traj=4))
 
 
-def tried(hyps, loss: float = 0.3, accepted: bool = False) -> History:  # type: ignore[no-untyped-def]
+def tried(hyps, loss: float = 0.3, accepted: bool = False) -> History:
     return History([HistoryEntry(h, loss, 40.0, accepted) for h in hyps])
 
 
@@ -92,7 +92,7 @@ def test_no_semantics_prompts_hide_names_and_answers_map_back() -> None:
     assert {(e.controller, int(e.kind)) for e in h.effects} == {("place", 1), ("pick", -1)}
 
 
-def test_factory_needs_an_endpoint_and_a_log_dir(tmp_path: Path, monkeypatch) -> None:  # type: ignore[no-untyped-def]
+def test_factory_needs_an_endpoint_and_a_log_dir(tmp_path: Path, monkeypatch) -> None:
     import pytest
 
     monkeypatch.delenv("UNIPRED_LLM_BASE_URL", raising=False)

@@ -197,7 +197,7 @@ def _without_timings(x: Any) -> Any:
 def _model_json(run: Path) -> dict[str, Any]:
     d = json.loads((run / "model" / "model.json").read_text())
     d["meta"].pop("config")  # the run's own LearnConfig: proposer llm vs replay, endpoint vs transcript
-    return _without_timings(d)  # type: ignore[no-any-return]
+    return _without_timings(d)
 
 
 def _files(folder: Path) -> dict[str, bytes]:
@@ -209,7 +209,7 @@ def _calls(transcript: Path) -> list[dict[str, Any]]:
     return [r for r in rows if r["type"] == "call"]
 
 
-def test_cli_replay_learns_the_identical_model(recorded, tmp_path: Path) -> None:  # type: ignore[no-untyped-def]
+def test_cli_replay_learns_the_identical_model(recorded, tmp_path: Path) -> None:
     run, srv = recorded
     again = tmp_path / "replayed"
     r = learn(again, "--replay", str(run), hash_seed=2)  # no network at all
@@ -267,7 +267,7 @@ def test_cli_replay_learns_the_identical_model(recorded, tmp_path: Path) -> None
     assert same == {k: v for k, v in _without_timings(mb).items() if k not in REPLAY_ONLY}
 
 
-def test_a_replay_missing_a_recorded_answer_stops_with_the_replay_miss(recorded, tmp_path: Path) -> None:  # type: ignore[no-untyped-def]
+def test_a_replay_missing_a_recorded_answer_stops_with_the_replay_miss(recorded, tmp_path: Path) -> None:
     run, _ = recorded
     lines = (run / "stages" / "invention_partial" / "llm_calls.jsonl").read_text().splitlines(keepends=True)
     assert json.loads(lines[0])["type"] == "header" and len(lines) > 3

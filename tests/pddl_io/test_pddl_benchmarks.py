@@ -33,7 +33,7 @@ def _domain(path: Path) -> Domain:
         return read_domain(path)
 
 
-def _read(pair) -> Task:  # type: ignore[no-untyped-def]
+def _read(pair) -> Task:
     d = _domain(pair.domain_path)
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
@@ -46,7 +46,7 @@ def test_the_table_has_the_pairs_we_count_on() -> None:
 
 
 @pytest.mark.parametrize("pair", [p for p in PAIRS if p.fd_translates], ids=lambda p: p.id)
-def test_fd_translatable_pair_reads_and_round_trips(pair) -> None:  # type: ignore[no-untyped-def]
+def test_fd_translatable_pair_reads_and_round_trips(pair) -> None:
     task = _read(pair)
     d, p = task.domain, task.problem
     assert d.operators and p.goal != TRUE  # something real was read
@@ -59,7 +59,7 @@ def test_fd_translatable_pair_reads_and_round_trips(pair) -> None:  # type: igno
 
 
 @pytest.mark.parametrize("pair", [p for p in PAIRS if not p.fd_translates], ids=lambda p: p.id)
-def test_pair_fd_rejects_reads_or_raises_located_error(pair) -> None:  # type: ignore[no-untyped-def]
+def test_pair_fd_rejects_reads_or_raises_located_error(pair) -> None:
     try:
         task = _read(pair)
     except PDDLError as e:

@@ -39,7 +39,7 @@ PROBLEM = """\
 """
 
 
-def _error(fn, *args) -> PDDLError:  # type: ignore[no-untyped-def]
+def _error(fn, *args) -> PDDLError:
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         with pytest.raises(PDDLError) as info:

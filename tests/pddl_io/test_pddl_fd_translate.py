@@ -33,7 +33,7 @@ def _translate(domain: Path, problem: Path, tmp: Path) -> dict[str, str | None]:
     return {k: m.group(1) if m else None for k, m in found.items()}
 
 
-def _check(pair, tmp: Path) -> None:  # type: ignore[no-untyped-def]
+def _check(pair, tmp: Path) -> None:
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         d = read_domain(pair.domain_path)
@@ -46,11 +46,11 @@ def _check(pair, tmp: Path) -> None:  # type: ignore[no-untyped-def]
 
 
 @pytest.mark.parametrize("pair", [p for p in PAIRS if p.id in DEFAULT], ids=lambda p: p.id)
-def test_fd_translates_our_output_to_the_same_task(pair, tmp_path: Path) -> None:  # type: ignore[no-untyped-def]
+def test_fd_translates_our_output_to_the_same_task(pair, tmp_path: Path) -> None:
     _check(pair, tmp_path)
 
 
 @pytest.mark.slow
 @pytest.mark.parametrize("pair", [p for p in PAIRS if p.fd_translates and p.id not in DEFAULT], ids=lambda p: p.id)
-def test_fd_translates_our_output_to_the_same_task_all(pair, tmp_path: Path) -> None:  # type: ignore[no-untyped-def]
+def test_fd_translates_our_output_to_the_same_task_all(pair, tmp_path: Path) -> None:
     _check(pair, tmp_path)

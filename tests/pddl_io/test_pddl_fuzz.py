@@ -110,7 +110,7 @@ def _check(name: str, text: str, domain_path: Path | None) -> None:
 
 @settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(which=st.integers(0, len(SMALL_SOURCES) - 1), mutations=st.lists(MUTATION, min_size=1, max_size=5))
-def test_mutated_small_files_read_or_raise_pddl_error(which: int, mutations: list) -> None:  # type: ignore[type-arg]
+def test_mutated_small_files_read_or_raise_pddl_error(which: int, mutations: list) -> None:
     name, tokens, domain_path = SMALL_SOURCES[which]
     _check(name, _mutate(tokens, mutations), domain_path)
 

@@ -18,7 +18,7 @@ from unipred_pddl.pddl_io import PDDLError, read_plan, read_task
 WITH_PLAN = [p for p in PAIRS if p.fd_plan_path is not None]
 
 
-def _task(domain, problem) -> Task:  # type: ignore[no-untyped-def]
+def _task(domain, problem) -> Task:
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         return read_task(domain, problem)
@@ -44,7 +44,7 @@ def test_there_are_reference_plans() -> None:
 
 
 @pytest.mark.parametrize("pair", WITH_PLAN, ids=lambda p: p.id)
-def test_fd_reference_plan_parses_with_the_recorded_cost(pair) -> None:  # type: ignore[no-untyped-def]
+def test_fd_reference_plan_parses_with_the_recorded_cost(pair) -> None:
     task = _task(pair.domain_path, pair.problem_path)
     steps = read_plan(pair.fd_plan_path, task)
     assert steps

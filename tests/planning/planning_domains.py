@@ -48,7 +48,7 @@ def table_clean_task(n_toys: int = 2, goal: object = None) -> Task:
     tab, shelf = Object("tab", ("table",)), Object("shelf", ("table",))
     init = frozenset({on(t, tab) for t in toys} | {hand_empty()})
     problem = Problem("clean", "table-clean", (*toys, tab, shelf), init,
-                      goal if goal is not None else wiped(tab))  # type: ignore[arg-type]
+                      goal if goal is not None else wiped(tab))
     return Task(TABLE_CLEAN, problem)
 
 
@@ -84,6 +84,6 @@ def cells_task(n: int = 4, open_cells: tuple[int, ...] = (), goal: object = None
     init |= {open_(cells[i]) for i in open_cells} | {at(cells[0])}
     numeric = tuple((FunctionTerm("toggle-cost", (c,)), float(i + 1)) for i, c in enumerate(cells))
     problem = Problem("line", "cells", cells, frozenset(init),
-                      goal if goal is not None else at(cells[-1]), numeric,  # type: ignore[arg-type]
+                      goal if goal is not None else at(cells[-1]), numeric,
                       ("minimize", FunctionTerm("total-cost")))
     return Task(CELLS, problem)

@@ -33,7 +33,7 @@ from unipred_pddl.logic import (
 from unipred_pddl.planning import ground
 
 
-def _by_label(gt):  # type: ignore[no-untyped-def]
+def _by_label(gt):
     return {op.label: op for op in gt.operators}
 
 
@@ -53,7 +53,7 @@ def test_derived_atom_disappears_after_an_action() -> None:
     assert s3 == s0
 
 
-def _basic_atoms(task: Task, rng: random.Random) -> set:  # type: ignore[type-arg]
+def _basic_atoms(task: Task, rng: random.Random) -> set:
     """A random set of basic atoms over the task's objects (static ones from init kept)."""
     from unipred_pddl.logic import GroundAtom
 
@@ -68,7 +68,7 @@ def _basic_atoms(task: Task, rng: random.Random) -> set:  # type: ignore[type-ar
 
 
 @pytest.mark.parametrize("make", [lambda: table_clean_task(3), lambda: cells_task(6, (1, 2, 4))])
-def test_compiled_closure_matches_the_reference_closure(make) -> None:  # type: ignore[no-untyped-def]
+def test_compiled_closure_matches_the_reference_closure(make) -> None:
     task = make()
     gt = ground(task)
     rng = random.Random(0)

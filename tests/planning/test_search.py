@@ -12,7 +12,7 @@ from unipred_pddl.planning import ground, make_heuristic, plan, validate_plan
 from unipred_pddl.planning.search import SearchConfig, search_ground
 
 
-def _goal_state(gt):  # type: ignore[no-untyped-def]
+def _goal_state(gt):
     res = search_ground(gt, SearchConfig("astar", "blind"))
     assert res.solved
     s = gt.init
@@ -178,9 +178,9 @@ def test_bucket_and_heap_explorations_agree(name: str) -> None:
         rng = random.Random(3)
         s = gt.init
         for _ in range(15):
-            h.rx.int_costs = True  # type: ignore[attr-defined]
+            h.rx.int_costs = True
             a = h(s)
-            h.rx.int_costs = False  # type: ignore[attr-defined]
+            h.rx.int_costs = False
             assert h(s) == a
             succ = gt.applicable(s)
             if not succ:

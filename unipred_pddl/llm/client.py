@@ -15,6 +15,8 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import Any, Protocol, runtime_checkable
 
+from ..errors import InputError, UnipredError
+
 
 @dataclass(frozen=True, slots=True)
 class ChatMessage:
@@ -95,7 +97,7 @@ def estimate_tokens(text: str) -> int:
     return max(1, math.ceil(len(text) / 4)) if text else 0
 
 
-class LLMError(RuntimeError):
+class LLMError(UnipredError, RuntimeError):
     """A chat call that gave no answer (after retries). ``kind`` says why: ``timeout``, ``http``,
     ``connection``, ``bad_response``, ``budget``, ``replay_miss``."""
 
@@ -109,10 +111,15 @@ class LLMError(RuntimeError):
 
 
 class BudgetExhausted(LLMError):
+    """The run's call or token budget is spent (a limit the run was given, not an error in it)."""
+
     kind = "budget"
 
 
-class ReplayMiss(LLMError):
+class ReplayMiss(LLMError, InputError):
+    """A replayed run asked for an answer its transcript does not hold: the transcript does not
+    match the run (another domain, data or code version), which is bad input."""
+
     kind = "replay_miss"
 
 

@@ -180,4 +180,4 @@ class CachingClient:
         if q:
             self.hits += 1
             return ChatResponse.from_json(q.popleft()["response"])
-        return self.inner.complete(messages)  # type: ignore[no-any-return]
+        return self.inner.complete(messages)
