@@ -91,3 +91,57 @@ def test_plan_process_does_not_import_torch() -> None:
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
     assert "HEAVY []" in out
+
+
+@pytest.mark.parametrize(("flags", "message"), [
+    (["--heuristic", "hbogus"], "unknown heuristic 'hbogus'"),
+    (["--planner", "bogus"], "unknown planner 'bogus'"),
+])
+def test_unknown_heuristic_or_planner_exits_2_naming_it(flags: list[str], message: str) -> None:
+    res = runner.invoke(app, ["plan", DOMAIN, TRAIN, *flags, "--json"])
+    assert res.exit_code == 2
+    out = json.loads(res.output)
+    assert out["status"] == "bad-input" and message in out["error"]
+
+
+def test_grounding_error_is_bad_input(monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]) -> None:
+    from unipred_pddl.cli.plan import run
+    from unipred_pddl.planning import search
+    from unipred_pddl.planning.grounding import GroundingError
+
+    def fail(*args: object, **kwargs: object) -> None:
+        raise GroundingError("action cost (c ?x) has no value for (c a)")
+
+    monkeypatch.setattr(search, "plan", fail)
+    assert run("plan", [DOMAIN, TRAIN]) == 2
+    assert "error: action cost (c ?x) has no value" in capsys.readouterr().err
+
+
+@pytest.mark.parametrize("exc", [ValueError("boom"), KeyError("boom")])
+def test_an_unexpected_exception_is_an_internal_error_not_bad_input(
+        exc: Exception, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]) -> None:
+    from unipred_pddl.cli.plan import run
+    from unipred_pddl.planning import search
+
+    def fail(*args: object, **kwargs: object) -> None:
+        raise exc
+
+    monkeypatch.setattr(search, "plan", fail)
+    assert run("plan", [DOMAIN, TRAIN, "--json"]) == 1
+    captured = capsys.readouterr()
+    assert json.loads(captured.out)["status"] == "internal-error"
+    assert f"internal error: {type(exc).__name__}" in captured.err.splitlines()[-1]
+
+
+def test_a_missing_planner_exits_1_with_its_message(monkeypatch: pytest.MonkeyPatch,
+                                                    capsys: pytest.CaptureFixture[str]) -> None:
+    from unipred_pddl.cli.plan import run
+    from unipred_pddl.planning import fd
+
+    def missing(*args: object, **kwargs: object) -> None:
+        raise fd.FastDownwardNotFound("Fast Downward not found: install the 'up-fast-downward' package")
+
+    monkeypatch.setattr(fd, "solve_files", missing)
+    assert run("plan", [DOMAIN, TRAIN, "--planner", "fd"]) == 1
+    err = capsys.readouterr().err
+    assert "error: Fast Downward not found" in err and "internal error" not in err

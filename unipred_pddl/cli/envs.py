@@ -7,12 +7,15 @@ from __future__ import annotations
 
 import sys
 from pathlib import Path
-from typing import Annotated
+from typing import TYPE_CHECKING, Annotated
 
 import typer
 
+if TYPE_CHECKING:
+    from envs2d import Env
 
-def _env(domain: str):  # type: ignore[no-untyped-def]
+
+def _env(domain: str) -> Env:
     from envs2d import UnknownEnvError, make_env
 
     try:

@@ -1,8 +1,10 @@
 """``unipred plan`` and ``unipred validate``: plan PDDL tasks with any of our planners.
 
-Exit codes: 0 solved (or plan valid), 1 not solved / timeout (or plan invalid), 2 bad input.
-Parsed with argparse, not typer: this is the path users time against Fast Downward, and
-nothing here imports typer, torch, numpy or unified-planning unless the chosen planner needs it.
+Exit codes (``unipred_pddl.errors``): 0 solved (or plan valid); 1 not solved / timeout (or plan
+invalid), a planner that is not installed, or an internal error; 2 bad input (``InputError``: a
+PDDL file, an unknown planner or heuristic). Parsed with argparse, not typer: this is the path
+users time against Fast Downward, and nothing here imports typer, torch, numpy or
+unified-planning unless the chosen planner needs it.
 """
 
 from __future__ import annotations
@@ -11,9 +13,9 @@ import argparse
 import json
 import sys
 from pathlib import Path
-from typing import Any
+from typing import Any, Literal
 
-EXIT_SOLVED, EXIT_UNSOLVED, EXIT_BAD_INPUT = 0, 1, 2
+from ..errors import EXIT_BAD_INPUT, EXIT_FAILED, EXIT_OK, InputError, ToolMissingError
 
 
 class _Exit(Exception):
@@ -21,28 +23,36 @@ class _Exit(Exception):
         self.code = code
 
 
-def _fail_input(message: str, as_json: bool) -> _Exit:
+def _fail(message: str, as_json: bool, code: int = EXIT_BAD_INPUT, status: str = "bad-input") -> _Exit:
+    """Report ``message`` (a JSON object on stdout with ``--json``, else a line on stderr); the
+    ``_Exit`` to raise ends the command with ``code``."""
     if as_json:
-        print(json.dumps({"status": "bad-input", "error": message}))
+        print(json.dumps({"status": status, "error": message}))
     else:
         print(message, file=sys.stderr)
-    return _Exit(EXIT_BAD_INPUT)
+    return _Exit(code)
+
+
+def _input_message(err: InputError) -> str:
+    """A PDDL error reads ``file:line:col: error: ...`` already; other input errors get the prefix."""
+    from ..pddl_io import PDDLError
+
+    return str(err) if isinstance(err, PDDLError) else f"error: {err}"
 
 
 def _read(domain: Path, problem: Path, as_json: bool) -> Any:
     import warnings
 
-    from ..logic import UnstratifiableAxiomsError
-    from ..pddl_io import PDDLError, PDDLWarning, read_task
+    from ..pddl_io import PDDLWarning, read_task
 
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", PDDLWarning)
         try:
             task = read_task(domain, problem)
-        except PDDLError as e:
-            raise _fail_input(str(e), as_json) from None
-        except (OSError, UnstratifiableAxiomsError) as e:
-            raise _fail_input(f"error: {e}", as_json) from None
+        except InputError as e:  # PDDLError, UnstratifiableAxiomsError
+            raise _fail(_input_message(e), as_json) from None
+        except OSError as e:
+            raise _fail(f"error: {e}", as_json) from None
     if not as_json:
         for w in caught:
             print(str(w.message), file=sys.stderr)
@@ -53,9 +63,13 @@ def _run_planner(task: Any, domain: Path, problem: Path, planner: str, heuristic
                  timeout: float) -> dict[str, Any]:
     """One result shape for every planner: status, plan (list of steps), cost, stats."""
     if planner in ("gbfs", "astar"):
+        from ..planning.heuristics import HEURISTICS
         from ..planning.search import plan
 
-        res = plan(task, search=planner, heuristic=heuristic, time_limit=timeout)  # type: ignore[arg-type]
+        if heuristic not in HEURISTICS:
+            raise InputError(f"unknown heuristic {heuristic!r}: use {', '.join(HEURISTICS)}")
+        search: Literal["gbfs", "astar"] = "astar" if planner == "astar" else "gbfs"
+        res = plan(task, search=search, heuristic=heuristic, time_limit=timeout)
         steps = [(s.operator, tuple(s.objects)) for s in (res.plan or ())]
         return {"status": res.status, "planner": planner, "heuristic": heuristic, "plan": steps,
                 "cost": res.cost, "stats": res.stats.as_dict(), "message": res.reason}
@@ -64,15 +78,16 @@ def _run_planner(task: Any, domain: Path, problem: Path, planner: str, heuristic
 
         ext = solve_files(domain, problem, timeout=timeout)
     elif planner.startswith("up:"):
+        from ..logic.inline import RecursiveAxiomsError
         from ..planning.up_bridge import UnsupportedForUP, solve_with_up
 
         try:
             ext = solve_with_up(task, planner[3:], timeout=timeout)
-        except (UnsupportedForUP, ValueError) as e:
+        except (UnsupportedForUP, RecursiveAxiomsError) as e:  # the task, not the input, is out of UP's reach
             return {"status": "unsupported", "planner": planner, "plan": [], "cost": None,
                     "stats": {}, "message": str(e)}
     else:
-        raise _fail_input(f"error: unknown planner {planner!r}: use gbfs, astar, fd or up:<engine>", False)
+        raise InputError(f"unknown planner {planner!r}: use gbfs, astar, fd or up:<engine>")
     return {"status": ext.status, "planner": ext.planner, "plan": list(ext.plan), "cost": ext.cost,
             "stats": {**ext.stats, "total_seconds": ext.seconds}, "message": ext.message}
 
@@ -87,8 +102,10 @@ def plan_cmd(domain: Path, problem: Path, planner: str = "gbfs", heuristic: str 
     task = _read(domain, problem, as_json)
     try:
         out = _run_planner(task, domain, problem, planner, heuristic, timeout)
-    except ValueError as e:  # e.g. unstratifiable axioms found while grounding
-        raise _fail_input(f"error: {e}", as_json) from None
+    except InputError as e:  # a flag, or e.g. unstratifiable axioms or a cost found while grounding
+        raise _fail(_input_message(e), as_json) from None
+    except ToolMissingError as e:  # e.g. Fast Downward not installed: not the user's input
+        raise _fail(f"error: {e}", as_json, EXIT_FAILED, "error") from None
     if validate and out["status"] == "solved":
         from ..planning.validate import validate_plan
 
@@ -100,7 +117,7 @@ def plan_cmd(domain: Path, problem: Path, planner: str = "gbfs", heuristic: str 
     else:
         _print_human(out)
     solved = out["status"] == "solved" and out.get("validation", {}).get("valid", True)
-    return EXIT_SOLVED if solved else EXIT_UNSOLVED
+    return EXIT_OK if solved else EXIT_FAILED
 
 
 def _print_human(out: dict[str, Any]) -> None:
@@ -127,22 +144,22 @@ def _num(x: Any) -> str:
 
 def validate_cmd(domain: Path, problem: Path, plan_file: Path, as_json: bool = False) -> int:
     """Check a plan: simulate it with the derived closure; report the first failing step."""
-    from ..pddl_io import PDDLError, read_plan
+    from ..pddl_io import read_plan
     from ..planning.validate import validate_plan
 
     task = _read(domain, problem, as_json)
     try:
         steps = read_plan(plan_file, task)
-    except PDDLError as e:
-        raise _fail_input(str(e), as_json) from None
+    except InputError as e:
+        raise _fail(_input_message(e), as_json) from None
     except OSError as e:
-        raise _fail_input(f"error: {e}", as_json) from None
+        raise _fail(f"error: {e}", as_json) from None
     report = validate_plan(task, [(op.name, tuple(o.name for o in objs)) for op, objs in steps])
     if as_json:
         print(json.dumps({"valid": report.valid, "message": str(report)}))
     else:
         print(str(report))
-    return EXIT_SOLVED if report.valid else EXIT_UNSOLVED
+    return EXIT_OK if report.valid else EXIT_FAILED
 
 
 def _parser(command: str) -> argparse.ArgumentParser:
@@ -177,6 +194,15 @@ def run(command: str, argv: list[str]) -> int:
         return validate_cmd(ns.domain, ns.problem, ns.plan, ns.as_json)
     except _Exit as e:
         return e.code
+    except Exception as e:  # a bug, not bad input: say so, with the traceback to report
+        import traceback
+
+        traceback.print_exc()
+        message = f"internal error: {type(e).__name__}: {e}"
+        if ns.as_json:
+            print(json.dumps({"status": "internal-error", "error": message}))
+        print(message, file=sys.stderr)
+        return EXIT_FAILED
 
 
 def register(app: Any) -> None:

@@ -12,9 +12,13 @@ from __future__ import annotations
 import argparse
 import json
 from pathlib import Path
+from typing import TYPE_CHECKING, Any
 
 from unipred_pddl.eval.learned import EvalConfig, evaluate_run
 from unipred_pddl.learning.pipeline import LearnConfig, run_pipeline
+
+if TYPE_CHECKING:
+    from envs2d import Env
 
 # the paper's demonstration counts and UniPred train/test success (%)
 DEMOS = {"satellites": 500, "blocks": 500, "tools": 500, "packing": 50, "table_clean": 50}
@@ -22,14 +26,14 @@ PAPER = {"satellites": (99.6, 95.2), "blocks": (99.2, 81.6), "tools": (100.0, 10
          "packing": (100.0, 100.0), "table_clean": (96.0, 93.4)}
 
 
-def _evaluation(run: Path, config: EvalConfig, env) -> dict:  # type: ignore[no-untyped-def]
+def _evaluation(run: Path, config: EvalConfig, env: Env) -> dict[str, Any]:
     """The run's ``eval_<split>.json`` when it was made with these tasks and seed, else a new evaluation
     (a rerun of the benchmark only collects the table)."""
     done = run / f"eval_{config.split}.json"
     if done.is_file():
         res = json.loads(done.read_text())
         if res.get("tasks") == config.tasks and res.get("config", {}).get("seed") == config.seed:
-            return res  # type: ignore[no-any-return]
+            return res
     return evaluate_run(run, config, env)
 
 
@@ -55,8 +59,11 @@ def main() -> int:
         n = args.demos or DEMOS.get(d, 50)
         run = args.out / d
         try:
+            def progress(stage: str, msg: str, d: str = d) -> None:
+                print(f"[{d}] {stage}: {msg}", flush=True)
+
             run_pipeline(run, LearnConfig(domain=d, demos=n, seed=args.seed, proposer=args.proposer), env,
-                         progress=lambda stage, msg, d=d: print(f"[{d}] {stage}: {msg}", flush=True))
+                         progress=progress)
             res = {s: _evaluation(run, EvalConfig(s, args.tasks, args.seed), env) for s in ("train", "test")}
         except Exception as e:  # a benchmark row, not a crash: say what failed
             rows.append(f"| {d} | {n} | - | - | {PAPER.get(d, '-')} | - | failed: {type(e).__name__}: {e} | - |")

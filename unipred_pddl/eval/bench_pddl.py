@@ -94,6 +94,7 @@ def run_pair(bench: Path, r: dict[str, str], args: argparse.Namespace) -> Row:
     if not res.solved:
         row.note = res.reason
         return row
+    assert res.plan is not None  # a solved result has a plan
     row.steps, row.cost = len(res), res.cost
     row.ours_valid = validate_plan(task, res.plan).valid
     if not args.no_val:

@@ -12,12 +12,15 @@ import time
 from collections.abc import Callable
 from dataclasses import asdict, dataclass, field
 from pathlib import Path
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
 from unipred_pddl.learning.bilevel import BilevelConfig, BilevelPlanner
 from unipred_pddl.learning.model import LearnedModel
+
+if TYPE_CHECKING:
+    from envs2d import Env
 
 EVAL_OFFSET = 1_000_000
 
@@ -30,7 +33,7 @@ class EvalConfig:
     bilevel: BilevelConfig = field(default_factory=BilevelConfig)
 
 
-def evaluate_model(model: LearnedModel, env, config: EvalConfig = EvalConfig(),  # type: ignore[no-untyped-def]
+def evaluate_model(model: LearnedModel, env: Env, config: EvalConfig = EvalConfig(),
                    progress: Callable[[int, bool], None] | None = None) -> dict[str, Any]:
     if config.split not in ("train", "test"):
         raise ValueError(f"split must be 'train' or 'test', got {config.split!r}")
@@ -77,7 +80,7 @@ def markdown_table(results: dict[str, Any]) -> str:
     return "\n".join(lines) + "\n"
 
 
-def evaluate_run(run_dir: Path | str, config: EvalConfig = EvalConfig(), env=None,  # type: ignore[no-untyped-def]
+def evaluate_run(run_dir: Path | str, config: EvalConfig = EvalConfig(), env: Env | None = None,
                  progress: Callable[[int, bool], None] | None = None) -> dict[str, Any]:
     """Evaluate ``RUN/model``; writes ``RUN/eval_<split>.json`` and ``RUN/eval_<split>.md``."""
     run_dir = Path(run_dir)

@@ -20,7 +20,7 @@ from typing import Any
 
 def _read(path: Path) -> dict[str, Any]:
     try:
-        return json.loads(path.read_text())  # type: ignore[no-any-return]
+        return json.loads(path.read_text())
     except (OSError, json.JSONDecodeError):
         return {}
 
