@@ -90,7 +90,7 @@ class SortEnv(Env):
         """Drop ``cube`` from (x0, DROP_H) and let pymunk settle it (fixed 2 s, deterministic)."""
         space = pymunk.Space()
         space.gravity = (0.0, -9.81)
-        statics = [pymunk.Segment(space.static_body, (-2.0, 0.0), (16.0, 0.0), 0.02)]
+        statics: list[pymunk.Shape] = [pymunk.Segment(space.static_body, (-2.0, 0.0), (16.0, 0.0), 0.02)]
         for b in state.objects_of_type("bin"):
             bx, w = state.get(b, "x"), state.get(b, "width")
             statics += [pymunk.Segment(space.static_body, (bx - w / 2, 0.0), (bx - w / 2, BIN_H), 0.05),
