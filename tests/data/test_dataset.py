@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -43,6 +44,14 @@ def _dataset(with_extras: bool = True) -> Dataset:
         trajs.append(Trajectory(OBJS, states, acts, (("near", "r", "a"),), {"seed": k}))
     ctrl = ControllerSpec("move", ("robot", "toy"), ParamSpace.of(dx=(-1, 1), dy=(-2, 2)))
     return Dataset("toy-domain", TYPES, trajs, (ctrl,), {"note": "test"})
+
+
+def test_saving_a_trajectory_with_images_on_some_states_only_names_it(tmp_path: Path) -> None:
+    ds = _dataset()
+    tr = ds.trajectories[1]
+    ds.trajectories[1] = replace(tr, states=(replace(tr.states[0], image=None), *tr.states[1:]))
+    with pytest.raises(ValueError, match=r"trajectory 1: 2 of 3 states have an image"):
+        ds.save(tmp_path / "d")
 
 
 def test_round_trip_is_exact(tmp_path: Path) -> None:
@@ -98,7 +107,7 @@ def test_state_rejects_wrong_feature_count() -> None:
         State(OBJS, {"r": np.zeros(3), "a": np.zeros(3), "b": np.zeros(2)}, FN)
 
 
-def _corrupt_manifest(folder: Path, edit) -> None:  # type: ignore[no-untyped-def]
+def _corrupt_manifest(folder: Path, edit) -> None:
     m = json.loads((folder / "manifest.json").read_text())
     edit(m)
     (folder / "manifest.json").write_text(json.dumps(m))
@@ -122,7 +131,7 @@ def _corrupt_manifest(folder: Path, edit) -> None:  # type: ignore[no-untyped-de
         (lambda m: m["trajectories"][2]["actions"][2].update(params=[1.0]), "trajectories[2].actions[2].params"),
     ],
 )
-def test_malformed_manifest_names_file_and_field(tmp_path: Path, edit, fld: str) -> None:  # type: ignore[no-untyped-def]
+def test_malformed_manifest_names_file_and_field(tmp_path: Path, edit, fld: str) -> None:
     _dataset().save(tmp_path / "d")
     _corrupt_manifest(tmp_path / "d", edit)
     with pytest.raises(DatasetFormatError) as ei:
