@@ -19,7 +19,7 @@ def _err(msg: str, code: int = 2) -> typer.Exit:
     return typer.Exit(code)
 
 
-def _env(domain: str):  # type: ignore[no-untyped-def]
+def _env(domain: str):
     from envs2d import UnknownEnvError, make_env
 
     try:
@@ -121,7 +121,7 @@ def eval_cmd(
         raise _err(f"--planner must be 'builtin' or 'fd', got {planner!r}")
     if not (run / "model" / "model.json").is_file():
         raise _err(f"{run}: no learned model (run `unipred learn --out {run}` first)")
-    cfg = EvalConfig(split, tasks, seed, BilevelConfig(planner=planner))  # type: ignore[arg-type]
+    cfg = EvalConfig(split, tasks, seed, BilevelConfig(planner=planner))
     with Progress(console=Console(stderr=True)) as bar:
         job = bar.add_task(f"eval {split}", total=tasks)
         try:

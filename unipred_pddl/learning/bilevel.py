@@ -92,7 +92,7 @@ class BilevelPlanner:
         if self.config.planner == "fd":
             steps = self._fd_plan(task)
         else:
-            res = search_ground(gt, SearchConfig(self.config.search, self.config.heuristic,  # type: ignore[arg-type]
+            res = search_ground(gt, SearchConfig(self.config.search, self.config.heuristic,
                                                  self.config.planner_time_limit))
             steps = [(s.operator, tuple(s.objects)) for s in res.plan] if res.solved and res.plan is not None \
                 else None
@@ -109,7 +109,7 @@ class BilevelPlanner:
             expected.append(frozenset(k for k, i in basic if (s >> i) & 1))
         return Skeleton(steps, expected, frozenset(k for k, _ in basic), time.perf_counter() - t0)
 
-    def _fd_plan(self, task) -> list[tuple[str, tuple[str, ...]]] | None:  # type: ignore[no-untyped-def]
+    def _fd_plan(self, task) -> list[tuple[str, tuple[str, ...]]] | None:
         from unipred_pddl.pddl_io import write_domain, write_problem
         from unipred_pddl.planning.fd import solve_files
 

@@ -397,7 +397,7 @@ def _train_group(trainer: Trainer, hyps: Sequence[EffectHypothesis], stacked: bo
     val_ids = trainer.val_ids if trainer.val_ids.size else trainer.train_ids
     w_va = trainer.weights(hyps, val_ids)
     if stacked:
-        params, buffers = stack_module_state(nets)  # type: ignore[arg-type]
+        params, buffers = stack_module_state(nets)
         base = copy.deepcopy(nets[0]).to("meta")
 
         def one(p: dict, b: dict, x: Any, i: Any) -> torch.Tensor:

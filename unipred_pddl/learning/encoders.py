@@ -23,7 +23,7 @@ import math
 from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, TypeVar
 
 import numpy as np
 import torch
@@ -73,6 +73,9 @@ class FeatureExtractor(nn.Module):
 
 
 class _Standardise(nn.Module):
+    mean: torch.Tensor
+    std: torch.Tensor
+
     def __init__(self, mean: np.ndarray, std: np.ndarray) -> None:
         super().__init__()
         self.register_buffer("mean", torch.as_tensor(np.asarray(mean, np.float32)))
@@ -111,7 +114,7 @@ class PointNetEncoder(FeatureExtractor):
         self.pnorm = _Standardise(point_mean, point_std)
         self.point_mlp = nn.Sequential(nn.Linear(2, hidden), nn.ReLU(), nn.Linear(hidden, out_dim), nn.ReLU())
         self.post = nn.Linear(out_dim, out_dim)
-        self.fnorm = None if feature_mean is None else _Standardise(feature_mean, feature_std)  # type: ignore[arg-type]
+        self.fnorm = None if feature_mean is None else _Standardise(feature_mean, _given(feature_std))
         self.out_dim = out_dim + (0 if feature_mean is None else int(np.asarray(feature_mean).shape[0]))
 
     def forward(self, inputs: Mapping[str, torch.Tensor]) -> torch.Tensor:
@@ -135,7 +138,7 @@ class CropCNNEncoder(FeatureExtractor):
             nn.Conv2d(hidden, hidden, 3, stride=2, padding=1), nn.ReLU(),
         )
         self.head = nn.Linear(hidden, out_dim)
-        self.fnorm = None if feature_mean is None else _Standardise(feature_mean, feature_std)  # type: ignore[arg-type]
+        self.fnorm = None if feature_mean is None else _Standardise(feature_mean, _given(feature_std))
         self.out_dim = out_dim + (0 if feature_mean is None else int(np.asarray(feature_mean).shape[0]))
 
     def forward(self, inputs: Mapping[str, torch.Tensor]) -> torch.Tensor:
@@ -148,23 +151,43 @@ class CropCNNEncoder(FeatureExtractor):
 
 # -- DINO-style pretrained backbone (frozen) ---------------------------------------------------------
 
+class _Attention(nn.Module):  # the timm / DINO key layout: attn.qkv, attn.proj
+    def __init__(self, dim: int) -> None:
+        super().__init__()
+        self.qkv = nn.Linear(dim, 3 * dim)
+        self.proj = nn.Linear(dim, dim)
+
+
+class _Mlp(nn.Module):  # mlp.fc1, mlp.fc2
+    def __init__(self, dim: int, hidden: int) -> None:
+        super().__init__()
+        self.fc1 = nn.Linear(dim, hidden)
+        self.fc2 = nn.Linear(hidden, dim)
+
+
+class _LayerScale(nn.Module):  # ls1.gamma, ls2.gamma
+    def __init__(self, dim: int) -> None:
+        super().__init__()
+        self.gamma = nn.Parameter(torch.ones(dim))
+
+
+class _PatchEmbed(nn.Module):  # patch_embed.proj
+    def __init__(self, dim: int, patch: int) -> None:
+        super().__init__()
+        self.proj = nn.Conv2d(3, dim, patch, stride=patch)
+
+
 class _Block(nn.Module):
     def __init__(self, dim: int, heads: int, mlp_dim: int, layerscale: bool) -> None:
         super().__init__()
         self.heads = heads
         self.norm1 = nn.LayerNorm(dim, eps=1e-6)
-        self.attn = nn.Module()
-        self.attn.qkv = nn.Linear(dim, 3 * dim)
-        self.attn.proj = nn.Linear(dim, dim)
+        self.attn = _Attention(dim)
         self.norm2 = nn.LayerNorm(dim, eps=1e-6)
-        self.mlp = nn.Module()
-        self.mlp.fc1 = nn.Linear(dim, mlp_dim)
-        self.mlp.fc2 = nn.Linear(mlp_dim, dim)
+        self.mlp = _Mlp(dim, mlp_dim)
         if layerscale:
-            self.ls1 = nn.Module()
-            self.ls1.gamma = nn.Parameter(torch.ones(dim))
-            self.ls2 = nn.Module()
-            self.ls2.gamma = nn.Parameter(torch.ones(dim))
+            self.ls1 = _LayerScale(dim)
+            self.ls2 = _LayerScale(dim)
         self.layerscale = layerscale
 
     def forward(self, x: torch.Tensor) -> torch.Tensor:
@@ -182,8 +205,7 @@ class _ViT(nn.Module):
                  registers: int, layerscale: bool) -> None:
         super().__init__()
         self.patch, self.grid = patch, grid
-        self.patch_embed = nn.Module()
-        self.patch_embed.proj = nn.Conv2d(3, dim, patch, stride=patch)
+        self.patch_embed = _PatchEmbed(dim, patch)
         self.cls_token = nn.Parameter(torch.zeros(1, 1, dim))
         self.pos_embed = nn.Parameter(torch.zeros(1, 1 + grid * grid, dim))
         self.register_tokens = nn.Parameter(torch.zeros(1, registers, dim)) if registers else None
@@ -302,7 +324,7 @@ def raw_inputs(config: EncoderConfig, features: np.ndarray, points: np.ndarray |
         if config.kind == "cnn":
             out["crops"] = np.asarray(crops, np.uint8)
         else:
-            emb = dino_adapter(config.dino_path, config.dino_heads).embed(np.asarray(crops, np.uint8))  # type: ignore[arg-type]
+            emb = dino_adapter(_given(config.dino_path), config.dino_heads).embed(np.asarray(crops, np.uint8))
             out["features"] = (np.concatenate([emb, out["features"]], axis=1) if config.with_features else emb)
     return out
 
@@ -349,3 +371,14 @@ def auto_encoders(tables: Mapping[str, Any]) -> dict[str, EncoderConfig]:
         else:
             out[t] = EncoderConfig("vector")
     return out
+
+
+T = TypeVar("T")
+
+
+def _given(x: T | None) -> T:
+    """``x``, which the caller's own check guarantees is set (means come with their deviations;
+    the dino kind requires its weights file)."""
+    if x is None:
+        raise ValueError("a required encoder input is missing")
+    return x

@@ -135,13 +135,13 @@ class DatasetIndex:
             p_list, c_list = pts[t], crops[t]
             points = None
             if all(p is not None for p in p_list) and p_list:
-                n = num_points or max(int(p.shape[0]) for p in p_list)  # type: ignore[union-attr]
-                points = np.stack([_resample_points(p, n) for p in p_list]).astype(np.float32)  # type: ignore[arg-type]
+                n = num_points or max(int(p.shape[0]) for p in p_list)
+                points = np.stack([_resample_points(p, n) for p in p_list]).astype(np.float32)
             crop_arr = None
             if all(c is not None for c in c_list) and c_list:
-                shapes = {c.shape for c in c_list}  # type: ignore[union-attr]
+                shapes = {c.shape for c in c_list}
                 if len(shapes) == 1:
-                    crop_arr = np.stack(c_list).astype(np.uint8)  # type: ignore[arg-type]
+                    crop_arr = np.stack(c_list).astype(np.uint8)
             self.tables[t] = ObjectTable(t, tuple(fnames[t]), np.stack(rows).astype(np.float32),
                                          points, crop_arr, np.asarray(row_state[t], np.int64))
         self.obj_type = np.asarray(obj_type, dtype=object)

@@ -190,23 +190,26 @@ def learn_operators(
             binding = dict(zip(objs, params[cname], strict=True))
             before = demos.state(i, t, names)
             lifted = _lift(before, binding)
-            pre[cname] = lifted if pre[cname] is None else pre[cname] & lifted  # type: ignore[operator]
+            common = pre[cname]
+            pre[cname] = lifted if common is None else common & lifted
             if precondition_support < 1.0:
                 steps[cname] += 1
                 counts = seen[cname]
                 for a in lifted:
                     counts[a] = counts.get(a, 0) + 1
             if data_names:
-                b = demos.state(i, t, data_names)
-                a = demos.state(i, t + 1, data_names)
+                was = demos.state(i, t, data_names)
+                now = demos.state(i, t + 1, data_names)
                 # a change on an atom outside the controller's arguments cannot be an effect: it
                 # makes the lifted set smaller, so the intersection drops it
-                la, ld = _lift(a - b, binding), _lift(b - a, binding)
-                adds[cname] = la if adds[cname] is None else adds[cname] & la  # type: ignore[operator]
-                dels[cname] = ld if dels[cname] is None else dels[cname] & ld  # type: ignore[operator]
+                la, ld = _lift(now - was, binding), _lift(was - now, binding)
+                add_so_far, del_so_far = adds[cname], dels[cname]
+                adds[cname] = la if add_so_far is None else add_so_far & la
+                dels[cname] = ld if del_so_far is None else del_so_far & ld
     ops = []
     for c in controllers:
-        if pre[c.name] is None:
+        demonstrated = pre[c.name]
+        if demonstrated is None:
             continue  # never demonstrated: nothing to learn it from
         vs = params[c.name]
         add: set[Atom] = set(adds[c.name] or ())
@@ -226,8 +229,8 @@ def learn_operators(
                 exclusive.append(exclusive_delete(pred, terms, e.exclusive, h.types[e.exclusive], vs))
         if precondition_support < 1.0:
             need = precondition_support * steps[c.name] - 1e-9
-            pre[c.name] = frozenset(a for a, k in seen[c.name].items() if k >= need)
-        precondition = conjunction(sorted(pre[c.name], key=_atom_key))  # type: ignore[arg-type]
+            demonstrated = frozenset(a for a, k in seen[c.name].items() if k >= need)
+        precondition = conjunction(sorted(demonstrated, key=_atom_key))
         effect = EffectClause(tuple(sorted(add, key=_atom_key)), tuple(sorted(delete, key=_atom_key)))
         clauses = ((effect,) if (add or delete) else ()) + tuple(
             sorted(exclusive, key=lambda x: _atom_key(x.delete[0])))

@@ -126,7 +126,7 @@ def score_model(
         log_n = _log_count_plans(gt, horizon, config.count_state_budget)
         if log_n is None:  # too many abstract states to count: the path estimate, over the horizon
             log_n = log_path * horizon / max(1, len(task.steps))
-        res = search_ground(gt, SearchConfig(config.search, config.heuristic,  # type: ignore[arg-type]
+        res = search_ground(gt, SearchConfig(config.search, config.heuristic,
                                              config.time_limit, config.node_limit))
         expanded = res.stats.expanded if res.solved else config.node_limit
         results.append(TaskScore(True, log_n, log_path, expanded, seen[key]))
@@ -135,7 +135,7 @@ def score_model(
     return ScoreResult(mean + config.complexity_weight * n_dynamic, results)
 
 
-def _replay(gt, task: DemoTask) -> tuple[bool, str, float]:  # type: ignore[no-untyped-def]
+def _replay(gt, task: DemoTask) -> tuple[bool, str, float]:
     """Whether the model admits the demonstrated skeleton, and sum_t log |applicable(s_t)|."""
     s = gt.init
     log_path = 0.0
@@ -153,7 +153,7 @@ def _replay(gt, task: DemoTask) -> tuple[bool, str, float]:  # type: ignore[no-u
     return True, "", log_path
 
 
-def _log_count_plans(gt, horizon: int, budget: int) -> float | None:  # type: ignore[no-untyped-def]
+def _log_count_plans(gt, horizon: int, budget: int) -> float | None:
     """log of the number of operator sequences of length <= horizon that reach the goal (stopping
     at the first goal state); None when more than ``budget`` abstract states would have to be
     expanded.

@@ -183,7 +183,7 @@ def build_context(dataset: Dataset, given_predicates: Sequence[Predicate] = (),
         firsts = [tr.states[0] for tr in dataset.trajectories]
         per = [[frozenset() for _ in firsts]]
         for p in preds:
-            atoms = classifier_grounder(p, given_classifiers[p.name])(firsts)  # type: ignore[index]
+            atoms = classifier_grounder(p, given_classifiers[p.name])(firsts)
             per.append([frozenset((p.name, *(o.name for o in a.objects)) for a in s) for s in atoms])
         static = tuple(frozenset().union(*(col[i] for col in per)) for i in range(len(firsts)))
     return ProposerContext(tuple(dataset.types), tuple(dataset.controllers), tuple(given_predicates),
