@@ -21,12 +21,12 @@ from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass, field
 from itertools import product
 from pathlib import Path
-from typing import TYPE_CHECKING, Any, ClassVar
+from typing import TYPE_CHECKING, Any, ClassVar, TypeVar
 
 import numpy as np
 
 from unipred_pddl.data import Action, ControllerSpec, Dataset, GoalAtom, ParamSpace, State, Trajectory
-from unipred_pddl.logic import Object, Predicate, PredicateKind, Type, Variable
+from unipred_pddl.logic import Domain, Object, Predicate, PredicateKind, Type, Variable
 
 if TYPE_CHECKING:
     from PIL import Image
@@ -37,12 +37,24 @@ Classifier = Callable[[State, tuple[Object, ...]], bool]
 Sampler = Callable[[State, tuple[Object, ...], np.random.Generator], np.ndarray]
 """``params = sample(state, controller_objects, rng)`` for one controller."""
 
+ControllerHandler = Callable[..., Any]
+"""``handler(world, *objects, *params)``: the transition of one controller. After the env's world
+(the ``State`` itself for the default ``Env.step``; an env that overrides ``step`` may pass its own
+mutable world) come exactly the controller's arguments: its objects (``Object``, in the order of
+``ControllerSpec.arg_types``), then its continuous parameters (floats, in the order of its box)."""
+
+FeatureDicts = dict[str, dict[str, float]]
+"""``{object: {feature: value}}``: a mutable copy of a state's features (see ``feature_dicts``)."""
+
+_R = TypeVar("_R")
+
 SPLITS = ("train", "test")
 PDDL_ROOT = Path(__file__).resolve().parents[1] / "domains_pddl"
 
 __all__ = [
-    "PDDL_ROOT", "SPLITS", "Action", "Classifier", "ControllerSpec", "Env", "EnvTask", "Oracle",
-    "ParamSpace", "Sampler", "State", "feature_dicts", "ground_atoms", "predicate", "state_from_dicts",
+    "PDDL_ROOT", "SPLITS", "Action", "Classifier", "ControllerHandler", "ControllerSpec", "Env", "EnvTask",
+    "FeatureDicts", "Oracle", "ParamSpace", "Sampler", "State", "call_handler", "feature_dicts", "ground_atoms",
+    "object_features", "predicate", "state_from_dicts",
 ]
 
 
@@ -89,17 +101,21 @@ def ground_atoms(
     return out
 
 
-def feature_dicts(state: State) -> dict[str, dict[str, float]]:
+def object_features(state: State, obj: Object) -> dict[str, float]:
+    """``{feature: value}`` of one object of a state (a copy)."""
+    return dict(zip(state.feature_names[obj.type], state.features[obj.name].tolist(), strict=True))
+
+
+def feature_dicts(state: State) -> FeatureDicts:
     """Mutable ``{object: {feature: value}}`` copy of a state's features, for writing transitions."""
-    fn = state.feature_names
-    return {o.name: dict(zip(fn[o.type], state.features[o.name].tolist(), strict=True))
-            for o in state.objects}
+    return {o.name: object_features(state, o) for o in state.objects}
 
 
 def state_from_dicts(
     objects: tuple[Object, ...], values: Mapping[str, Mapping[str, float]],
     feature_names: Mapping[str, tuple[str, ...]], hidden: Mapping[str, Any] | None = None,
 ) -> State:
+    """The state whose features are ``values`` (the inverse of ``feature_dicts``)."""
     feats = {o.name: np.array([values[o.name][f] for f in feature_names[o.type]], np.float32)
              for o in objects}
     return State(objects, feats, feature_names, hidden=hidden or {})
@@ -122,7 +138,7 @@ class Env(ABC):
     def partial_pddl_path(self) -> Path:
         return self.pddl_dir / "partial.pddl"
 
-    def partial_domain(self):  # type: ignore[no-untyped-def]
+    def partial_domain(self) -> Domain:
         """``partial.pddl`` read, with each given predicate's kind (goal or static) set from the env:
         a reader alone sees every predicate of the partial domain as static."""
         from dataclasses import replace
@@ -150,9 +166,20 @@ class Env(ABC):
     @abstractmethod
     def sample_task(self, split: str, rng: np.random.Generator) -> EnvTask: ...
 
-    @abstractmethod
+    def controller_handlers(self) -> Mapping[str, ControllerHandler]:
+        """The transition of every controller, by name (see ``ControllerHandler``).
+
+        An env either defines this table and keeps the default ``step``, or overrides ``step``."""
+        raise NotImplementedError(f"{type(self).__name__} defines neither step nor controller_handlers")
+
     def step(self, state: State, action: Action) -> State:
-        """Deterministic transition; an infeasible action leaves the world as physics has it."""
+        """Deterministic transition; an infeasible action leaves the world as physics has it.
+
+        The default checks the action and returns ``handler(state, *objects, *params)`` of its
+        controller from ``controller_handlers``."""
+        self.check_action(state, action)
+        next_state: State = call_handler(self.controller_handlers(), state, action, state)
+        return next_state
 
     def observe(self, state: State) -> State:
         """What learning sees of a simulator state."""
@@ -208,3 +235,16 @@ class Env(ABC):
 
     def empty_dataset(self, **meta: Any) -> Dataset:
         return Dataset(self.name, self.types, [], self.controllers, dict(meta))
+
+
+def call_handler(handlers: Mapping[str, Callable[..., _R]], state: State, action: Action, world: object) -> _R:
+    """``handlers[action.controller](world, *objects, *params)``, the objects looked up in ``state``.
+
+    The one place where an action becomes a call of its controller's handler; ``check_action``
+    has already made sure that the objects and parameters fit the controller's signature."""
+    try:
+        handler = handlers[action.controller]
+    except KeyError:
+        raise ValueError(f"{action}: no handler for controller {action.controller!r} "
+                         f"(handlers: {', '.join(sorted(handlers))})") from None
+    return handler(world, *(state.obj(n) for n in action.objects), *action.params)

@@ -20,16 +20,17 @@ from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
 from dataclasses import replace
+from functools import partial
 from typing import Any
 
 import numpy as np
-import pymunk
 from PIL import Image, ImageDraw
 
-from unipred_pddl.data import Action, ControllerSpec, ParamSpace, State
+from unipred_pddl.data import ControllerSpec, ParamSpace, State
 from unipred_pddl.logic import Object, PredicateKind, Type
 
-from .base import Classifier, Env, EnvTask, Oracle, Sampler, predicate
+from .base import Classifier, ControllerHandler, Env, EnvTask, Oracle, Sampler, predicate
+from .geometry import Rect, is_clear, static_space
 
 TABLE_W, TABLE_H = 24.0, 10.0
 BOX_Y = 7.3
@@ -63,23 +64,6 @@ PACKED = predicate("packed", "item", kind=PredicateKind.GOAL)
 _COLOURS = ((200, 60, 60), (60, 130, 200), (70, 170, 80), (220, 160, 40), (150, 80, 170), (40, 170, 170),
             (230, 110, 160), (120, 100, 60))
 
-Rect = tuple[float, float, float, float]  # x0, y0, x1, y1 (world)
-
-
-def _bb(r: Rect, grow: float = 0.0) -> pymunk.BB:
-    return pymunk.BB(r[0] - grow, r[1] - grow, r[2] + grow, r[3] + grow)
-
-
-def _space(rects: Sequence[Rect]) -> pymunk.Space:
-    space = pymunk.Space()
-    for r in rects:
-        space.add(pymunk.Poly(space.static_body, [(r[0], r[1]), (r[2], r[1]), (r[2], r[3]), (r[0], r[3])]))
-    return space
-
-
-def _clear(space: pymunk.Space, r: Rect) -> bool:
-    return not space.bb_query(_bb(r, GAP / 2), pymunk.ShapeFilter())
-
 
 # -- given classifier (reads features only) -------------------------------------------------
 def _packed(state: State, objs: tuple[Object, ...]) -> bool:
@@ -109,36 +93,26 @@ class PackingEnv(Env):
         w, d = state.hidden["size"][name]
         return float(w), float(d)
 
-    def _interior(self, state: State, box: Object | str) -> Rect:
-        b = box if isinstance(box, str) else box.name
-        w, d = self._size(state, b)
-        x, y = state.get(b, "x"), state.get(b, "y")
-        return (x - w / 2, y - d / 2, x + w / 2, y + d / 2)
+    def _interior(self, state: State, box: Object) -> Rect:
+        w, d = self._size(state, box.name)
+        return Rect(state.get(box, "x"), state.get(box, "y"), w, d)
 
-    def _divider_rect(self, state: State, box: Object | str, dx: float | None = None) -> Rect:
-        _, y0, _, y1 = self._interior(state, box)
-        b = box if isinstance(box, str) else box.name
-        x = state.get(b, "divider") if dx is None else dx
-        return (x - DIVIDER / 2, y0, x + DIVIDER / 2, y1)
+    def _divider_rect(self, state: State, box: Object, x: float | None = None) -> Rect:
+        """The divider, at its own x or at ``x``: a thin wall across the whole interior."""
+        interior = self._interior(state, box)
+        return Rect(state.get(box, "divider") if x is None else x, interior.cy, DIVIDER, interior.height)
 
-    def _item_rect(self, state: State, item: Object | str, x: float | None = None,
-                   y: float | None = None) -> Rect:
-        n = item if isinstance(item, str) else item.name
-        w, d = self._size(state, n)
-        x = state.get(n, "x") if x is None else x
-        y = state.get(n, "y") if y is None else y
-        return (x - w / 2, y - d / 2, x + w / 2, y + d / 2)
+    def _item_rect(self, state: State, item: Object, x: float | None = None, y: float | None = None) -> Rect:
+        w, d = self._size(state, item.name)
+        return Rect(state.get(item, "x") if x is None else x, state.get(item, "y") if y is None else y, w, d)
 
-    def region_widths(self, state: State, box: Object | str) -> tuple[float, float]:
-        x0, _, x1, _ = self._interior(state, box)
-        b = box if isinstance(box, str) else box.name
-        div = state.get(b, "divider")
-        return div - DIVIDER / 2 - x0, x1 - div - DIVIDER / 2
+    def region_widths(self, state: State, box: Object) -> tuple[float, float]:
+        return _region_widths(self._interior(state, box), state.get(box, "divider"))
 
-    def _items_in(self, state: State, box: Object | str) -> list[Object]:
-        x0, y0, x1, y1 = self._interior(state, box)
+    def _items_in(self, state: State, box: Object) -> list[Object]:
+        interior = self._interior(state, box)
         return [i for i in state.objects_of_type("item") if state.get(i, "held") < 0.5
-                and x0 <= state.get(i, "x") <= x1 and y0 <= state.get(i, "y") <= y1]
+                and interior.contains_point(state.get(i, "x"), state.get(i, "y"))]
 
     def _box_of(self, state: State, item: Object) -> Object | None:
         for b in state.objects_of_type("box"):
@@ -191,8 +165,8 @@ class PackingEnv(Env):
                 return None
             bx, by, div = feats[b.name]
             w, d = size[b.name]
-            wide_sides = [s for s, width in zip(("left", "right"), _widths(bx, w, div), strict=True)
-                          if width >= WIDE]
+            wide_sides = [s for s, width in zip(("left", "right"), _region_widths(Rect(bx, BOX_Y, w, d), div),
+                                                strict=True) if width >= WIDE]
             side = wide_sides[int(rng.integers(len(wide_sides)))]
             iw, _ = size[it.name]
             ix = bx - w / 2 + iw / 2 + 0.05 if side == "left" else bx + w / 2 - iw / 2 - 0.05
@@ -201,7 +175,7 @@ class PackingEnv(Env):
         for b in boxes:
             bx, _, div = feats[b.name]
             sides = [s for bn, s in packed_into.values() if bn == b.name]
-            wl, wr = _widths(bx, size[b.name][0], div)
+            wl, wr = _region_widths(Rect(bx, BOX_Y, *size[b.name]), div)
             if not sides:
                 capacity += 2
             else:
@@ -241,18 +215,9 @@ class PackingEnv(Env):
         return xs
 
     # -- physics ------------------------------------------------------------------------------
-    def step(self, state: State, action: Action) -> State:
-        self.check_action(state, action)
-        objs = tuple(state.obj(n) for n in action.objects)
-        p = action.params
-        if action.controller == "pick":
-            return self._pick(state, objs[0], objs[1], p[0], p[1])
-        if action.controller in ("place-left", "place-right"):
-            left = action.controller == "place-left"
-            return self._place(state, objs[0], objs[1], objs[2], left, p[0], p[1])
-        if action.controller == "move-divider":
-            return self._move_divider(state, objs[0], objs[1], p[0])
-        raise ValueError(f"packing: unknown controller {action.controller}")
+    def controller_handlers(self) -> Mapping[str, ControllerHandler]:
+        return {"pick": self._pick, "place-left": partial(self._place, left=True),
+                "place-right": partial(self._place, left=False), "move-divider": self._move_divider}
 
     def _pick(self, state: State, robot: Object, item: Object, dx: float, dy: float) -> State:
         if state.get(robot, "hand_empty") < 0.5 or self._box_of(state, item) is not None:
@@ -264,18 +229,19 @@ class PackingEnv(Env):
         return state.with_features({robot.name: {"x": gx, "y": gy, "hand_empty": 0.0},
                                     item.name: {"held": 1.0}})
 
-    def _place(self, state: State, robot: Object, item: Object, box: Object, left: bool,
-               dx: float, dy: float) -> State:
+    def _place(self, state: State, robot: Object, item: Object, box: Object, dx: float, dy: float, *,
+               left: bool) -> State:
+        """Put the held item ``dx`` left (or right) of the divider, ``dy`` off the box's middle."""
         if state.get(item, "held") < 0.5:
             return state
         div = state.get(box, "divider")
         x = div - dx if left else div + dx
         y = state.get(box, "y") + dy
         r = self._item_rect(state, item, x, y)
-        if not _bb(self._interior(state, box)).contains(_bb(r)):
+        if not self._interior(state, box).contains(r):
             return state
         others = [self._item_rect(state, i) for i in self._items_in(state, box)]
-        if not _clear(_space([self._divider_rect(state, box), *others]), r):
+        if not is_clear(static_space([self._divider_rect(state, box), *others]), [r], GAP / 2):
             return state
         rx = state.get(robot, "x") + x - state.get(item, "x")
         ry = state.get(robot, "y") + y - state.get(item, "y")
@@ -287,9 +253,9 @@ class PackingEnv(Env):
             return state
         x = state.get(box, "x") + offset
         r = self._divider_rect(state, box, x)
-        if not _bb(self._interior(state, box)).contains(_bb(r)):
+        if not self._interior(state, box).contains(r):
             return state
-        if not _clear(_space([self._item_rect(state, i) for i in self._items_in(state, box)]), r):
+        if not is_clear(static_space([self._item_rect(state, i) for i in self._items_in(state, box)]), [r], GAP / 2):
             return state
         return state.with_features({robot.name: {"x": x, "y": state.get(box, "y")}, box.name: {"divider": x}})
 
@@ -316,14 +282,14 @@ class PackingEnv(Env):
         img = Image.new("RGB", (int(TABLE_W * s) + 2 * pad, int(TABLE_H * s) + 2 * pad), (226, 220, 205))
         draw = ImageDraw.Draw(img)
 
-        def box_px(r: Rect) -> list[float]:
-            return [r[0] * s + pad, (TABLE_H - r[3]) * s + pad,
-                    r[2] * s + pad - 1, (TABLE_H - r[1]) * s + pad - 1]
+        def box_px(r: Rect, grow: float = 0.0) -> list[float]:
+            x0, y0, x1, y1 = r.bounds(grow)
+            return [x0 * s + pad, (TABLE_H - y1) * s + pad, x1 * s + pad - 1, (TABLE_H - y0) * s + pad - 1]
 
         for b in state.objects_of_type("box"):
-            x0, y0, x1, y1 = self._interior(state, b)
-            draw.rectangle(box_px((x0 - WALL, y0 - WALL, x1 + WALL, y1 + WALL)), fill=(90, 60, 30))
-            draw.rectangle(box_px((x0, y0, x1, y1)), fill=(245, 240, 230))
+            interior = self._interior(state, b)
+            draw.rectangle(box_px(interior, grow=WALL), fill=(90, 60, 30))
+            draw.rectangle(box_px(interior), fill=(245, 240, 230))
             draw.rectangle(box_px(self._divider_rect(state, b)), fill=(40, 40, 40))
         items = sorted(state.objects_of_type("item"), key=lambda i: state.get(i, "held"))
         for it in items:
@@ -331,7 +297,7 @@ class PackingEnv(Env):
             draw.rectangle(box_px(self._item_rect(state, it)), fill=colour, outline=(20, 20, 20))
         for r in state.objects_of_type("robot"):
             x, y = state.get(r, "x"), state.get(r, "y")
-            draw.ellipse(box_px((x - 0.15, y - 0.15, x + 0.15, y + 0.15)), outline=(0, 0, 0), width=2)
+            draw.ellipse(box_px(Rect(x, y, 0.3, 0.3)), outline=(0, 0, 0), width=2)
         return img
 
     # -- oracle -------------------------------------------------------------------------------
@@ -375,12 +341,11 @@ class PackingEnv(Env):
         def sample(state: State, objs: tuple[Object, ...], rng: np.random.Generator) -> np.ndarray:
             item, box = objs[1], objs[2]
             w, d = self._size(state, item.name)
-            x0, y0, x1, y1 = self._interior(state, box)
-            div = state.get(box, "divider")
-            room = (div - DIVIDER / 2 - x0) if left else (x1 - div - DIVIDER / 2)
+            interior = self._interior(state, box)
+            room = _region_widths(interior, state.get(box, "divider"))[0 if left else 1]
             lo = DIVIDER / 2 + w / 2 + 0.03
             hi = max(lo, DIVIDER / 2 + room - w / 2 - 0.03)
-            dy_max = max(0.0, (y1 - y0) / 2 - d / 2 - 0.03)
+            dy_max = max(0.0, (interior.y1 - interior.y0) / 2 - d / 2 - 0.03)
             return np.array([rng.uniform(lo, hi), rng.uniform(-dy_max, dy_max)])
         return sample
 
@@ -390,8 +355,9 @@ class PackingEnv(Env):
         return np.array([rng.uniform(-reach, reach)])
 
 
-def _widths(box_x: float, box_w: float, divider: float) -> tuple[float, float]:
-    return divider - DIVIDER / 2 - (box_x - box_w / 2), box_x + box_w / 2 - divider - DIVIDER / 2
+def _region_widths(interior: Rect, divider: float) -> tuple[float, float]:
+    """Widths of the free space left and right of a divider at x ``divider`` in a box's interior."""
+    return divider - DIVIDER / 2 - interior.x0, interior.x1 - divider - DIVIDER / 2
 
 
 def make_env(**kwargs: Any) -> PackingEnv:

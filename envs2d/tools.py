@@ -23,19 +23,22 @@ two screwdrivers of different tip widths (every screw fits one of them).
 
 from __future__ import annotations
 
-from collections.abc import Mapping, Sequence
+from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import replace
-from itertools import pairwise
-from typing import Any
+from itertools import chain, pairwise
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
-import pymunk
 from PIL import Image, ImageDraw
 
-from unipred_pddl.data import Action, ControllerSpec, ParamSpace, State
+from unipred_pddl.data import ControllerSpec, ParamSpace, State
 from unipred_pddl.logic import Object, PredicateKind, Type
 
-from .base import Classifier, Env, EnvTask, Oracle, Sampler, predicate
+from .base import Classifier, ControllerHandler, Env, EnvTask, Oracle, Sampler, predicate
+from .geometry import Rect, is_clear, static_space
+
+if TYPE_CHECKING:
+    import pymunk
 
 ITEMS = ("bolt", "screw", "nail")
 TOOLS = ("wrench", "screwdriver", "hammer")
@@ -49,8 +52,7 @@ TIP_WIDTHS = (0.24, 0.36, 0.48)  # screwdriver tip = screw head width classes
 FIT_TOL = 0.06
 FASTEN_TOL = 0.1
 GAP = 0.15  # clearance kept between resting objects
-
-Rect = tuple[float, float, float, float]  # centre x, centre y, width, height (object frame)
+TABLE = Rect.from_corners(0.0, 0.0, TABLE_W, TABLE_H)
 
 TYPES: tuple[Type, ...] = (
     Type("robot", feature_names=("x", "y", "hand_empty")),
@@ -80,79 +82,60 @@ GOALS = tuple(predicate(f"{i}-fastened", i, "contraption", kind=PredicateKind.GO
 def shape_rects(kind: str, width: float = 0.0) -> tuple[Rect, ...]:
     """Rectangles of an object in its own frame. For tools the first rectangle is the handle."""
     if kind == "robot":
-        return ((0.0, 0.0, 0.3, 0.3),)
+        return (Rect(0.0, 0.0, 0.3, 0.3),)
     if kind == "bolt":
-        return ((0.0, 0.2, 0.56, 0.32), (0.0, -0.25, 0.22, 0.6))
+        return (Rect(0.0, 0.2, 0.56, 0.32), Rect(0.0, -0.25, 0.22, 0.6))
     if kind == "screw":  # head width = the tip width of the screwdriver that fits
-        return ((0.0, 0.3, width, 0.14), (0.0, -0.1, 0.12, 0.66))
+        return (Rect(0.0, 0.3, width, 0.14), Rect(0.0, -0.1, 0.12, 0.66))
     if kind == "nail":
-        return ((0.0, 0.4, 0.3, 0.08), (0.0, -0.06, 0.06, 0.84))
+        return (Rect(0.0, 0.4, 0.3, 0.08), Rect(0.0, -0.06, 0.06, 0.84))
     if kind == "wrench":
-        return ((0.0, -0.3, 0.2, 1.4), (-0.26, 0.6, 0.16, 0.4), (0.26, 0.6, 0.16, 0.4),
-                (0.0, 0.46, 0.68, 0.14))
+        return (Rect(0.0, -0.3, 0.2, 1.4), Rect(-0.26, 0.6, 0.16, 0.4), Rect(0.26, 0.6, 0.16, 0.4),
+                Rect(0.0, 0.46, 0.68, 0.14))
     if kind == "screwdriver":  # handle on top, shaft of the tip width below
-        return ((0.0, 0.5, 0.6, 0.8), (0.0, -0.45, width, 1.1))
+        return (Rect(0.0, 0.5, 0.6, 0.8), Rect(0.0, -0.45, width, 1.1))
     if kind == "hammer":
-        return ((0.0, -0.2, 0.18, 1.5), (0.0, 0.7, 0.9, 0.34))
+        return (Rect(0.0, -0.2, 0.18, 1.5), Rect(0.0, 0.7, 0.9, 0.34))
     if kind == "contraption":
-        return ((0.0, 0.0, BOARD_W, BOARD_H),)
+        return (Rect(0.0, 0.0, BOARD_W, BOARD_H),)
     raise ValueError(f"no shape for {kind}")
 
 
 def outline_points(rects: Sequence[Rect], n: int = N_POINTS) -> np.ndarray:
     """``n`` points on the outline of a union of rectangles (object frame), deterministic."""
     pts: list[np.ndarray] = []
-    for cx, cy, w, h in rects:
-        corners = np.array([[cx - w / 2, cy - h / 2], [cx + w / 2, cy - h / 2],
-                            [cx + w / 2, cy + h / 2], [cx - w / 2, cy + h / 2], [cx - w / 2, cy - h / 2]])
+    for r in rects:
+        corners = np.array([*r.corners(), r.corners()[0]])
         for a, b in pairwise(corners):
             k = max(2, int(np.ceil(np.linalg.norm(b - a) / 0.02)))
             t = np.linspace(0.0, 1.0, k, endpoint=False)[:, None]
             pts.append(a + t * (b - a))
     p = np.concatenate(pts)
-    inside = np.zeros(len(p), bool)
-    for cx, cy, w, h in rects:
-        inside |= (np.abs(p[:, 0] - cx) < w / 2 - 1e-6) & (np.abs(p[:, 1] - cy) < h / 2 - 1e-6)
-    p = p[~inside]
+    p = p[~_inside_any(rects, p)]
     # outline corners always belong to the set (so extents such as a tip width are exact)
-    corners = np.array([[cx + sx * w / 2, cy + sy * h / 2] for cx, cy, w, h in rects
-                        for sx, sy in ((-1, -1), (1, -1), (1, 1), (-1, 1))])
-    keep = np.ones(len(corners), bool)
-    for cx, cy, w, h in rects:
-        keep &= ~((np.abs(corners[:, 0] - cx) < w / 2 - 1e-6) & (np.abs(corners[:, 1] - cy) < h / 2 - 1e-6))
-    corners = np.unique(corners[keep].round(6), axis=0)[: n // 2]
+    corners = np.array([c for r in rects for c in r.corners()])
+    corners = np.unique(corners[~_inside_any(rects, corners)].round(6), axis=0)[: n // 2]
     idx = np.linspace(0, len(p) - 1, n - len(corners)).round().astype(int)
     return np.concatenate([corners, p[idx]])
 
 
-def _world_rects(rects: Sequence[Rect], x: float, y: float) -> list[Rect]:
-    return [(cx + x, cy + y, w, h) for cx, cy, w, h in rects]
+def _inside_any(rects: Sequence[Rect], points: np.ndarray) -> np.ndarray:
+    """Which points lie strictly inside one of the rectangles (more than 1e-6 from its sides)."""
+    inside = np.zeros(len(points), bool)
+    for r in rects:
+        inside |= ((np.abs(points[:, 0] - r.cx) < r.width / 2 - 1e-6)
+                   & (np.abs(points[:, 1] - r.cy) < r.height / 2 - 1e-6))
+    return inside
 
 
-def _bb(r: Rect, grow: float = 0.0) -> pymunk.BB:
-    cx, cy, w, h = r
-    return pymunk.BB(cx - w / 2 - grow, cy - h / 2 - grow, cx + w / 2 + grow, cy + h / 2 + grow)
+def _world_rects(rects: Iterable[Rect], x: float, y: float) -> list[Rect]:
+    """An object's rectangles at pose ``(x, y)``."""
+    return [r.shifted(x, y) for r in rects]
 
 
-def _space(rects_by_obj: Mapping[str, Sequence[Rect]]) -> pymunk.Space:
-    """A static pymunk space holding the given objects' rectangles (shape.obj = object name)."""
-    space = pymunk.Space()
-    for name, rects in rects_by_obj.items():
-        for r in rects:
-            bb = _bb(r)
-            shape = pymunk.Poly(space.static_body, [(bb.left, bb.bottom), (bb.right, bb.bottom),
-                                                    (bb.right, bb.top), (bb.left, bb.top)])
-            shape.obj = name  # type: ignore[attr-defined]
-            space.add(shape)
-    return space
-
-
-def _clear(space: pymunk.Space, rects: Sequence[Rect], grow: float = GAP / 2) -> bool:
-    return not any(space.bb_query(_bb(r, grow), pymunk.ShapeFilter()) for r in rects)
-
-
-def _point_in(rects: Sequence[Rect], px: float, py: float, margin: float = 0.02) -> bool:
-    return any(abs(px - cx) <= w / 2 - margin and abs(py - cy) <= h / 2 - margin for cx, cy, w, h in rects)
+def _space_of(rects_by_obj: Mapping[str, Sequence[Rect]]) -> pymunk.Space:
+    """A static pymunk space holding the given objects' rectangles."""
+    return static_space(chain.from_iterable(rects_by_obj.values()))
 
 
 # -- point-set readers (what the given classifiers use) -------------------------------------
@@ -167,15 +150,9 @@ def tip_width(points: np.ndarray) -> float:
     return float(points[low, 0].max() - points[low, 0].min())
 
 
-def _bbox(points: np.ndarray) -> tuple[float, float, float, float]:
-    return (float(points[:, 0].min()), float(points[:, 1].min()),
-            float(points[:, 0].max()), float(points[:, 1].max()))
-
-
 def _inside_board(state: State, item: Object, board: Object) -> bool:
-    ix0, iy0, ix1, iy1 = _bbox(state.points[item.name])
-    bx0, by0, bx1, by1 = _bbox(state.points[board.name])
-    return ix0 >= bx0 - 1e-4 and iy0 >= by0 - 1e-4 and ix1 <= bx1 + 1e-4 and iy1 <= by1 + 1e-4
+    """The item's outline lies within the board's (read from the point sets)."""
+    return Rect.bounding(state.points[board.name]).contains(Rect.bounding(state.points[item.name]), tol=1e-4)
 
 
 def _fits(state: State, objs: tuple[Object, ...]) -> bool:
@@ -264,10 +241,10 @@ class ToolsEnv(Env):
     @staticmethod
     def _free_spot(rects: Sequence[Rect], placed: Mapping[str, Sequence[Rect]],
                    rng: np.random.Generator) -> tuple[float, float]:
-        space = _space(placed)
+        space = _space_of(placed)
         for _ in range(500):
             x, y = float(rng.uniform(1.0, TABLE_W - 1.0)), float(rng.uniform(1.4, 7.2))
-            if _clear(space, _world_rects(rects, x, y), grow=0.3):
+            if is_clear(space, _world_rects(rects, x, y), 0.3):
                 return x, y
         raise RuntimeError("tools: could not find free table space for an object")
 
@@ -282,20 +259,13 @@ class ToolsEnv(Env):
                      hidden={"rects": dict(rects)})
 
     # -- physics ------------------------------------------------------------------------------
-    def step(self, state: State, action: Action) -> State:
-        self.check_action(state, action)
-        objs = tuple(state.obj(n) for n in action.objects)
-        kind = action.controller.rpartition("-")[0]
-        p = action.params
-        if kind == "pick":
-            return self._pick(state, objs[0], objs[1], p[0], p[1])
-        if kind == "place":
-            return self._place(state, objs[0], objs[1], objs[2], p[0], p[1])
-        if kind == "put-down":
-            return self._put_down(state, objs[0], objs[1], p[0], p[1])
-        if kind == "fasten":
-            return self._fasten(state, objs[0], objs[1], objs[2], objs[3], p[0], p[1])
-        raise ValueError(f"tools: unknown controller {action.controller}")
+    def controller_handlers(self) -> Mapping[str, ControllerHandler]:
+        """One handler per kind of controller; the typed variants (``pick-bolt``, ``pick-wrench``, ...)
+        share it."""
+        return {**{f"pick-{t}": self._pick for t in (*ITEMS, *TOOLS)},
+                **{f"place-{i}": self._place for i in ITEMS},
+                **{f"put-down-{t}": self._put_down for t in TOOLS},
+                **{f"fasten-{i}": self._fasten for i in ITEMS}}
 
     def _rects(self, state: State, name: str) -> tuple[Rect, ...]:
         return state.hidden["rects"][name]
@@ -335,23 +305,23 @@ class ToolsEnv(Env):
                 _inside_board(state, obj, b) for b in state.objects_of_type("contraption"))):
             return state
         rects = self._rects(state, obj.name)
-        if not _point_in(rects[:1] if obj.type in TOOLS else rects, dx, dy):
+        if not any(r.contains_point(dx, dy, margin=0.02) for r in (rects[:1] if obj.type in TOOLS else rects)):
             return state
         gx, gy = state.get(obj, "x") + dx, state.get(obj, "y") + dy
         return self._moved(state, {robot.name: {"x": gx, "y": gy, "hand_empty": 0.0},
                                    obj.name: {"held": 1.0}})
 
     def _release(self, state: State, robot: Object, obj: Object, x: float, y: float,
-                 inside: pymunk.BB | None) -> State:
-        """Put the held ``obj`` at pose (x, y) if it lies inside ``inside`` (or the table) and is clear."""
+                 board: Rect | None) -> State:
+        """Put the held ``obj`` at pose (x, y) if it lies inside ``board`` (or the table) and is clear."""
         if state.get(obj, "held") < 0.5:
             return state
         rects = _world_rects(self._rects(state, obj.name), x, y)
-        area = inside or pymunk.BB(0.0, 0.0, TABLE_W, TABLE_H)
-        if not all(area.contains(_bb(r)) for r in rects):
+        area = board or TABLE
+        if not all(area.contains(r) for r in rects):
             return state
-        space = _space(self._resting(state, obj.name)) if inside is None else self._board_space(state, obj)
-        if not _clear(space, rects):
+        space = _space_of(self._resting(state, obj.name)) if board is None else self._board_space(state, obj)
+        if not is_clear(space, rects, GAP / 2):
             return state
         rx = state.get(robot, "x") + x - state.get(obj, "x")
         ry = state.get(robot, "y") + y - state.get(obj, "y")
@@ -361,12 +331,12 @@ class ToolsEnv(Env):
     def _board_space(self, state: State, obj: Object) -> pymunk.Space:
         """Everything resting except the boards themselves (items may lie on boards)."""
         rest = self._resting(state, obj.name)
-        return _space({k: v for k, v in rest.items() if state.obj(k).type != "contraption"})
+        return _space_of({k: v for k, v in rest.items() if state.obj(k).type != "contraption"})
 
     def _place(self, state: State, robot: Object, item: Object, board: Object, px: float, py: float) -> State:
         bx, by = state.get(board, "x"), state.get(board, "y")
-        board_bb = _bb(_world_rects(self._rects(state, board.name), bx, by)[0])
-        return self._release(state, robot, item, bx + px, by + py, board_bb)
+        board_rect = self._rects(state, board.name)[0].shifted(bx, by)
+        return self._release(state, robot, item, bx + px, by + py, board_rect)
 
     def _put_down(self, state: State, robot: Object, tool: Object, x: float, y: float) -> State:
         return self._release(state, robot, tool, x, y, None)
@@ -382,7 +352,7 @@ class ToolsEnv(Env):
         if abs(dx) > FASTEN_TOL or abs(dy) > FASTEN_TOL:
             return state
         # the robot brings the tool tip (lowest point of the tool) to the item
-        tip_y = min(cy - h / 2 for _, cy, _, h in self._rects(state, tool.name))
+        tip_y = min(r.y0 for r in self._rects(state, tool.name))
         tx, ty = state.get(item, "x") + dx, state.get(item, "y") + dy - tip_y
         rx = state.get(robot, "x") + tx - state.get(tool, "x")
         ry = state.get(robot, "y") + ty - state.get(tool, "y")
@@ -407,9 +377,9 @@ class ToolsEnv(Env):
                     draw.ellipse([px * scale - 2, (TABLE_H - py) * scale - 2,
                                   px * scale + 2, (TABLE_H - py) * scale + 2], fill=fill)
                 continue
-            for cx, cy, w, h in _world_rects(rects, x, y):
-                box = [(cx - w / 2) * scale, (TABLE_H - cy - h / 2) * scale,
-                       (cx + w / 2) * scale, (TABLE_H - cy + h / 2) * scale]
+            for r in _world_rects(rects, x, y):
+                box = [r.x0 * scale, (TABLE_H - r.cy - r.height / 2) * scale,
+                       r.x1 * scale, (TABLE_H - r.cy + r.height / 2) * scale]
                 draw.rectangle(box, fill=fill, outline=(20, 20, 20) if o.type != "robot" else None)
             if o.type in ITEMS and state.get(o, "fastened") > 0.5:
                 sx, sy = x * scale, (TABLE_H - y) * scale
@@ -438,23 +408,24 @@ class ToolsEnv(Env):
     def _sample_pick(self, state: State, objs: tuple[Object, ...], rng: np.random.Generator) -> np.ndarray:
         obj = objs[1]
         rects = self._rects(state, obj.name)
-        cx, cy, w, h = rects[0] if obj.type in TOOLS else rects[int(rng.integers(len(rects)))]
-        return np.array([cx + rng.uniform(-0.4, 0.4) * w, cy + rng.uniform(-0.4, 0.4) * h])
+        r = rects[0] if obj.type in TOOLS else rects[int(rng.integers(len(rects)))]
+        return np.array([r.cx + rng.uniform(-0.4, 0.4) * r.width, r.cy + rng.uniform(-0.4, 0.4) * r.height])
 
     def _sample_place(self, state: State, objs: tuple[Object, ...], rng: np.random.Generator) -> np.ndarray:
         item, board = objs[1], objs[2]
         space = self._board_space(state, item)
         bx, by = state.get(board, "x"), state.get(board, "y")
         rects = self._rects(state, item.name)
-        x0 = max(w / 2 - cx for cx, _, w, _ in rects)
-        x1 = min(BOARD_W - w / 2 - cx for cx, _, w, _ in rects)
-        y0 = max(h / 2 - cy for _, cy, _, h in rects)
-        y1 = min(BOARD_H - h / 2 - cy for _, cy, _, h in rects)
+        # the pose offsets from the board's lower-left corner that keep every rectangle on the board
+        x0 = max(r.width / 2 - r.cx for r in rects)
+        x1 = min(BOARD_W - r.width / 2 - r.cx for r in rects)
+        y0 = max(r.height / 2 - r.cy for r in rects)
+        y1 = min(BOARD_H - r.height / 2 - r.cy for r in rects)
         px = py = 0.0
         for _ in range(50):
             px = float(rng.uniform(x0 + 0.02, x1 - 0.02)) - BOARD_W / 2
             py = float(rng.uniform(y0 + 0.02, y1 - 0.02)) - BOARD_H / 2
-            if _clear(space, _world_rects(rects, bx + px, by + py)):
+            if is_clear(space, _world_rects(rects, bx + px, by + py), GAP / 2):
                 break
         return np.array([px, py])
 

@@ -98,9 +98,9 @@ def test_fits_reads_only_point_sets() -> None:
         for sd in obs.objects_of_type("screwdriver"):
             assert min(abs(tip_width(obs.points[sd.name]) - w) for w in TIP_WIDTHS) < 1e-3
             for sc in obs.objects_of_type("screw"):
-                truth = abs(rects[sd.name][1][2] - rects[sc.name][0][2]) < 1e-9
+                truth = abs(rects[sd.name][1].width - rects[sc.name][0].width) < 1e-9
                 assert fits(obs, (sd, sc)) == truth
-                assert abs(head_width(obs.points[sc.name]) - rects[sc.name][0][2]) < 1e-3
+                assert abs(head_width(obs.points[sc.name]) - rects[sc.name][0].width) < 1e-3
                 seen.add(truth)
         # every screw fits one of the two screwdrivers
         for sc in obs.objects_of_type("screw"):
