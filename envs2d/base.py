@@ -38,10 +38,11 @@ Sampler = Callable[[State, tuple[Object, ...], np.random.Generator], np.ndarray]
 """``params = sample(state, controller_objects, rng)`` for one controller."""
 
 ControllerHandler = Callable[..., Any]
-"""``handler(world, *objects, *params)``: the transition of one controller. After the env's world
-(the ``State`` itself for the default ``Env.step``; an env that overrides ``step`` may pass its own
-mutable world) come exactly the controller's arguments: its objects (``Object``, in the order of
-``ControllerSpec.arg_types``), then its continuous parameters (floats, in the order of its box)."""
+"""``handler(world, *objects, *params)``: the transition of one controller. After the world (the
+``State`` itself for the default ``Env.step``, which takes the returned next state; a ``World`` that
+the handler changes in place for an env whose ``step`` passes one) come exactly the controller's
+arguments: its objects (``Object``, in the order of ``ControllerSpec.arg_types``), then its
+continuous parameters (floats, in the order of its parameter box)."""
 
 FeatureDicts = dict[str, dict[str, float]]
 """``{object: {feature: value}}``: a mutable copy of a state's features (see ``feature_dicts``)."""
@@ -53,8 +54,8 @@ PDDL_ROOT = Path(__file__).resolve().parents[1] / "domains_pddl"
 
 __all__ = [
     "PDDL_ROOT", "SPLITS", "Action", "Classifier", "ControllerHandler", "ControllerSpec", "Env", "EnvTask",
-    "FeatureDicts", "Oracle", "ParamSpace", "Sampler", "State", "call_handler", "feature_dicts", "ground_atoms",
-    "object_features", "predicate", "state_from_dicts",
+    "FeatureDicts", "Oracle", "ParamSpace", "Sampler", "State", "World", "call_handler", "feature_dicts",
+    "ground_atoms", "object_features", "predicate", "state_from_dicts",
 ]
 
 
@@ -119,6 +120,27 @@ def state_from_dicts(
     feats = {o.name: np.array([values[o.name][f] for f in feature_names[o.type]], np.float32)
              for o in objects}
     return State(objects, feats, feature_names, hidden=hidden or {})
+
+
+@dataclass
+class World:
+    """A mutable copy of a state, for writing a transition in place: the features by object
+    (``values``) and the simulator-only data (``hidden``); ``to_state`` makes the next state."""
+
+    state: State
+    values: FeatureDicts
+    hidden: dict[str, Any]
+
+    @staticmethod
+    def of(state: State) -> World:
+        return World(state, feature_dicts(state), dict(state.hidden))
+
+    def names(self, type_name: str) -> list[str]:
+        """The names of the state's objects of type ``type_name``, in the state's order."""
+        return [o.name for o in self.state.objects_of_type(type_name)]
+
+    def to_state(self) -> State:
+        return state_from_dicts(self.state.objects, self.values, self.state.feature_names, self.hidden)
 
 
 class Env(ABC):

@@ -14,6 +14,7 @@ position ``x`` (on top of whatever is there; past the table's ends it drops to t
 
 from __future__ import annotations
 
+import colorsys
 from collections.abc import Mapping
 from typing import TYPE_CHECKING, ClassVar
 
@@ -22,7 +23,21 @@ import numpy as np
 from unipred_pddl.data import Action, ControllerSpec, ParamSpace, State
 from unipred_pddl.logic import Object, PredicateKind, Type
 
-from .base import Classifier, Env, EnvTask, Oracle, Sampler, feature_dicts, predicate, state_from_dicts
+from .base import (
+    Classifier,
+    ControllerHandler,
+    Env,
+    EnvTask,
+    FeatureDicts,
+    Oracle,
+    Sampler,
+    World,
+    call_handler,
+    object_features,
+    predicate,
+    state_from_dicts,
+)
+from .geometry import Rect
 
 if TYPE_CHECKING:
     from PIL import Image
@@ -46,9 +61,6 @@ CONTROLLERS = (
                    ("?r", "?b")),
 )
 
-W = dict[str, dict[str, float]]
-
-
 def _upright(b: Mapping[str, float]) -> bool:
     t = (b["theta"] + np.pi / 4) % (np.pi / 2) - np.pi / 4  # a square looks the same every 90 degrees
     return abs(t) < TOL_T
@@ -63,11 +75,11 @@ def _on_table(a: Mapping[str, float]) -> bool:
     return a["held"] < 0.5 and _upright(a) and abs(a["y"] - SIZE / 2) < TOL_Y
 
 
-def _clear(w: W, b: str, blocks: list[str]) -> bool:
+def _clear(w: FeatureDicts, b: str, blocks: list[str]) -> bool:
     return all(not _on(w[o], w[b]) for o in blocks if o != b)
 
 
-def _support_top(w: W, blocks: list[str], x: float, skip: str) -> tuple[float, str | None]:
+def _support_top(w: FeatureDicts, blocks: list[str], x: float, skip: str) -> tuple[float, str | None]:
     """Height of the highest resting surface under a unit footprint centred at ``x``."""
     top, who = 0.0, None
     for o in blocks:
@@ -81,7 +93,7 @@ def _support_top(w: W, blocks: list[str], x: float, skip: str) -> tuple[float, s
     return top, who
 
 
-def _release(w: W, blocks: list[str], b: str, x: float) -> None:
+def _release(w: FeatureDicts, blocks: list[str], b: str, x: float) -> None:
     """Let go of ``b`` just above whatever lies under ``x``: it rests, or tips and falls (pymunk)."""
     top, who = _support_top(w, blocks, x, b)
     blk = w[b]
@@ -93,7 +105,7 @@ def _release(w: W, blocks: list[str], b: str, x: float) -> None:
     _fall(w, blocks, b, x, top + SIZE / 2 + 0.01)
 
 
-def _fall(w: W, blocks: list[str], b: str, x: float, y: float) -> None:
+def _fall(w: FeatureDicts, blocks: list[str], b: str, x: float, y: float) -> None:
     import pymunk
 
     space = pymunk.Space()
@@ -154,7 +166,7 @@ class BlocksEnv(Env):
                 else:
                     towers.append([b])
             xs = self._tower_xs(len(towers), rng)
-            w: W = {"robby": {"x": HOME[0], "y": HOME[1], "grip": 0.0}}
+            w: FeatureDicts = {"robby": {"x": HOME[0], "y": HOME[1], "grip": 0.0}}
             for tx, tower in zip(xs, towers, strict=True):
                 for level, b in enumerate(tower):
                     w[b] = {"x": tx, "y": SIZE / 2 + level * SIZE, "theta": 0.0, "held": 0.0, "size": SIZE,
@@ -177,50 +189,66 @@ class BlocksEnv(Env):
 
     # -- transition -----------------------------------------------------------------------------
     def step(self, state: State, action: Action) -> State:
+        """The controller's handler changes a mutable copy of the world; a held block hangs under the gripper."""
         self.check_action(state, action)
-        w = feature_dicts(state)
-        blocks = [o.name for o in state.objects_of_type("block")]
-        r, *args = action.objects
-        robot = w[r]
-        c = action.controller
-        if c in ("pick-from-table", "unstack"):
-            b = args[0]
-            v = w[b]
-            ok_place = _on_table(v) if c == "pick-from-table" else _on(v, w[args[1]])
-            if robot["grip"] < 0.5 and ok_place and _clear(w, b, blocks):
-                robot["x"], robot["y"] = v["x"] + action.params[0], v["y"] + SIZE / 2
-                if abs(action.params[0]) <= GRASP_TOL:
-                    v["held"], robot["grip"] = 1.0, 1.0
-        elif c in ("stack", "put-on-table"):
-            b = args[0]
-            if w[b]["held"] > 0.5:
-                if c == "stack":
-                    target = w[args[1]]
-                    x = target["x"] + action.params[0]
-                else:
-                    x = action.params[0]
-                robot["grip"] = 0.0
-                _release(w, blocks, b, x)
-                robot["x"], robot["y"] = x, w[b]["y"] + SIZE / 2
-        for b in blocks:
+        world = World.of(state)
+        call_handler(self.controller_handlers(), state, action, world)
+        w = world.values
+        robot = w[action.objects[0]]
+        for b in world.names("block"):
             if w[b]["held"] > 0.5:
                 w[b]["x"], w[b]["y"], w[b]["theta"] = robot["x"], robot["y"] - SIZE / 2, 0.0
-        return state_from_dicts(state.objects, w, state.feature_names)
+        return world.to_state()
+
+    def controller_handlers(self) -> Mapping[str, ControllerHandler]:
+        """Handlers change a ``World`` in place."""
+        return {"pick-from-table": self._pick_from_table, "unstack": self._unstack, "stack": self._stack,
+                "put-on-table": self._put_on_table}
+
+    def _pick_from_table(self, world: World, robot: Object, block: Object, dx: float) -> None:
+        self._grasp(world, robot, block, _on_table(world.values[block.name]), dx)
+
+    def _unstack(self, world: World, robot: Object, block: Object, under: Object, dx: float) -> None:
+        self._grasp(world, robot, block, _on(world.values[block.name], world.values[under.name]), dx)
+
+    @staticmethod
+    def _grasp(world: World, robot: Object, block: Object, where_expected: bool, dx: float) -> None:
+        """Grasp a clear block at offset ``dx`` from its centre if it rests where the controller expects."""
+        w = world.values
+        arm, v = w[robot.name], w[block.name]
+        if arm["grip"] < 0.5 and where_expected and _clear(w, block.name, world.names("block")):
+            arm["x"], arm["y"] = v["x"] + dx, v["y"] + SIZE / 2
+            if abs(dx) <= GRASP_TOL:
+                v["held"], arm["grip"] = 1.0, 1.0
+
+    def _stack(self, world: World, robot: Object, block: Object, target: Object, dx: float) -> None:
+        self._let_go(world, robot, block, world.values[target.name]["x"] + dx)
+
+    def _put_on_table(self, world: World, robot: Object, block: Object, x: float) -> None:
+        self._let_go(world, robot, block, x)
+
+    @staticmethod
+    def _let_go(world: World, robot: Object, block: Object, x: float) -> None:
+        """Release the held block above ``x``: it rests on what is there or falls (``_release``)."""
+        w = world.values
+        if w[block.name]["held"] > 0.5:
+            arm = w[robot.name]
+            arm["grip"] = 0.0
+            _release(w, world.names("block"), block.name, x)
+            arm["x"], arm["y"] = x, w[block.name]["y"] + SIZE / 2
 
     def render(self, state: State) -> Image.Image:
         from .render import Canvas
 
-        cv = Canvas((-1.5, -3.2, 17.5, 7.5), 420, (225, 232, 240))
+        cv = Canvas(Rect.from_corners(-1.5, -3.2, 17.5, 7.5), 420, (225, 232, 240))
         cv.rect(8.0, -0.4, 16.0, 0.8, (150, 110, 70))
         for o in state.objects_of_type("block"):
-            v = _vals(state, o)
-            import colorsys
-
-            rgb = tuple(int(255 * c) for c in colorsys.hsv_to_rgb(v["hue"], 0.6, 0.9))
-            cv.rect(v["x"], v["y"], SIZE, SIZE, rgb, (20, 20, 20), 2, angle=v["theta"])  # type: ignore[arg-type]
+            v = object_features(state, o)
+            r, g, b = (int(255 * c) for c in colorsys.hsv_to_rgb(v["hue"], 0.6, 0.9))
+            cv.rect(v["x"], v["y"], SIZE, SIZE, (r, g, b), (20, 20, 20), 2, angle=v["theta"])
             cv.text(v["x"] - 0.2, v["y"] + 0.2, o.name)
         for o in state.objects_of_type("robot"):
-            v = _vals(state, o)
+            v = object_features(state, o)
             cv.line([(v["x"], 7.5), (v["x"], v["y"] + 0.1)], (60, 60, 60), 0.08)
             col = (40, 40, 40) if v["grip"] > 0.5 else (200, 200, 200)
             cv.rect(v["x"], v["y"] + 0.1, 1.2, 0.2, col, (0, 0, 0))
@@ -230,24 +258,20 @@ class BlocksEnv(Env):
         return Oracle(self.oracle_pddl_path, ORACLE_CLASSIFIERS, ORACLE_SAMPLERS)
 
 
-def _vals(state: State, o: Object) -> dict[str, float]:
-    return dict(zip(state.feature_names[o.type], state.features[o.name].tolist(), strict=True))
-
-
 def _cls_on(state: State, objs: tuple[Object, ...]) -> bool:
-    return _on(_vals(state, objs[0]), _vals(state, objs[1]))
+    return _on(object_features(state, objs[0]), object_features(state, objs[1]))
 
 
 def _ocls_ontable(state: State, objs: tuple[Object, ...]) -> bool:
-    return _on_table(_vals(state, objs[0]))
+    return _on_table(object_features(state, objs[0]))
 
 
 def _ocls_holding(state: State, objs: tuple[Object, ...]) -> bool:
-    return _vals(state, objs[1])["held"] > 0.5
+    return object_features(state, objs[1])["held"] > 0.5
 
 
 def _ocls_hand_empty(state: State, objs: tuple[Object, ...]) -> bool:
-    return _vals(state, objs[0])["grip"] < 0.5
+    return object_features(state, objs[0])["grip"] < 0.5
 
 
 ORACLE_CLASSIFIERS: Mapping[str, Classifier] = {

@@ -11,34 +11,36 @@ from pathlib import Path
 import numpy as np
 from PIL import Image, ImageDraw, ImageEnhance
 
+from .geometry import Rect
+
 Color = tuple[int, int, int]
-BBox = tuple[float, float, float, float]  # world x0, y0, x1, y1
 
 
 class Canvas:
-    """World rectangle ``(x0, y0, x1, y1)`` drawn into a ``width`` x ``height`` image, y up."""
+    """The ``world`` rectangle drawn into an image ``width`` pixels wide (height to scale), y up."""
 
-    def __init__(self, world: BBox, width: int = 320, background: Color = (235, 235, 235)) -> None:
+    def __init__(self, world: Rect, width: int = 320, background: Color = (235, 235, 235)) -> None:
         self.world = world
-        x0, y0, x1, y1 = world
+        x0, y0, x1, y1 = world.bounds()
         self.scale = width / (x1 - x0)
         self.size = (width, round((y1 - y0) * self.scale))
         self.image = Image.new("RGB", self.size, background)
         self.draw = ImageDraw.Draw(self.image)
 
     def px(self, x: float, y: float) -> tuple[float, float]:
-        return ((x - self.world[0]) * self.scale, (self.world[3] - y) * self.scale)
+        return ((x - self.world.x0) * self.scale, (self.world.y1 - y) * self.scale)
 
-    def bbox_px(self, box: BBox) -> tuple[int, int, int, int]:
-        ax, ay = self.px(box[0], box[3])
-        bx, by = self.px(box[2], box[1])
+    def bbox_px(self, box: Rect, grow: float = 0.0) -> tuple[int, int, int, int]:
+        """Pixel box ``(left, top, right, bottom)`` covering ``box`` grown by ``grow`` world units."""
+        x0, y0, x1, y1 = box.bounds(grow)
+        ax, ay = self.px(x0, y1)
+        bx, by = self.px(x1, y0)
         return (int(np.floor(ax)), int(np.floor(ay)), int(np.ceil(bx)), int(np.ceil(by)))
 
     def rect(self, cx: float, cy: float, w: float, h: float, fill: Color | None,
              outline: Color | None = None, width: int = 1, angle: float = 0.0) -> None:
         if angle == 0.0:
-            self.draw.rectangle(self.bbox_px((cx - w / 2, cy - h / 2, cx + w / 2, cy + h / 2)),
-                                fill=fill, outline=outline, width=width)
+            self.draw.rectangle(self.bbox_px(Rect(cx, cy, w, h)), fill=fill, outline=outline, width=width)
             return
         c, s = np.cos(angle), np.sin(angle)
         corners = [(-w / 2, -h / 2), (w / 2, -h / 2), (w / 2, h / 2), (-w / 2, h / 2)]
@@ -50,8 +52,7 @@ class Canvas:
 
     def circle(self, cx: float, cy: float, r: float, fill: Color | None, outline: Color | None = None,
                width: int = 1) -> None:
-        self.draw.ellipse(self.bbox_px((cx - r, cy - r, cx + r, cy + r)), fill=fill, outline=outline,
-                          width=width)
+        self.draw.ellipse(self.bbox_px(Rect(cx, cy, 2 * r, 2 * r)), fill=fill, outline=outline, width=width)
 
     def line(self, pts: Sequence[tuple[float, float]], fill: Color, width_world: float = 0.05) -> None:
         self.draw.line([self.px(x, y) for x, y in pts], fill=fill,
@@ -66,17 +67,18 @@ def jitter_color(c: Color, rng: np.random.Generator, amount: float = 25.0) -> Co
     return (int(v[0]), int(v[1]), int(v[2]))
 
 
-def add_clutter(canvas: Canvas, rng: np.random.Generator, n: int, region: BBox) -> None:
+def add_clutter(canvas: Canvas, rng: np.random.Generator, n: int, region: Rect) -> None:
     """Distractor shapes (not objects of the task) scattered in ``region``."""
+    x0, y0, x1, y1 = region.bounds()
     for _ in range(n):
-        x = rng.uniform(region[0], region[2])
-        y = rng.uniform(region[1], region[3])
-        s = rng.uniform(0.1, 0.4)
-        col = tuple(int(v) for v in rng.integers(40, 220, 3))
+        x = float(rng.uniform(x0, x1))
+        y = float(rng.uniform(y0, y1))
+        s = float(rng.uniform(0.1, 0.4))
+        r, g, b = (int(v) for v in rng.integers(40, 220, 3))
         if rng.random() < 0.5:
-            canvas.rect(x, y, s, s * rng.uniform(0.4, 1.5), col, angle=rng.uniform(0, np.pi))  # type: ignore[arg-type]
+            canvas.rect(x, y, s, s * float(rng.uniform(0.4, 1.5)), (r, g, b), angle=float(rng.uniform(0, np.pi)))
         else:
-            canvas.circle(x, y, s / 2, col)  # type: ignore[arg-type]
+            canvas.circle(x, y, s / 2, (r, g, b))
 
 
 def photometric_noise(img: Image.Image, rng: np.random.Generator, pixel_sigma: float = 8.0) -> Image.Image:
@@ -92,12 +94,11 @@ def photometric_noise(img: Image.Image, rng: np.random.Generator, pixel_sigma: f
     return Image.fromarray(np.clip(a, 0, 255).astype(np.uint8))
 
 
-def crop(img: Image.Image, canvas: Canvas, box: BBox, size: int = 32, pad: float = 0.1) -> np.ndarray:
+def crop(img: Image.Image, canvas: Canvas, box: Rect, size: int = 32, pad: float = 0.1) -> np.ndarray:
     """RGB crop of world box ``box`` (padded by ``pad`` world units), resized to ``size``x``size``."""
-    x0, y0, x1, y1 = box
-    left, top, right, bottom = canvas.bbox_px((x0 - pad, y0 - pad, x1 + pad, y1 + pad))
+    left, top, right, bottom = canvas.bbox_px(box, grow=pad)
     right, bottom = max(right, left + 1), max(bottom, top + 1)
-    patch = img.crop((left, top, right, bottom)).resize((size, size), Image.BILINEAR)
+    patch = img.crop((left, top, right, bottom)).resize((size, size), Image.Resampling.BILINEAR)
     return np.asarray(patch, dtype=np.uint8)
 
 

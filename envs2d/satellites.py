@@ -17,6 +17,7 @@ target.
 from __future__ import annotations
 
 from collections.abc import Mapping
+from functools import partial
 from typing import TYPE_CHECKING, ClassVar
 
 import numpy as np
@@ -24,7 +25,21 @@ import numpy as np
 from unipred_pddl.data import Action, ControllerSpec, ParamSpace, State
 from unipred_pddl.logic import Object, PredicateKind, Type
 
-from .base import Classifier, Env, EnvTask, Oracle, Sampler, feature_dicts, predicate, state_from_dicts
+from .base import (
+    Classifier,
+    ControllerHandler,
+    Env,
+    EnvTask,
+    FeatureDicts,
+    Oracle,
+    Sampler,
+    World,
+    call_handler,
+    feature_dicts,
+    predicate,
+    state_from_dicts,
+)
+from .geometry import Rect
 
 if TYPE_CHECKING:
     from PIL import Image
@@ -62,16 +77,13 @@ CONTROLLERS = (
     ControllerSpec("take-geiger-reading", ST, ParamSpace(), ("?s", "?t")),
 )
 
-W = dict[str, dict[str, float]]
-
-
 def _seg_hits_circle(a: np.ndarray, b: np.ndarray, c: np.ndarray, r: float) -> bool:
     ab = b - a
     t = float(np.clip(np.dot(c - a, ab) / max(np.dot(ab, ab), 1e-12), 0.0, 1.0))
     return float(np.linalg.norm(a + t * ab - c)) < r
 
 
-def _sees(w: W, s: str, t: str) -> bool:
+def _sees(w: FeatureDicts, s: str, t: str) -> bool:
     sv, tv = w[s], w[t]
     a, b = np.array([sv["x"], sv["y"]]), np.array([tv["x"], tv["y"]])
     d = float(np.linalg.norm(b - a))
@@ -117,7 +129,7 @@ class SatellitesEnv(Env):
                     if all(np.linalg.norm(p - q) > 1.6 for q in pts):
                         break
                 pts.append(p)
-            w: W = {}
+            w: FeatureDicts = {}
             for i, t in enumerate(tgts):
                 p = pts[n_sat + i]
                 w[t] = {"x": float(p[0]), "y": float(p[1]), "id": float(i), "has_chem_x": 0.0,
@@ -142,32 +154,47 @@ class SatellitesEnv(Env):
 
     # -- transition -----------------------------------------------------------------------------
     def step(self, state: State, action: Action) -> State:
+        """The controller's handler changes a mutable copy of the world."""
         self.check_action(state, action)
-        w = feature_dicts(state)
-        s, t = action.objects
-        sv, tv = w[s], w[t]
-        c = action.controller
-        if c == "move-to":
-            self._fly(w, s, float(action.params[0]), float(action.params[1]))
-            sv["theta"] = float(np.arctan2(tv["y"] - sv["y"], tv["x"] - sv["x"]))
-            sv["cos_theta"], sv["sin_theta"] = float(np.cos(sv["theta"])), float(np.sin(sv["theta"]))
-        elif _sees(w, s, t):
-            if c == "calibrate" and round(sv["calib_id"]) == round(tv["id"]):
-                sv["calibrated"] = 1.0
-            elif c in ("shoot-chem-x", "shoot-chem-y"):
-                k = c[-1]
-                if sv[f"shoots_{k}"] > 0.5:
-                    tv[f"has_chem_{k}"] = 1.0
-            elif c.startswith("take-"):
-                inst = c.split("-")[1]
-                need = NEEDS[inst]
-                if (sv[f"has_{inst}"] > 0.5 and sv["calibrated"] > 0.5
-                        and (need is None or tv[f"has_chem_{need}"] > 0.5)):
-                    tv[f"{inst}_read"] = 1.0
-        return state_from_dicts(state.objects, w, state.feature_names)
+        world = World.of(state)
+        call_handler(self.controller_handlers(), state, action, world)
+        return world.to_state()
+
+    def controller_handlers(self) -> Mapping[str, ControllerHandler]:
+        """Handlers change a ``World`` in place; all but ``move-to`` act only while the satellite sees the target."""
+        return {"move-to": self._move_to, "calibrate": self._calibrate,
+                **{f"shoot-chem-{k}": partial(self._shoot, chemical=k) for k in ("x", "y")},
+                **{f"take-{k}-reading": partial(self._take_reading, instrument=k) for k in INSTRUMENTS}}
+
+    def _move_to(self, world: World, sat: Object, target: Object, x: float, y: float) -> None:
+        w = world.values
+        sv, tv = w[sat.name], w[target.name]
+        self._fly(w, sat.name, float(x), float(y))
+        sv["theta"] = float(np.arctan2(tv["y"] - sv["y"], tv["x"] - sv["x"]))
+        sv["cos_theta"], sv["sin_theta"] = float(np.cos(sv["theta"])), float(np.sin(sv["theta"]))
 
     @staticmethod
-    def _fly(w: W, s: str, x: float, y: float) -> None:
+    def _calibrate(world: World, sat: Object, target: Object) -> None:
+        sv, tv = world.values[sat.name], world.values[target.name]
+        if _sees(world.values, sat.name, target.name) and round(sv["calib_id"]) == round(tv["id"]):
+            sv["calibrated"] = 1.0
+
+    @staticmethod
+    def _shoot(world: World, sat: Object, target: Object, *, chemical: str) -> None:
+        if _sees(world.values, sat.name, target.name) and world.values[sat.name][f"shoots_{chemical}"] > 0.5:
+            world.values[target.name][f"has_chem_{chemical}"] = 1.0
+
+    @staticmethod
+    def _take_reading(world: World, sat: Object, target: Object, *, instrument: str) -> None:
+        """A reading needs the instrument, calibration and the chemical the instrument needs (if any)."""
+        sv, tv = world.values[sat.name], world.values[target.name]
+        need = NEEDS[instrument]
+        if (_sees(world.values, sat.name, target.name) and sv[f"has_{instrument}"] > 0.5 and sv["calibrated"] > 0.5
+                and (need is None or tv[f"has_chem_{need}"] > 0.5)):
+            tv[f"{instrument}_read"] = 1.0
+
+    @staticmethod
+    def _fly(w: FeatureDicts, s: str, x: float, y: float) -> None:
         """Fly to (x, y) (satellites pass each other at different altitudes); a destination that
         overlaps another body is not reached: the satellite stops at the last free point of the
         straight path there (pymunk point queries)."""
@@ -192,7 +219,7 @@ class SatellitesEnv(Env):
     def render(self, state: State) -> Image.Image:
         from .render import Canvas
 
-        cv = Canvas((0.0, 0.0, WORLD, WORLD), 360, (15, 18, 40))
+        cv = Canvas(Rect.from_corners(0.0, 0.0, WORLD, WORLD), 360, (15, 18, 40))
         w = feature_dicts(state)
         inst_col = {"camera": (250, 220, 60), "infrared": (240, 90, 60), "geiger": (90, 230, 120)}
         for o in state.objects_of_type("target"):
@@ -215,19 +242,15 @@ class SatellitesEnv(Env):
         return Oracle(self.oracle_pddl_path, ORACLE_CLASSIFIERS, ORACLE_SAMPLERS)
 
 
-def _v(state: State, o: Object, f: str) -> float:
-    return state.get(o, f)
-
-
 def _flag(feature: str, arg: int = 0) -> Classifier:
     def cls(state: State, objs: tuple[Object, ...]) -> bool:
-        return _v(state, objs[arg], feature) > 0.5
+        return state.get(objs[arg], feature) > 0.5
 
     return cls
 
 
 def _cls_calib(state: State, objs: tuple[Object, ...]) -> bool:
-    return round(_v(state, objs[0], "calib_id")) == round(_v(state, objs[1], "id"))
+    return round(state.get(objs[0], "calib_id")) == round(state.get(objs[1], "id"))
 
 
 GIVEN_CLASSIFIERS: Mapping[str, Classifier] = {

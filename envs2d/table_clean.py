@@ -35,6 +35,8 @@ gripper, -0.8 on the floor), as a 3D tracker would report it.
 from __future__ import annotations
 
 from collections.abc import Mapping
+from functools import partial
+from pathlib import Path
 from typing import TYPE_CHECKING, ClassVar
 
 import numpy as np
@@ -42,12 +44,30 @@ import numpy as np
 from unipred_pddl.data import Action, ControllerSpec, ParamSpace, State
 from unipred_pddl.logic import Object, PredicateKind, Type
 
-from .base import Classifier, Env, EnvTask, Oracle, Sampler, feature_dicts, predicate, state_from_dicts
+from .base import (
+    PDDL_ROOT,
+    Classifier,
+    ControllerHandler,
+    Env,
+    EnvTask,
+    FeatureDicts,
+    Oracle,
+    Sampler,
+    World,
+    call_handler,
+    feature_dicts,
+    object_features,
+    predicate,
+    state_from_dicts,
+)
+from .geometry import Rect
 
 if TYPE_CHECKING:
     from PIL import Image
 
-TABLE = (0.0, 0.0, 10.0, 6.0)
+    from .render import Canvas
+
+TABLE = Rect.from_corners(0.0, 0.0, 10.0, 6.0)
 BASE = (5.0, -1.5)
 HOME = (5.0, -0.8)
 REACH = 10.5
@@ -100,9 +120,6 @@ CONTROLLERS = (
                    ("?r", "?w", "?tab")),
 )
 
-W = dict[str, dict[str, float]]
-
-
 # -- geometry shared by physics and classifiers ------------------------------------------------
 
 def _inside_box(x: float, y: float, half_w: float, half_h: float, box: Mapping[str, float]) -> bool:
@@ -111,12 +128,10 @@ def _inside_box(x: float, y: float, half_w: float, half_h: float, box: Mapping[s
             and abs(y - box["y"]) + half_h <= INNER[1] + 1e-4)
 
 
-def _on_table_xy(x: float, y: float) -> bool:
-    return TABLE[0] <= x <= TABLE[2] and TABLE[1] <= y <= TABLE[3]
 
 
 def _box_on_table(box: Mapping[str, float]) -> bool:
-    return box["upright"] > 0.5 and box["y"] - BOX_H / 2 < TABLE[3]
+    return box["upright"] > 0.5 and box["y"] - BOX_H / 2 < TABLE.y1
 
 
 def _dist_base(x: float, y: float) -> float:
@@ -127,18 +142,18 @@ def _box_near(box: Mapping[str, float]) -> bool:
     return box["upright"] > 0.5 and _dist_base(box["x"], box["y"]) <= TOWEL_REACH
 
 
-def _toy_in_a_box(w: W, toy: str, boxes: list[str]) -> bool:
+def _toy_in_a_box(w: FeatureDicts, toy: str, boxes: list[str]) -> bool:
     t = w[toy]
     return t["held"] < 0.5 and any(_inside_box(t["x"], t["y"], t["radius"], t["radius"], w[b]) for b in boxes)
 
 
-def _toy_on_table(w: W, toy: str, boxes: list[str]) -> bool:
+def _toy_on_table(w: FeatureDicts, toy: str, boxes: list[str]) -> bool:
     t = w[toy]
-    return (t["held"] < 0.5 and abs(t.get("z", 0.0)) < 1e-3 and _on_table_xy(t["x"], t["y"])
+    return (t["held"] < 0.5 and abs(t.get("z", 0.0)) < 1e-3 and TABLE.contains_point(t["x"], t["y"])
             and not _toy_in_a_box(w, toy, boxes))
 
 
-def _set_heights(w: W, boxes: list[str]) -> None:
+def _set_heights(w: FeatureDicts, boxes: list[str]) -> None:
     """Every toy's and towel's height from where it is: lifted, in a box, on the table, on the floor."""
     for v in w.values():
         if "z" not in v:
@@ -148,7 +163,7 @@ def _set_heights(w: W, boxes: list[str]) -> None:
             v["z"] = LIFT_Z
         elif any(_inside_box(v["x"], v["y"], hw, hh, w[b]) for b in boxes):
             v["z"] = BOX_Z
-        elif _on_table_xy(v["x"], v["y"]):
+        elif TABLE.contains_point(v["x"], v["y"]):
             v["z"] = 0.0
         else:
             v["z"] = FLOOR_Z
@@ -201,7 +216,7 @@ class TableCleanEnv(Env):
                    Object("box1", ("box",)), Object("towel1", ("towel",)), Object("table1", ("table",)))
         bx = float(rng.uniform(8.4, 8.8))
         by = float(NEAR_Y + rng.uniform(-0.2, 0.2)) if box_near else float(FAR_Y + rng.uniform(-0.2, 0.2))
-        w: W = {
+        w: FeatureDicts = {
             "robby": {"x": HOME[0], "y": HOME[1], "grip": 0.0},
             "box1": {"x": bx, "y": by, "width": BOX_W, "height": BOX_H, "upright": 1.0},
             "towel1": {"x": bx + float(rng.uniform(-0.2, 0.2)), "y": by + float(rng.uniform(-0.15, 0.15)),
@@ -250,133 +265,132 @@ class TableCleanEnv(Env):
 
     # -- transition -----------------------------------------------------------------------------
     def step(self, state: State, action: Action) -> State:
+        """The controller's handler changes a mutable copy of the world; then every skill ends with
+        the arm retracted to its home pose (as real pick/place skills do), so the robot's pose does
+        not record which skill ran last; whatever it holds comes along."""
         self.check_action(state, action)
-        w = feature_dicts(state)
-        hidden = dict(state.hidden)
-        boxes = [o.name for o in state.objects_of_type("box")]
-        toys = [o.name for o in state.objects_of_type("toy")]
-        r, *args = action.objects
-        p = action.params
-        robot = w[r]
-        fn = getattr(self, "_" + action.controller.replace("-", "_"))
-        fn(w, hidden, robot, args, p, boxes, toys)
-        # every skill ends with the arm retracted to its home pose (as real pick/place skills do),
-        # so the robot's pose does not record which skill ran last; whatever it holds comes along
+        world = World.of(state)
+        call_handler(self.controller_handlers(), state, action, world)
+        robot = world.values[action.objects[0]]
         robot["x"], robot["y"] = HOME
-        for v in w.values():
+        for v in world.values.values():
             if "held" in v and v["held"] > 0.5:
                 v["x"], v["y"] = robot["x"], robot["y"]
-        _set_heights(w, boxes)
-        return state_from_dicts(state.objects, w, state.feature_names, hidden)
+        _set_heights(world.values, world.names("box"))
+        return world.to_state()
 
-    def _pick_toy_from_table(self, w: W, hidden: dict, robot: dict, args: list[str], p: tuple[float, ...],
-                             boxes: list[str], toys: list[str]) -> None:
-        t = args[0]
-        toy = w[t]
-        gx, gy = toy["x"] + p[0], toy["y"] + p[1]
-        if robot["grip"] > 0.5 or not _toy_on_table(w, t, boxes) or _dist_base(gx, gy) > REACH:
-            return
-        robot["x"], robot["y"] = gx, gy
-        if np.hypot(p[0], p[1]) <= 0.7 * toy["radius"]:
-            toy["held"] = 1.0
-            robot["grip"] = 1.0
+    def controller_handlers(self) -> Mapping[str, ControllerHandler]:
+        """Handlers change a ``World`` in place (the simulator-only ``hidden`` holds the dirt spots)."""
+        return {"pick-toy-from-table": self._pick_toy_from_table, "place-toy-in-box": self._place_toy_in_box,
+                "pull-box": partial(self._slide_box, direction=-1.0),
+                "push-box": partial(self._slide_box, direction=1.0),
+                "pick-towel-from-box": self._pick_towel_from_box,
+                "place-towel-in-box": self._place_towel_in_box, "wipe-table": self._wipe_table}
 
-    def _place_toy_in_box(self, w: W, hidden: dict, robot: dict, args: list[str], p: tuple[float, ...],
-                          boxes: list[str], toys: list[str]) -> None:
-        t, b = args
-        toy, box = w[t], w[b]
-        if toy["held"] < 0.5 or box["upright"] < 0.5:
+    def _pick_toy_from_table(self, world: World, robot: Object, toy: Object, table: Object,
+                             dx: float, dy: float) -> None:
+        """Grasp at offset (dx, dy) from the toy's centre; the table is the fixed ``TABLE`` area."""
+        w = world.values
+        arm, t = w[robot.name], w[toy.name]
+        gx, gy = t["x"] + dx, t["y"] + dy
+        if arm["grip"] > 0.5 or not _toy_on_table(w, toy.name, world.names("box")) or _dist_base(gx, gy) > REACH:
             return
-        tx, ty = box["x"] + p[0] * INNER[0], box["y"] + p[1] * INNER[1]
+        arm["x"], arm["y"] = gx, gy
+        if np.hypot(dx, dy) <= 0.7 * t["radius"]:
+            t["held"] = 1.0
+            arm["grip"] = 1.0
+
+    def _place_toy_in_box(self, world: World, robot: Object, toy: Object, box: Object, u: float, v: float) -> None:
+        """Drop the toy at ``(u, v)`` of the box interior (-1..1 each way)."""
+        w = world.values
+        arm, t, b = w[robot.name], w[toy.name], w[box.name]
+        if t["held"] < 0.5 or b["upright"] < 0.5:
+            return
+        tx, ty = b["x"] + u * INNER[0], b["y"] + v * INNER[1]
         if _dist_base(tx, ty) > REACH:
             return
-        robot["x"], robot["y"] = tx, ty
-        toy["held"], robot["grip"] = 0.0, 0.0
-        rad = toy["radius"]
-        ox, oy = abs(tx - box["x"]) + rad - INNER[0], abs(ty - box["y"]) + rad - INNER[1]
+        arm["x"], arm["y"] = tx, ty
+        t["held"], arm["grip"] = 0.0, 0.0
+        rad = t["radius"]
+        ox, oy = abs(tx - b["x"]) + rad - INNER[0], abs(ty - b["y"]) + rad - INNER[1]
         if ox > 0 or oy > 0:
             # lands on a wall and bounces off to the outside of the box
             if ox >= oy:
-                side = np.sign(tx - box["x"]) or 1.0
-                toy["x"], toy["y"] = box["x"] + side * (BOX_W / 2 + rad + 0.05), ty
+                side = np.sign(tx - b["x"]) or 1.0
+                t["x"], t["y"] = b["x"] + side * (BOX_W / 2 + rad + 0.05), ty
             else:
-                side = np.sign(ty - box["y"]) or 1.0
-                toy["x"], toy["y"] = tx, box["y"] + side * (BOX_H / 2 + rad + 0.05)
+                side = np.sign(ty - b["y"]) or 1.0
+                t["x"], t["y"] = tx, b["y"] + side * (BOX_H / 2 + rad + 0.05)
             return
-        inside = [o for o in toys if o != t and _toy_in_a_box(w, o, [b])]
-        toy["x"], toy["y"] = tx, ty
-        _settle_in_box(w, box, [*inside, t])
+        inside = [o for o in world.names("toy") if o != toy.name and _toy_in_a_box(w, o, [box.name])]
+        t["x"], t["y"] = tx, ty
+        _settle_in_box(w, b, [*inside, toy.name])
 
-    def _pull_box(self, w: W, hidden: dict, robot: dict, args: list[str], p: tuple[float, ...],
-                  boxes: list[str], toys: list[str]) -> None:
-        self._slide_box(w, robot, args[0], p[0], -1.0, toys)
-
-    def _push_box(self, w: W, hidden: dict, robot: dict, args: list[str], p: tuple[float, ...],
-                  boxes: list[str], toys: list[str]) -> None:
-        self._slide_box(w, robot, args[0], p[0], 1.0, toys)
-
-    def _slide_box(self, w: W, robot: dict, b: str, speed: float, direction: float, toys: list[str]) -> None:
-        box = w[b]
-        if box["upright"] < 0.5 or _dist_base(box["x"], box["y"]) > REACH:
+    def _slide_box(self, world: World, robot: Object, box: Object, speed: float, *, direction: float) -> None:
+        """Pull (``direction`` -1, towards the robot) or push (+1) the box at ``speed``."""
+        w = world.values
+        arm, b = w[robot.name], w[box.name]
+        if b["upright"] < 0.5 or _dist_base(b["x"], b["y"]) > REACH:
             return
-        carried = [t for t in toys if _toy_in_a_box(w, t, [b])]
+        carried = [t for t in world.names("toy") if _toy_in_a_box(w, t, [box.name])]
         towels = [n for n, v in w.items() if "width" in v and "held" in v and v["held"] < 0.5
-                  and _inside_box(v["x"], v["y"], v["width"] / 2, v["height"] / 2, box)]
-        y1 = _slide(box["y"], speed, direction)
-        dy = y1 - box["y"]
-        robot["x"], robot["y"] = box["x"], box["y"] + (-BOX_H / 2 if direction > 0 else BOX_H / 2) + dy
+                  and _inside_box(v["x"], v["y"], v["width"] / 2, v["height"] / 2, b)]
+        y1 = _slide(b["y"], speed, direction)
+        dy = y1 - b["y"]
+        arm["x"], arm["y"] = b["x"], b["y"] + (-BOX_H / 2 if direction > 0 else BOX_H / 2) + dy
         for n in (*carried, *towels):
             w[n]["y"] += dy
-        box["y"] = y1
+        b["y"] = y1
         if y1 < NEAR_EDGE_FALL or y1 > SHELF_END:
             # off an edge: the box tips over and spills what it holds onto the floor
-            box["upright"] = 0.0
-            box["y"] = -1.2 if y1 < NEAR_EDGE_FALL else 9.0
+            b["upright"] = 0.0
+            b["y"] = -1.2 if y1 < NEAR_EDGE_FALL else 9.0
             for k, n in enumerate((*carried, *towels)):
-                w[n]["x"] = box["x"] - 1.2 - 0.7 * k
-                w[n]["y"] = box["y"]
+                w[n]["x"] = b["x"] - 1.2 - 0.7 * k
+                w[n]["y"] = b["y"]
 
-    def _pick_towel_from_box(self, w: W, hidden: dict, robot: dict, args: list[str], p: tuple[float, ...],
-                             boxes: list[str], toys: list[str]) -> None:
-        wt, b = args
-        towel, box = w[wt], w[b]
-        if robot["grip"] > 0.5 or towel["held"] > 0.5 or not _box_near(box):
+    def _pick_towel_from_box(self, world: World, robot: Object, towel: Object, box: Object,
+                             dx: float, dy: float) -> None:
+        w = world.values
+        arm, t, b = w[robot.name], w[towel.name], w[box.name]
+        if arm["grip"] > 0.5 or t["held"] > 0.5 or not _box_near(b):
             return
-        if not _inside_box(towel["x"], towel["y"], towel["width"] / 2, towel["height"] / 2, box):
+        if not _inside_box(t["x"], t["y"], t["width"] / 2, t["height"] / 2, b):
             return
-        robot["x"], robot["y"] = towel["x"] + p[0], towel["y"] + p[1]
-        if abs(p[0]) <= 0.35 * towel["width"] and abs(p[1]) <= 0.35 * towel["height"]:
-            towel["held"], robot["grip"] = 1.0, 1.0
+        arm["x"], arm["y"] = t["x"] + dx, t["y"] + dy
+        if abs(dx) <= 0.35 * t["width"] and abs(dy) <= 0.35 * t["height"]:
+            t["held"], arm["grip"] = 1.0, 1.0
 
-    def _place_towel_in_box(self, w: W, hidden: dict, robot: dict, args: list[str], p: tuple[float, ...],
-                            boxes: list[str], toys: list[str]) -> None:
-        wt, b = args
-        towel, box = w[wt], w[b]
-        if towel["held"] < 0.5 or not _box_near(box):
+    def _place_towel_in_box(self, world: World, robot: Object, towel: Object, box: Object,
+                            u: float, v: float) -> None:
+        """Lay the towel at ``(u, v)`` of the box interior (-1..1 each way)."""
+        w = world.values
+        arm, t, b = w[robot.name], w[towel.name], w[box.name]
+        if t["held"] < 0.5 or not _box_near(b):
             return
-        tx, ty = box["x"] + p[0] * INNER[0], box["y"] + p[1] * INNER[1]
-        robot["x"], robot["y"] = tx, ty
-        towel["held"], robot["grip"] = 0.0, 0.0
-        towel["x"], towel["y"] = tx, ty
-        if not _inside_box(tx, ty, towel["width"] / 2, towel["height"] / 2, box):
+        tx, ty = b["x"] + u * INNER[0], b["y"] + v * INNER[1]
+        arm["x"], arm["y"] = tx, ty
+        t["held"], arm["grip"] = 0.0, 0.0
+        t["x"], t["y"] = tx, ty
+        if not _inside_box(tx, ty, t["width"] / 2, t["height"] / 2, b):
             # a towel hanging over a wall slides down outside, onto the floor
-            towel["x"] = box["x"] + (np.sign(tx - box["x"]) or 1.0) * (BOX_W / 2 + 0.6)
-            towel["y"] = -1.0
+            t["x"] = b["x"] + (np.sign(tx - b["x"]) or 1.0) * (BOX_W / 2 + 0.6)
+            t["y"] = -1.0
 
-    def _wipe_table(self, w: W, hidden: dict, robot: dict, args: list[str], p: tuple[float, ...],
-                    boxes: list[str], toys: list[str]) -> None:
-        wt, tab = args
-        if w[wt]["held"] < 0.5:
+    def _wipe_table(self, world: World, robot: Object, towel: Object, table: Object,
+                    spacing: float, margin: float) -> None:
+        """Drag the towel in rows at most ``spacing`` apart, ``margin`` in from the table's long sides."""
+        w, boxes = world.values, world.names("box")
+        if w[towel.name]["held"] < 0.5:
             return
-        spacing, margin = p
-        x0, y0, x1, y1 = TABLE
+        x0, y0, x1, y1 = TABLE.bounds()
         # rows evenly spread over [y0 + margin, y1 - margin], at most ``spacing`` apart
         span = max(0.0, (y1 - margin) - (y0 + margin))
         rows = np.linspace(y0 + margin, y1 - margin, int(np.ceil(span / spacing - 1e-9)) + 1) if span > 0 \
             else np.array([(y0 + y1) / 2])
         obstacles = [w[b] for b in boxes if _box_on_table(w[b])]
-        loose = [t for t in toys if _toy_on_table(w, t, boxes)]
-        dirt = np.asarray(hidden.get("dirt", np.zeros((0, 2))), dtype=np.float64)
+        loose = [t for t in world.names("toy") if _toy_on_table(w, t, boxes)]
+        dirt = np.asarray(world.hidden.get("dirt", np.zeros((0, 2))), dtype=np.float64)
         keep = np.ones(len(dirt), bool)
         sim = _WipeSim(w, loose) if loose else None
         end = (x0, float(rows[0]))
@@ -398,10 +412,10 @@ class TableCleanEnv(Env):
                 break  # the towel ran into the box: the arm stops
         if sim is not None:
             sim.write_back(w)
-        hidden["dirt"] = dirt[keep].astype(np.float32)
-        n0 = max(1, int(hidden.get("dirt0", 1)))
-        w[tab]["dirt"] = float(keep.sum()) / n0
-        robot["x"], robot["y"] = end
+        world.hidden["dirt"] = dirt[keep].astype(np.float32)
+        n0 = max(1, int(world.hidden.get("dirt0", 1)))
+        w[table.name]["dirt"] = float(keep.sum()) / n0
+        w[robot.name]["x"], w[robot.name]["y"] = end
 
     # -- pictures -------------------------------------------------------------------------------
     def render(self, state: State) -> Image.Image:
@@ -412,7 +426,7 @@ class TableCleanEnv(Env):
         return Oracle(self.oracle_pddl_path, ORACLE_CLASSIFIERS, ORACLE_SAMPLERS)
 
 
-def _settle_in_box(w: W, box: Mapping[str, float], toys: list[str]) -> None:
+def _settle_in_box(w: FeatureDicts, box: Mapping[str, float], toys: list[str]) -> None:
     """Resolve overlaps of the toys in a box against its walls and each other (pymunk)."""
     import pymunk
 
@@ -440,7 +454,7 @@ def _settle_in_box(w: W, box: Mapping[str, float], toys: list[str]) -> None:
 class _WipeSim:
     """Toys as dynamic discs on the table, pushed by the kinematic towel pad."""
 
-    def __init__(self, w: W, toys: list[str]) -> None:
+    def __init__(self, w: FeatureDicts, toys: list[str]) -> None:
         import pymunk
 
         self.pm = pymunk
@@ -469,36 +483,32 @@ class _WipeSim:
             self.space.step(dt)
         self.pad.velocity = (0, 0)
 
-    def write_back(self, w: W) -> None:
+    def write_back(self, w: FeatureDicts) -> None:
         for _ in range(60):  # let pushed toys come to rest
             self.space.step(1.0 / 60.0)
         for t, body in self.bodies.items():
             x, y = float(body.position.x), float(body.position.y)
-            if not _on_table_xy(x, y):
+            if not TABLE.contains_point(x, y):
                 # off the edge: it falls to the floor beside the table
-                x = min(max(x, TABLE[0] - 0.6), TABLE[2] + 0.6)
-                y = min(max(y, TABLE[1] - 0.6), TABLE[3] + 0.6)
-                if _on_table_xy(x, y):
-                    x = TABLE[0] - 0.6 if x < 5 else TABLE[2] + 0.6
+                x0, y0, x1, y1 = TABLE.bounds(grow=0.6)
+                x, y = min(max(x, x0), x1), min(max(y, y0), y1)
+                if TABLE.contains_point(x, y):
+                    x = x0 if x < 5 else x1
             w[t]["x"], w[t]["y"] = x, y
 
 
 # -- classifiers ---------------------------------------------------------------------------------
 
-def _vals(state: State, o: Object) -> dict[str, float]:
-    return dict(zip(state.feature_names[o.type], state.features[o.name].tolist(), strict=True))
-
-
 def _cls_in_box(state: State, objs: tuple[Object, ...]) -> bool:
-    t, b = _vals(state, objs[0]), _vals(state, objs[1])
+    t, b = object_features(state, objs[0]), object_features(state, objs[1])
     return t.get("held", 0.0) < 0.5 and _inside_box(t["x"], t["y"], t["radius"], t["radius"], b)
 
 
 def _cls_clean(state: State, objs: tuple[Object, ...]) -> bool:
-    return _vals(state, objs[0])["dirt"] < 1e-6
+    return object_features(state, objs[0])["dirt"] < 1e-6
 
 
-def _world(state: State) -> tuple[W, list[str]]:
+def _world(state: State) -> tuple[FeatureDicts, list[str]]:
     return feature_dicts(state), [o.name for o in state.objects_of_type("box")]
 
 
@@ -508,24 +518,24 @@ def _ocls_on_table(state: State, objs: tuple[Object, ...]) -> bool:
 
 
 def _ocls_holding_toy(state: State, objs: tuple[Object, ...]) -> bool:
-    return _vals(state, objs[1])["held"] > 0.5
+    return object_features(state, objs[1])["held"] > 0.5
 
 
 def _ocls_holding_towel(state: State, objs: tuple[Object, ...]) -> bool:
-    return _vals(state, objs[1])["held"] > 0.5
+    return object_features(state, objs[1])["held"] > 0.5
 
 
 def _ocls_hand_empty(state: State, objs: tuple[Object, ...]) -> bool:
-    return _vals(state, objs[0])["grip"] < 0.5
+    return object_features(state, objs[0])["grip"] < 0.5
 
 
 def _ocls_towel_in_box(state: State, objs: tuple[Object, ...]) -> bool:
-    w, b = _vals(state, objs[0]), _vals(state, objs[1])
+    w, b = object_features(state, objs[0]), object_features(state, objs[1])
     return w["held"] < 0.5 and _inside_box(w["x"], w["y"], w["width"] / 2, w["height"] / 2, b)
 
 
 def _ocls_near(state: State, objs: tuple[Object, ...]) -> bool:
-    return _box_near(_vals(state, objs[1]))
+    return _box_near(object_features(state, objs[1]))
 
 
 ORACLE_CLASSIFIERS: Mapping[str, Classifier] = {
@@ -538,7 +548,7 @@ ORACLE_CLASSIFIERS: Mapping[str, Classifier] = {
 # -- oracle samplers -----------------------------------------------------------------------------
 
 def _s_pick_toy(state: State, objs: tuple[Object, ...], rng: np.random.Generator) -> np.ndarray:
-    r = _vals(state, objs[1])["radius"]
+    r = object_features(state, objs[1])["radius"]
     ang, rad = rng.uniform(0, 2 * np.pi), 0.5 * r * np.sqrt(rng.random())
     return np.array([rad * np.cos(ang), rad * np.sin(ang)])
 
@@ -558,12 +568,12 @@ def _s_place_toy(state: State, objs: tuple[Object, ...], rng: np.random.Generato
 
 
 def _s_pull(state: State, objs: tuple[Object, ...], rng: np.random.Generator) -> np.ndarray:
-    y = _vals(state, objs[1])["y"]
+    y = object_features(state, objs[1])["y"]
     return np.array([np.clip(2.0 * (y - NEAR_Y) * 1.0 + rng.uniform(-0.3, 0.3), 0.0, 16.0)])
 
 
 def _s_push(state: State, objs: tuple[Object, ...], rng: np.random.Generator) -> np.ndarray:
-    y = _vals(state, objs[1])["y"]
+    y = object_features(state, objs[1])["y"]
     return np.array([np.clip(2.0 * (FAR_Y - y) + rng.uniform(-0.3, 0.3), 0.0, 16.0)])
 
 
@@ -589,20 +599,21 @@ ORACLE_SAMPLERS: Mapping[str, Sampler] = {
 # -- drawing ---------------------------------------------------------------------------------------
 
 TOY_COLORS = ((220, 60, 60), (60, 160, 70), (230, 180, 40), (150, 80, 200), (240, 120, 30), (40, 170, 190))
-WORLD = (-1.0, -2.0, 11.0, 9.6)
+WORLD = Rect.from_corners(-1.0, -2.0, 11.0, 9.6)  # the drawn area
+CLUTTER = Rect.from_corners(-0.9, -1.9, 10.9, 9.5)  # where image mode scatters distractors
 
 
-def object_bbox(state: State, o: Object) -> tuple[float, float, float, float]:
-    v = _vals(state, o)
+def object_rect(state: State, o: Object) -> Rect:
+    """The object's extent on the picture (a toy's bounding square), where its crop is cut."""
+    v = object_features(state, o)
     if o.type == "robot":
-        return (v["x"] - 0.3, v["y"] - 0.3, v["x"] + 0.3, v["y"] + 0.3)
+        return Rect(v["x"], v["y"], 0.6, 0.6)
     if o.type == "toy":
-        return (v["x"] - v["radius"], v["y"] - v["radius"], v["x"] + v["radius"], v["y"] + v["radius"])
-    hw, hh = v["width"] / 2, v["height"] / 2
-    return (v["x"] - hw, v["y"] - hh, v["x"] + hw, v["y"] + hh)
+        return Rect(v["x"], v["y"], 2 * v["radius"], 2 * v["radius"])
+    return Rect(v["x"], v["y"], v["width"], v["height"])
 
 
-def draw_scene(state: State, rng: np.random.Generator | None = None, width: int = 360):  # type: ignore[no-untyped-def]
+def draw_scene(state: State, rng: np.random.Generator | None = None, width: int = 360) -> Canvas:
     """The scene on a Canvas; with ``rng``, colours are jittered and clutter is added."""
     from .render import Canvas, add_clutter, jitter_color
 
@@ -612,28 +623,28 @@ def draw_scene(state: State, rng: np.random.Generator | None = None, width: int 
     cv = Canvas(WORLD, width, col((205, 205, 200)))
     cv.rect(8.6, 7.35, 2.6, 1.9, col((170, 170, 160)))  # shelf
     for o in state.objects_of_type("table"):
-        v = _vals(state, o)
+        v = object_features(state, o)
         cv.rect(v["x"], v["y"], v["width"], v["height"], col((181, 136, 90)), (90, 60, 30), 2)
     if rng is not None:
-        add_clutter(cv, rng, int(rng.integers(3, 9)), (-0.9, -1.9, 10.9, 9.5))
+        add_clutter(cv, rng, int(rng.integers(3, 9)), CLUTTER)
     for x, y in np.asarray(state.hidden.get("dirt", np.zeros((0, 2)))):
         cv.circle(float(x), float(y), 0.18, col((95, 70, 40)))
     base_col = col((80, 80, 90))
     cv.rect(BASE[0], BASE[1], 1.2, 0.6, base_col)
     for o in state.objects_of_type("box"):
-        v = _vals(state, o)
+        v = object_features(state, o)
         ang = 0.0 if v["upright"] > 0.5 else 0.6
         cv.rect(v["x"], v["y"], v["width"], v["height"], col((120, 90, 50)), angle=ang)
         cv.rect(v["x"], v["y"], v["width"] - 2 * WALL, v["height"] - 2 * WALL, col((230, 215, 180)),
                 angle=ang)
     for o in state.objects_of_type("towel"):
-        v = _vals(state, o)
+        v = object_features(state, o)
         cv.rect(v["x"], v["y"], v["width"], v["height"], col((70, 120, 220)), (30, 50, 120))
     for i, o in enumerate(state.objects_of_type("toy")):
-        v = _vals(state, o)
+        v = object_features(state, o)
         cv.circle(v["x"], v["y"], v["radius"], col(TOY_COLORS[i % len(TOY_COLORS)]), (30, 30, 30))
     for o in state.objects_of_type("robot"):
-        v = _vals(state, o)
+        v = object_features(state, o)
         cv.line([BASE, (v["x"], v["y"])], base_col, 0.12)
         cv.circle(v["x"], v["y"], 0.16, (40, 40, 40) if v["grip"] > 0.5 else (250, 250, 250), (0, 0, 0), 2)
     return cv
@@ -659,8 +670,7 @@ class TableCleanImageEnv(TableCleanEnv):
         self.keep_image = keep_image
 
     @property
-    def pddl_dir(self):  # type: ignore[no-untyped-def]
-        from .base import PDDL_ROOT
+    def pddl_dir(self) -> Path:
         return PDDL_ROOT / "table_clean"
 
     def classifiers(self) -> Mapping[str, Classifier]:
@@ -671,23 +681,30 @@ class TableCleanImageEnv(TableCleanEnv):
         return EnvTask(t.domain, t.split, t.objects, t.init.with_hidden(render_seed=int(rng.integers(2**31))),
                        t.goal, t.name, t.meta)
 
-    def observe(self, state: State) -> State:
-        from .render import crop, photometric_noise
+    def _picture(self, state: State) -> tuple[Image.Image, Canvas]:
+        """The noisy, cluttered picture of a simulator state, and the canvas it was drawn on.
+
+        The noise depends on the episode and on the scene, so the picture (and an observation) is
+        a deterministic function of the simulator state."""
+        from .render import photometric_noise
 
         seed = int(state.hidden.get("render_seed", 0))
-        # the picture's noise depends on the episode and on the scene, so an observation is a
-        # deterministic function of the simulator state
         key = np.frombuffer(b"".join(state.features[o.name].tobytes() for o in state.objects), np.uint8)
         rng = np.random.default_rng([seed, int(key.astype(np.uint64).sum()), len(key)])
         cv = draw_scene(state, rng, self.image_width)
-        img = photometric_noise(cv.image, rng)
-        crops = {o.name: crop(img, cv, object_bbox(state, o), self.crop_size) for o in state.objects}
+        return photometric_noise(cv.image, rng), cv
+
+    def observe(self, state: State) -> State:
+        from .render import crop
+
+        img, cv = self._picture(state)
+        crops = {o.name: crop(img, cv, object_rect(state, o), self.crop_size) for o in state.objects}
         feats = {o.name: self._strip(state, o) for o in state.objects}
         return State(state.objects, feats, self.feature_names, crops=crops,
                      image=np.asarray(img) if self.keep_image else None)
 
     def _strip(self, state: State, o: Object) -> np.ndarray:
-        v = _vals(state, o)
+        v = object_features(state, o)
         return np.array([v[f] for f in self.feature_names[o.type]], np.float32)
 
     def render(self, state: State) -> Image.Image:
@@ -696,20 +713,14 @@ class TableCleanImageEnv(TableCleanEnv):
 
         if state.image is not None:
             return PILImage.fromarray(state.image)
-        keep = self.keep_image
-        self.keep_image = True
-        try:
-            img = self.observe(state).image
-        finally:
-            self.keep_image = keep
-        return PILImage.fromarray(img)
+        return self._picture(state)[0]
 
 
 def _img_in_box(state: State, objs: tuple[Object, ...]) -> bool:
-    t, b = _vals(state, objs[0]), _vals(state, objs[1])
+    t, b = object_features(state, objs[0]), object_features(state, objs[1])
     return _inside_box(t["x"], t["y"], t["radius"], t["radius"], b)
 
 
 def _img_towel_in_box(state: State, objs: tuple[Object, ...]) -> bool:
-    w, b = _vals(state, objs[0]), _vals(state, objs[1])
+    w, b = object_features(state, objs[0]), object_features(state, objs[1])
     return _inside_box(w["x"], w["y"], w["width"] / 2, w["height"] / 2, b)
