@@ -11,15 +11,24 @@ fails altogether is retried from the state reached by replanning.
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from functools import cached_property
+from typing import TYPE_CHECKING, Any, Literal
 
 import numpy as np
 
 from unipred_pddl.data import Action, Dataset, State, Trajectory
-from unipred_pddl.logic import And, Domain, GroundAtom, Object, PredicateKind, Problem, Task
+from unipred_pddl.logic import And, Domain, GroundAtom, Object, Predicate, PredicateKind, Problem, Task
 
 from .base import Env, EnvTask, GoalAtom, ground_atoms
+
+if TYPE_CHECKING:
+    from unipred_pddl.planning.grounding import GroundOperator, GroundTask
+    from unipred_pddl.planning.search import PlanStep
+
+AtomKey = tuple[str, ...]
+"""A ground atom as ``(predicate, object names...)``, as the ground task indexes it."""
 
 
 @dataclass(frozen=True)
@@ -27,7 +36,7 @@ class OracleConfig:
     samples_per_step: int = 12
     max_samples: int = 400  # per refinement of one skeleton
     max_replans: int = 3
-    search: str = "gbfs"
+    search: Literal["gbfs", "astar"] = "gbfs"
     heuristic: str = "hff"
     planner_time_limit: float = 20.0
     check: str = "full"  # "full": every basic atom as expected; "relevant": only those read later
@@ -49,6 +58,21 @@ class OracleResult:
     reason: str = ""
 
 
+@dataclass(frozen=True)
+class Skeleton:
+    """An abstract plan to refine, with what the refinement checks after each step.
+
+    ``expected[i]`` holds the basic atoms true after ``i`` steps, ``relevant[i]`` those of them
+    that a later precondition or the goal reads (directly or through a derived predicate), and
+    ``universe`` every basic atom of the ground task."""
+
+    ground: GroundTask
+    steps: tuple[PlanStep, ...]
+    expected: list[frozenset[AtomKey]]
+    relevant: list[frozenset[AtomKey]]
+    universe: frozenset[AtomKey]
+
+
 class OracleSolver:
     """Oracle bilevel planning for one env."""
 
@@ -64,7 +88,7 @@ class OracleSolver:
         return read_domain(self.oracle.domain_path)
 
     @cached_property
-    def _state_predicates(self) -> tuple:
+    def _state_predicates(self) -> tuple[Predicate, ...]:
         """Predicates the oracle classifiers ground (all but the derived ones)."""
         preds = tuple(p for p in self.domain.predicates if p.kind is not PredicateKind.DERIVED)
         missing = [p.name for p in preds if p.name not in self.oracle.classifiers]
@@ -100,7 +124,7 @@ class OracleSolver:
         actions: list[Action] = []
         states: list[State] = [state]
         total = 0
-        skeleton: tuple = ()
+        skeleton: tuple[tuple[str, tuple[str, ...]], ...] = ()
         for attempt in range(cfg.max_replans + 1):
             if self.env.goal_reached(state, env_task.goal):
                 return OracleResult(True, actions, states, skeleton, total, attempt, time.perf_counter() - t0)
@@ -108,9 +132,8 @@ class OracleSolver:
             if plan is None:
                 return OracleResult(False, actions, states, skeleton, total, attempt, time.perf_counter() - t0,
                                     "no abstract plan from the current state")
-            gt, steps, expected = plan
-            skeleton = tuple((s.operator, s.objects) for s in steps)
-            ok, acts, sts, used = self._refine(state, steps, expected, gt, rng)
+            skeleton = tuple((s.operator, s.objects) for s in plan.steps)
+            ok, acts, sts, used = self._refine(state, plan, rng)
             total += used
             actions += acts
             states += sts[1:]
@@ -120,13 +143,13 @@ class OracleSolver:
         return OracleResult(False, actions, states, skeleton, total, cfg.max_replans, time.perf_counter() - t0,
                             "refinement failed")
 
-    def _skeleton(self, env_task: EnvTask, state: State, rng: np.random.Generator | None = None):  # type: ignore[no-untyped-def]
+    def _skeleton(self, env_task: EnvTask, state: State, rng: np.random.Generator | None = None) -> Skeleton | None:
         from unipred_pddl.planning import SearchConfig, ground, search_ground
 
         gt = ground(self.task(env_task, state))
-        res = search_ground(gt, SearchConfig(self.config.search, self.config.heuristic,  # type: ignore[arg-type]
+        res = search_ground(gt, SearchConfig(self.config.search, self.config.heuristic,
                                              self.config.planner_time_limit))
-        if not res.solved:
+        if not res.solved or res.plan is None:
             return None
         basic = [(key, i) for key, i in gt.atom_index.items() if (gt.basic_mask >> i) & 1]
         ops = [gt.operators[gt.operator_index[(st.operator, st.objects)]] for st in res.plan]
@@ -143,13 +166,13 @@ class OracleSolver:
         # after step i only the atoms that a later precondition or the goal reads are checked
         # (directly, or through a derived predicate): a satellite that no longer needs to see
         # its target may lose sight of it without spoiling the refinement
-        relevant: list[frozenset[tuple[str, ...]]] = [frozenset()] * (len(ops) + 1)
+        relevant: list[frozenset[AtomKey]] = [frozenset()] * (len(ops) + 1)
         need = self._relevant(gt.goal_pos | gt.goal_neg, gt, basic)
         relevant[len(ops)] = need
         for i in range(len(ops) - 1, -1, -1):
             need = need | self._relevant(ops[i].pre_pos | ops[i].pre_neg, gt, basic)
             relevant[i] = need
-        return gt, steps, (expected, relevant, frozenset(k for k, _ in basic))
+        return Skeleton(gt, steps, expected, relevant, frozenset(k for k, _ in basic))
 
     @cached_property
     def _derived_sources(self) -> dict[str, frozenset[str]]:
@@ -161,7 +184,8 @@ class OracleSolver:
             direct.setdefault(ax.predicate.name, set()).update(p.name for p in predicates_in(ax.body))
         out: dict[str, frozenset[str]] = {}
         for name in direct:
-            seen, todo = set(), [name]
+            seen: set[str] = set()
+            todo = [name]
             while todo:
                 for q in direct.get(todo.pop(), ()):
                     if q not in seen:
@@ -170,9 +194,10 @@ class OracleSolver:
             out[name] = frozenset(q for q in seen if q not in direct)
         return out
 
-    def _relevant(self, mask: int, gt, basic) -> frozenset[tuple[str, ...]]:  # type: ignore[no-untyped-def]
+    def _relevant(self, mask: int, gt: GroundTask, basic: list[tuple[AtomKey, int]]) -> frozenset[AtomKey]:
+        """The basic atoms that the atoms of ``mask`` read: themselves, or a derived atom's sources."""
         names = {i: key for key, i in gt.atom_index.items()}
-        keys: set[tuple[str, ...]] = set()
+        keys: set[AtomKey] = set()
         preds: set[str] = set()
         i = 0
         while mask:
@@ -189,27 +214,27 @@ class OracleSolver:
         return frozenset(keys | {k for k, _ in basic if k[0] in preds})
 
     @staticmethod
-    def _keys(s: int, basic: list[tuple[tuple[str, ...], int]]) -> frozenset[tuple[str, ...]]:
+    def _keys(s: int, basic: list[tuple[AtomKey, int]]) -> frozenset[AtomKey]:
         return frozenset(k for k, i in basic if (s >> i) & 1)
 
-    def _refine(self, state: State, steps, expected, gt, rng: np.random.Generator):  # type: ignore[no-untyped-def]
+    def _refine(self, state: State, plan: Skeleton, rng: np.random.Generator
+                ) -> tuple[bool, list[Action], list[State], int]:
         """Depth-first sampling with backtracking; returns the longest refined prefix on failure."""
         from unipred_pddl.planning.refinement import refine_backtracking
 
-        exp_states, relevant, universe = expected
         cfg = self.config
 
         def try_step(i: int, s: State, attempt: int) -> tuple[Action, State] | None:
-            step = steps[i]
+            step = plan.steps[i]
             objs = tuple(s.obj(o) for o in step.objects)
-            params = self.env.controller(step.operator).params.clip(
-                self.oracle.samplers[step.operator](s, objs, rng))
-            a = Action.make(step.operator, step.objects, params)
+            sample = self.oracle.samplers[step.operator](s, objs, rng)
+            params = self.env.controller(step.operator).params.clip(sample.tolist())
+            a = Action.make(step.operator, step.objects, params.tolist())
             s2 = self.env.step(s, a)
-            rel = relevant[i + 1] if cfg.check == "relevant" else universe
-            return (a, s2) if (self.abstract(s2) & rel) == (exp_states[i + 1] & rel) else None
+            rel = plan.relevant[i + 1] if cfg.check == "relevant" else plan.universe
+            return (a, s2) if (self.abstract(s2) & rel) == (plan.expected[i + 1] & rel) else None
 
-        return refine_backtracking(state, len(steps), try_step, cfg.samples_per_step, cfg.max_samples)
+        return refine_backtracking(state, len(plan.steps), try_step, cfg.samples_per_step, cfg.max_samples)
 
 
 def _pddl_name(s: str) -> str:
@@ -218,7 +243,7 @@ def _pddl_name(s: str) -> str:
 
 
 def collect_demos(env: Env, split: str, n: int, seed: int, config: OracleConfig | None = None,
-                  progress=None) -> tuple[Dataset, dict]:  # type: ignore[no-untyped-def]
+                  progress: Callable[[], object] | None = None) -> tuple[Dataset, dict[str, Any]]:
     """``n`` solved oracle demonstrations of ``split`` tasks; task ``k`` is seeded ``(seed, k)``.
 
     Unsolved tasks are skipped and counted (the oracle should solve all of them).
@@ -248,7 +273,7 @@ def collect_demos(env: Env, split: str, n: int, seed: int, config: OracleConfig 
     return ds, stats
 
 
-def bench(domains: list[str], tasks: int = 50, seed: int = 0) -> list[dict]:  # type: ignore[type-arg]
+def bench(domains: list[str], tasks: int = 50, seed: int = 0) -> list[dict[str, Any]]:
     """Oracle success on ``tasks`` train and test tasks per domain, and demonstrations per second."""
     from .registry import make_env
 
@@ -256,7 +281,7 @@ def bench(domains: list[str], tasks: int = 50, seed: int = 0) -> list[dict]:  # 
     for name in domains:
         env = make_env(name)
         solver = OracleSolver(env)
-        row: dict = {"domain": name}  # type: ignore[type-arg]
+        row: dict[str, Any] = {"domain": name}
         for split in ("train", "test"):
             t0 = time.perf_counter()
             solved, steps = 0, 0
@@ -290,7 +315,7 @@ def main(argv: list[str] | None = None) -> None:
               f"{r['test_mean_len']:.1f} |", flush=True)
 
 
-def _reorder(gt, ops, rng: np.random.Generator, attempts: int) -> list[int]:  # type: ignore[no-untyped-def]
+def _reorder(gt: GroundTask, ops: list[GroundOperator], rng: np.random.Generator, attempts: int) -> list[int]:
     """A random valid reordering of a plan: adjacent swaps kept when the plan still reaches the goal."""
 
     def valid(order: list[int]) -> bool:

@@ -13,7 +13,9 @@ import importlib
 import inspect
 from collections.abc import Callable
 from importlib.metadata import entry_points
-from typing import Any
+from typing import Any, cast
+
+from unipred_pddl.errors import InputError
 
 from .base import Env
 
@@ -31,7 +33,11 @@ _REGISTERED: dict[str, EnvFactory | str] = {}
 ENTRY_POINT_GROUP = "unipred.envs"
 
 
-class UnknownEnvError(KeyError):
+class UnknownEnvError(InputError, KeyError):
+    """No environment of that name (or the named module does not give exactly one).
+
+    Bad input to the command line (exit code 2); still a ``KeyError`` for code that looks names up."""
+
     def __str__(self) -> str:
         return str(self.args[0])
 
@@ -51,9 +57,12 @@ def _resolve_path(path: str) -> EnvFactory:
     mod_name, _, attr = path.partition(":")
     module = importlib.import_module(mod_name)
     if attr:
-        return getattr(module, attr)  # type: ignore[no-any-return]
+        factory = getattr(module, attr, None)
+        if not callable(factory):
+            raise UnknownEnvError(f"module {mod_name} has no environment class or factory {attr!r}")
+        return cast(EnvFactory, factory)
     if callable(getattr(module, "make_env", None)):
-        return module.make_env  # type: ignore[no-any-return]
+        return cast(EnvFactory, module.make_env)
     classes = [c for _, c in inspect.getmembers(module, inspect.isclass)
                if issubclass(c, Env) and c.__module__ == module.__name__ and not inspect.isabstract(c)]
     if len(classes) != 1:
@@ -68,7 +77,7 @@ def env_factory(name: str) -> EnvFactory:
         return _resolve_path(f) if isinstance(f, str) else f
     for ep in entry_points(group=ENTRY_POINT_GROUP):
         if ep.name == name:
-            return ep.load()  # type: ignore[no-any-return]
+            return cast(EnvFactory, ep.load())
     if name in _BUILTIN:
         return _resolve_path(_BUILTIN[name])
     if "." in name or ":" in name:

@@ -14,6 +14,7 @@ from envs2d import UnknownEnvError, make_env, register_env
 from envs2d.table_clean import TableCleanEnv
 from unipred_pddl.cli import app
 from unipred_pddl.data import load_dataset
+from unipred_pddl.errors import InputError
 
 RUNNER = CliRunner()
 
@@ -71,8 +72,12 @@ def test_register_env_by_name_and_by_module_path() -> None:
     register_env("my_table_path", "envs2d.table_clean:TableCleanImageEnv")
     assert make_env("my_table_path").name == "table_clean_image"
     assert isinstance(make_env("envs2d.blocks"), envs2d.Env)  # the module's only Env class
-    with pytest.raises(UnknownEnvError, match="unknown environment"):
+    with pytest.raises(UnknownEnvError, match="unknown environment") as err:
         make_env("no_such_env")
+    # bad input for the command line (exit code 2), and still a KeyError for name look-ups
+    assert isinstance(err.value, InputError) and isinstance(err.value, KeyError)
+    with pytest.raises(UnknownEnvError, match="no environment class or factory 'NoSuchEnv'"):
+        make_env("envs2d.blocks:NoSuchEnv")
 
 
 def test_importing_envs2d_stays_light() -> None:
