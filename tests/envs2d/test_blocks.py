@@ -2,23 +2,18 @@
 
 from __future__ import annotations
 
+from functools import partial
+
 import numpy as np
 import pytest
+from env_scripts import holds, run
 
 from envs2d.blocks import ORACLE_CLASSIFIERS, BlocksEnv
-from unipred_pddl.data import Action, State
+from unipred_pddl.data import State
 
 ENV = BlocksEnv()
-
-
-def _holds(state: State, name: str, *objs: str) -> bool:
-    return ORACLE_CLASSIFIERS[name](state, tuple(state.obj(o) for o in objs))
-
-
-def _run(state: State, *steps: tuple[str, tuple[str, ...], tuple[float, ...]]) -> State:
-    for c, objs, p in steps:
-        state = ENV.step(state, Action.make(c, objs, p))
-    return state
+_run = partial(run, ENV)
+_holds = partial(holds, ORACLE_CLASSIFIERS)
 
 
 def _two_on_table() -> tuple[State, str, str]:

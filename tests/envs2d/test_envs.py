@@ -1,7 +1,11 @@
-"""Contract tests every envs2d domain of this suite must pass (oracle, determinism, partial PDDL)."""
+"""Contract tests every envs2d domain of this suite must pass (oracle, determinism, partial PDDL).
+
+The place for what every env must satisfy; the per-domain test files check only what is
+specific to their domain."""
 
 from __future__ import annotations
 
+import inspect
 from pathlib import Path
 
 import numpy as np
@@ -9,18 +13,44 @@ import pytest
 
 from envs2d import make_env
 from envs2d.base import Env
-from envs2d.oracle import OracleConfig, OracleSolver
-from unipred_pddl.data import Action
-from unipred_pddl.logic import PredicateKind
+from envs2d.blocks import BlocksEnv
+from envs2d.oracle import OracleConfig, OracleSolver, collect_demos
+from envs2d.packing import PackingEnv
+from envs2d.satellites import SatellitesEnv
+from envs2d.table_clean import TableCleanEnv
+from envs2d.tools import ToolsEnv
+from unipred_pddl.data import Action, GoalAtom, load_dataset
+from unipred_pddl.logic import TRUE, PredicateKind
 from unipred_pddl.pddl_io import read_domain, write_problem
 from unipred_pddl.planning import run_val, validate_plan
 
-DOMAINS = ["table_clean", "blocks", "satellites", "tools", "packing"]
+ENV_CLASSES: dict[str, type[Env]] = {"table_clean": TableCleanEnv, "blocks": BlocksEnv, "satellites": SatellitesEnv,
+                                     "tools": ToolsEnv, "packing": PackingEnv}
+DOMAINS = list(ENV_CLASSES)
 QUICK_SEEDS = range(4)
 
 
 def _env(name: str) -> Env:
     return make_env(name)
+
+
+@pytest.mark.parametrize("domain", DOMAINS)
+def test_registered_by_name(domain: str) -> None:
+    env = make_env(domain)
+    assert type(env) is ENV_CLASSES[domain] and env.name == domain
+
+
+@pytest.mark.parametrize("domain", DOMAINS)
+def test_every_controller_has_a_handler_taking_exactly_its_arguments(domain: str) -> None:
+    """Handlers take the world, then the controller's objects, then its parameters: nothing else."""
+    env = _env(domain)
+    handlers = env.controller_handlers()
+    assert set(handlers) == {c.name for c in env.controllers}
+    for c in env.controllers:
+        params = inspect.signature(handlers[c.name]).parameters.values()
+        positional = [p for p in params if p.kind is inspect.Parameter.POSITIONAL_OR_KEYWORD]
+        assert len(positional) == 1 + len(c.arg_types) + c.params.dim, c.name
+        assert all(p.kind is not inspect.Parameter.VAR_POSITIONAL for p in params), c.name
 
 
 @pytest.mark.parametrize("split", ["train", "test"])
@@ -62,6 +92,7 @@ def test_simulation_is_deterministic(domain: str) -> None:
     assert len(again) == len(res.states)
     for s1, s2 in zip(again, res.states, strict=True):
         assert s1.equal(s2)
+        assert env.observe(s1).equal(env.observe(s2))  # what learning sees too (crops, point sets)
     # random parameters too: the same state and action give bit-identical next states
     rng = np.random.default_rng(2)
     for s, act in zip(res.states, res.actions, strict=False):
@@ -78,17 +109,18 @@ def test_partial_pddl_is_what_the_method_is_given(domain: str) -> None:
     dynamic = {p.name for p in oracle.predicates if p.kind in (PredicateKind.BASIC, PredicateKind.DERIVED)}
     given = {p.name for p in env.given_predicates}
     assert {p.name for p in partial.predicates} == given
+    assert dynamic - given, "the oracle domain has predicates that learning must invent"
     assert not partial.axioms
     for p in env.given_predicates:
         assert p.kind in (PredicateKind.GOAL, PredicateKind.STATIC)
         if p.kind is PredicateKind.STATIC:
             assert p.name not in dynamic
-    # every controller is an action with its typed parameters and nothing else
-    assert {o.name for o in partial.operators} == {c.name for c in env.controllers}
+    # every controller is an action (in the same order) with its typed parameters and nothing else
+    assert [o.name for o in partial.operators] == [c.name for c in env.controllers]
     for c in env.controllers:
         op = partial.operator(c.name)
         assert tuple(v.type for v in op.parameters) == c.arg_types
-        assert op.precondition == op.precondition.__class__(()) and not op.effects
+        assert op.precondition == TRUE and not op.effects
         assert tuple(v.type for v in oracle.operator(c.name).parameters) == c.arg_types
     assert {t.name for t in env.types} == {t.name for t in partial.types} - {"object"}
     kinds = {p.name: p.kind for p in env.partial_domain().predicates}
@@ -105,7 +137,7 @@ def test_test_tasks_differ_from_train_tasks(domain: str) -> None:
     assert min(len(t.objects) for t in test) > max(train_sizes)
     if domain == "table_clean":
         # initial abstract states of test tasks never occur in training (lifted over toy names)
-        def shape(atoms: set) -> frozenset:  # type: ignore[type-arg]
+        def shape(atoms: set[GoalAtom]) -> frozenset[GoalAtom]:
             return frozenset((a[0], *(("toy" if n.startswith("toy") else n) for n in a[1:])) for a in atoms)
         seen = {shape(solver.abstract(t.init)) for t in train}
         assert len(seen) == 1
@@ -189,3 +221,16 @@ def test_oracle_with_relevant_atom_checks_also_solves(domain: str) -> None:
         task = env.sample_task("test", rng)
         res = solver.solve(task, rng)
         assert res.solved and env.goal_reached(env.rollout(task.init, res.actions)[-1], task.goal)
+
+
+@pytest.mark.parametrize("domain", DOMAINS)
+def test_demonstrations_survive_the_dataset_format(domain: str, tmp_path: Path) -> None:
+    """Observed states (features, point sets, crops), actions and goals come back bit-identical."""
+    ds, stats = collect_demos(_env(domain), "test", 3, 0)
+    assert stats["failed"] == 0 and len(ds) == 3
+    ds.save(tmp_path / "demos")
+    back = load_dataset(tmp_path / "demos")
+    assert len(back) == len(ds)
+    for t1, t2 in zip(ds, back, strict=True):
+        assert t1.actions == t2.actions and t1.goal == t2.goal
+        assert all(x.equal(y) for x, y in zip(t1.states, t2.states, strict=True))

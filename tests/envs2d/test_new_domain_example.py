@@ -4,12 +4,13 @@ from __future__ import annotations
 
 import subprocess
 import sys
+from collections.abc import Iterator
 from pathlib import Path
 
 import numpy as np
 import pytest
 
-from envs2d import make_env, register_env
+from envs2d import Env, make_env, register_env
 from envs2d.oracle import OracleSolver
 from unipred_pddl.data import Action, load_dataset
 from unipred_pddl.logic import TRUE
@@ -19,7 +20,7 @@ EXAMPLE = Path(__file__).resolve().parents[2] / "examples" / "new_domain"
 
 
 @pytest.fixture(scope="module")
-def sort_env():  # type: ignore[no-untyped-def]
+def sort_env() -> Iterator[Env]:
     sys.path.insert(0, str(EXAMPLE))
     try:
         register_env("sort-example", "sort_env:SortEnv")
@@ -40,7 +41,7 @@ def test_run_script_generates_demos(tmp_path: Path) -> None:
     assert (tmp_path / "last.png").stat().st_size > 0
 
 
-def test_pddl_lives_with_the_user_module(sort_env) -> None:  # type: ignore[no-untyped-def]
+def test_pddl_lives_with_the_user_module(sort_env: Env) -> None:
     assert sort_env.partial_pddl_path == EXAMPLE / "partial.pddl"
     partial = read_domain(sort_env.partial_pddl_path)
     assert [p.name for p in partial.predicates] == ["in-bin"]
@@ -48,7 +49,7 @@ def test_pddl_lives_with_the_user_module(sort_env) -> None:  # type: ignore[no-u
     assert [o.name for o in partial.operators] == [c.name for c in sort_env.controllers]
 
 
-def test_oracle_solves_and_physics_decides_drops(sort_env) -> None:  # type: ignore[no-untyped-def]
+def test_oracle_solves_and_physics_decides_drops(sort_env: Env) -> None:
     solver = OracleSolver(sort_env)
     for split in ("train", "test"):
         for k in range(3):

@@ -1,57 +1,33 @@
-"""Packing: oracle solves train/test, fit checks in pymunk, region widths only in the image, PDDL."""
+"""Packing: fit checks in pymunk, region widths only in the image, splits, its PDDL, its pictures.
+
+What every env must satisfy (oracle solves, determinism, partial PDDL, dataset round trip) is
+checked for Packing by the contract suite, test_envs.py."""
 
 from __future__ import annotations
-
-from pathlib import Path
 
 import numpy as np
 import pytest
 
-from envs2d import make_env
+from envs2d.base import EnvTask
 from envs2d.oracle import OracleSolver, collect_demos
 from envs2d.packing import CROP, NARROW, PX_PER_UNIT, WIDE, PackingEnv
-from unipred_pddl.data import Action, State, load_dataset
-from unipred_pddl.logic import TRUE, PredicateKind
+from unipred_pddl.data import Action, State
+from unipred_pddl.logic import PredicateKind
 from unipred_pddl.pddl_io import read_domain
 
 ENV = PackingEnv()
 
 
-def _task(split: str, k: int, seed: int = 3):
+def _task(split: str, k: int, seed: int = 3) -> tuple[EnvTask, np.random.Generator]:
     rng = np.random.default_rng([seed, k])
     return ENV.sample_task(split, rng), rng
-
-
-@pytest.mark.parametrize("split", ["train", "test"])
-def test_oracle_solves_sampled_tasks(split: str) -> None:
-    solver = OracleSolver(ENV)
-    for k in range(3):
-        task, rng = _task(split, k)
-        assert not ENV.goal_reached(task.init, task.goal)
-        res = solver.solve(task, rng)
-        assert res.solved, f"{split} task {k}: {res.reason}"
-        final = ENV.rollout(task.init, res.actions)[-1]
-        assert ENV.goal_reached(final, task.goal)
-
-
-@pytest.mark.slow
-@pytest.mark.parametrize("split", ["train", "test"])
-def test_oracle_solves_fifty_tasks(split: str) -> None:
-    solver = OracleSolver(ENV)
-    for k in range(50):
-        task, rng = _task(split, k, seed=0)
-        assert solver.solve(task, rng).solved, f"{split} task {k}"
-
-
-def test_registered_by_name() -> None:
-    assert isinstance(make_env("packing"), PackingEnv)
 
 
 def test_splits_differ_as_described() -> None:
     train = [_task("train", k)[0] for k in range(30)]
     test = [_task("test", k)[0] for k in range(30)]
 
-    def sizes(tasks: list) -> set[tuple[int, int]]:
+    def sizes(tasks: list[EnvTask]) -> set[tuple[int, int]]:
         return {(len(t.init.objects_of_type("box")), len(t.init.objects_of_type("item"))) for t in tasks}
 
     assert sizes(train) <= {(2, 2), (2, 3)}
@@ -64,16 +40,6 @@ def test_splits_differ_as_described() -> None:
     solver = OracleSolver(ENV)
     lens = {s: np.mean([len(solver.solve(*_task(s, k)).actions) for k in range(4)]) for s in ("train", "test")}
     assert lens["test"] > lens["train"] + 2
-
-
-def test_simulation_is_deterministic() -> None:
-    task, rng = _task("train", 1)
-    again, _ = _task("train", 1)
-    assert task.init.equal(again.init) and task.goal == again.goal
-    res = OracleSolver(ENV).solve(task, rng)
-    a = [ENV.observe(s) for s in ENV.rollout(task.init, res.actions)]
-    b = [ENV.observe(s) for s in ENV.rollout(again.init, res.actions)]
-    assert all(x.equal(y) for x, y in zip(a, b, strict=True))
 
 
 def test_region_capacity_is_in_the_image_not_the_features() -> None:
@@ -155,32 +121,19 @@ def test_divider_moves_make_both_regions_wide() -> None:
             assert ENV.step(s, Action.make("move-divider", ("robot", b.name), (2.8,))).equal(s)
 
 
-def test_partial_pddl_is_what_the_method_is_given() -> None:
-    partial = read_domain(ENV.partial_pddl_path)
+def test_given_and_derived_predicates() -> None:
     assert {p.name: p.kind for p in ENV.partial_domain().predicates} == {"packed": PredicateKind.GOAL}
     oracle = read_domain(ENV.oracle_pddl_path)
-    given = {p.name for p in ENV.given_predicates}
-    assert {p.name for p in partial.predicates} == given == {"packed"}
-    dynamic = {p.name for p in oracle.predicates} - given
-    assert dynamic and not dynamic & {p.name for p in partial.predicates}
-    assert [o.name for o in partial.operators] == [c.name for c in ENV.controllers]
-    for op, c in zip(partial.operators, ENV.controllers, strict=True):
-        assert op.precondition == TRUE and op.effects == ()
-        assert tuple(v.type for v in op.parameters) == c.arg_types
     assert {p.name for p in oracle.predicates if p.kind is PredicateKind.DERIVED} == {"left-empty", "right-empty"}
 
 
-def test_demonstrations_carry_crops_and_use_every_controller(tmp_path: Path) -> None:
+def test_demonstrations_carry_crops_and_use_every_controller() -> None:
     ds, stats = collect_demos(ENV, "train", 12, 0)
     assert stats["failed"] == 0 and len(ds) == 12
     used = {a.controller for tr in ds for a in tr.actions}
     assert used == {c.name for c in ENV.controllers}
     s = ds.trajectories[0].states[0]
     assert s.hidden == {} and set(s.crops) == {o.name for o in s.objects if o.type != "robot"}
-    ds.save(tmp_path / "demos")
-    back = load_dataset(tmp_path / "demos")
-    assert all(x.equal(y) for t1, t2 in zip(ds, back, strict=True)
-               for x, y in zip(t1.states, t2.states, strict=True))
 
 
 def test_render() -> None:

@@ -2,14 +2,18 @@
 
 from __future__ import annotations
 
+from functools import partial
+
 import numpy as np
+from env_scripts import holds, run
 
 from envs2d.base import state_from_dicts
 from envs2d.satellites import ORACLE_CLASSIFIERS, SatellitesEnv
-from unipred_pddl.data import Action, State
+from unipred_pddl.data import State
 from unipred_pddl.logic import Object
 
 ENV = SatellitesEnv()
+_run = partial(run, ENV)
 OBJS = (Object("sat0", ("satellite",)), Object("sat1", ("satellite",)), Object("tgt0", ("target",)),
         Object("tgt1", ("target",)))
 
@@ -33,14 +37,8 @@ def _scene() -> State:
     return state_from_dicts(OBJS, w, ENV.feature_names)
 
 
-def _run(state: State, *steps: tuple[str, tuple[str, ...], tuple[float, ...]]) -> State:
-    for c, objs, p in steps:
-        state = ENV.step(state, Action.make(c, objs, p))
-    return state
-
-
 def _sees(s: State, a: str, b: str) -> bool:
-    return ORACLE_CLASSIFIERS["sees"](s, (s.obj(a), s.obj(b)))
+    return holds(ORACLE_CLASSIFIERS, s, "sees", a, b)
 
 
 def test_view_needs_range_and_clear_line_of_sight() -> None:

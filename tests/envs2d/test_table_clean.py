@@ -2,29 +2,24 @@
 
 from __future__ import annotations
 
+from functools import partial
+
 import numpy as np
 import pytest
+from env_scripts import holds, run
 
-from envs2d import make_env
+from envs2d import EnvTask, make_env
 from envs2d.oracle import OracleSolver
 from envs2d.table_clean import ORACLE_CLASSIFIERS, TableCleanEnv
-from unipred_pddl.data import Action, State
+from unipred_pddl.data import State
 
 ENV = TableCleanEnv()
 SOLVER = OracleSolver(ENV)
+_run = partial(run, ENV)
+_holds = partial(holds, ORACLE_CLASSIFIERS)
 
 
-def _holds(state: State, name: str, *objs: str) -> bool:
-    return ORACLE_CLASSIFIERS[name](state, tuple(state.obj(o) for o in objs))
-
-
-def _run(state: State, *steps: tuple[str, tuple[str, ...], tuple[float, ...]]) -> State:
-    for c, objs, p in steps:
-        state = ENV.step(state, Action.make(c, objs, p))
-    return state
-
-
-def _train(seed: int = 0):  # type: ignore[no-untyped-def]
+def _train(seed: int = 0) -> EnvTask:
     return ENV.sample_task("train", np.random.default_rng(seed))
 
 
@@ -135,7 +130,8 @@ def test_image_mode_observations() -> None:
     task = env.sample_task("train", np.random.default_rng(0))
     obs = env.observe(task.init)
     assert obs.image is None  # crops only, unless asked for
-    assert make_env("table_clean_image", keep_image=True).observe(task.init).image.ndim == 3  # type: ignore[union-attr]
+    full = make_env("table_clean_image", keep_image=True).observe(task.init).image
+    assert full is not None and full.ndim == 3
     assert env.render(task.init).size[0] == 256
     assert set(obs.crops) == {o.name for o in obs.objects}
     assert all(c.shape == (32, 32, 3) for c in obs.crops.values())

@@ -1,51 +1,34 @@
-"""Tools: oracle solves train/test, deterministic physics, point-set compatibility, partial PDDL."""
+"""Tools: point-set compatibility, grasps, placements and fastening in physics, splits, its PDDL.
+
+What every env must satisfy (oracle solves, determinism, partial PDDL, dataset round trip) is
+checked for Tools by the contract suite, test_envs.py."""
 
 from __future__ import annotations
-
-from pathlib import Path
 
 import numpy as np
 import pytest
 
-from envs2d import make_env
-from envs2d.oracle import OracleSolver, collect_demos
+from envs2d.base import EnvTask
+from envs2d.oracle import collect_demos
 from envs2d.tools import ITEMS, TIP_WIDTHS, TOOLS, ToolsEnv, head_width, tip_width
-from unipred_pddl.data import Action, State, load_dataset
-from unipred_pddl.logic import TRUE, PredicateKind
+from unipred_pddl.data import Action, State
+from unipred_pddl.logic import PredicateKind
 from unipred_pddl.pddl_io import read_domain
 
 ENV = ToolsEnv()
 
 
-def _task(split: str, k: int, seed: int = 3):
+def _task(split: str, k: int, seed: int = 3) -> tuple[EnvTask, np.random.Generator]:
     rng = np.random.default_rng([seed, k])
     return ENV.sample_task(split, rng), rng
 
 
 @pytest.mark.parametrize("split", ["train", "test"])
-def test_oracle_solves_sampled_tasks(split: str) -> None:
-    solver = OracleSolver(ENV)
-    for k in range(5):
-        task, rng = _task(split, k)
-        assert not ENV.goal_reached(task.init, task.goal)
-        res = solver.solve(task, rng)
-        assert res.solved, f"{split} task {k}: {res.reason}"
-        final = ENV.rollout(task.init, res.actions)[-1]
-        assert ENV.goal_reached(final, task.goal)
-        assert {a.controller.split("-")[0] for a in res.actions} >= {"pick", "place", "fasten"}
-
-
-@pytest.mark.slow
-@pytest.mark.parametrize("split", ["train", "test"])
-def test_oracle_solves_fifty_tasks(split: str) -> None:
-    solver = OracleSolver(ENV)
-    for k in range(50):
-        task, rng = _task(split, k, seed=0)
-        assert solver.solve(task, rng).solved, f"{split} task {k}"
-
-
-def test_registered_by_name() -> None:
-    assert isinstance(make_env("tools"), ToolsEnv)
+def test_plans_pick_place_and_fasten(split: str) -> None:
+    ds, stats = collect_demos(ENV, split, 5, 3)  # the tasks and oracle seeds of _task(split, k)
+    assert stats["failed"] == 0
+    for tr in ds:
+        assert {a.controller.split("-")[0] for a in tr.actions} >= {"pick", "place", "fasten"}
 
 
 def test_splits_differ_as_described() -> None:
@@ -63,17 +46,6 @@ def test_splits_differ_as_described() -> None:
     assert counts("test") == {(2, 3), (3, 3)}
 
 
-def test_simulation_is_deterministic() -> None:
-    task, rng = _task("test", 1)
-    again, _ = _task("test", 1)
-    assert task.init.equal(again.init) and task.goal == again.goal
-    res = OracleSolver(ENV).solve(task, rng)
-    a = ENV.rollout(task.init, res.actions)
-    b = ENV.rollout(again.init, res.actions)
-    assert all(x.equal(y) for x, y in zip(a, b, strict=True))
-    assert all(ENV.observe(x).equal(ENV.observe(y)) for x, y in zip(a, b, strict=True))
-
-
 def test_every_object_has_an_outline_that_moves_with_it() -> None:
     task, _ = _task("train", 0)
     s = task.init
@@ -84,8 +56,8 @@ def test_every_object_has_an_outline_that_moves_with_it() -> None:
     assert s2.get(sd, "held") == 1.0
     moved = s2.points[sd.name] - s.points[sd.name]
     np.testing.assert_allclose(moved, np.broadcast_to(moved[0], moved.shape), atol=1e-5)
-    # learning's view holds no simulator geometry
-    assert ENV.observe(s).hidden == {}
+    # learning's view keeps every outline (the simulator's rectangles stay behind)
+    assert set(ENV.observe(s).points) == {o.name for o in s.objects}
 
 
 def test_fits_reads_only_point_sets() -> None:
@@ -155,19 +127,10 @@ def test_wrong_screwdriver_does_not_fasten() -> None:
         assert (t2.get(screw, "fastened") == 1.0) == fits(s, (sd, s.obj(screw)))
 
 
-def test_partial_pddl_is_what_the_method_is_given() -> None:
-    partial = read_domain(ENV.partial_pddl_path)
+def test_given_and_derived_predicates_and_typed_controllers() -> None:
     kinds = {p.name: p.kind for p in ENV.partial_domain().predicates}
     assert kinds == {"fits": PredicateKind.STATIC, **{f"{i}-fastened": PredicateKind.GOAL for i in ITEMS}}
     oracle = read_domain(ENV.oracle_pddl_path)
-    given = {p.name for p in ENV.given_predicates}
-    assert {p.name for p in partial.predicates} == given
-    dynamic = {p.name for p in oracle.predicates} - given
-    assert dynamic and not dynamic & {p.name for p in partial.predicates}
-    assert [o.name for o in partial.operators] == [c.name for c in ENV.controllers]
-    for op, c in zip(partial.operators, ENV.controllers, strict=True):
-        assert op.precondition == TRUE and op.effects == ()
-        assert tuple(v.type for v in op.parameters) == c.arg_types
     assert {p.name for p in oracle.predicates if p.kind is PredicateKind.DERIVED} == {
         f"{i}-loose" for i in ITEMS}
     assert {p.name for p in ENV.given_predicates if p.kind is PredicateKind.STATIC} == {"fits"}
@@ -180,14 +143,3 @@ def test_render() -> None:
     assert img.size == (600, 360)
     assert len({tuple(p) for p in np.asarray(img).reshape(-1, 3)}) > 4
     assert ENV.render(ENV.observe(task.init)).size == (600, 360)
-
-
-def test_point_sets_survive_the_dataset_format(tmp_path: Path) -> None:
-    ds, stats = collect_demos(ENV, "test", 3, 0)
-    assert stats["failed"] == 0
-    ds.save(tmp_path / "demos")
-    back = load_dataset(tmp_path / "demos")
-    for t1, t2 in zip(ds, back, strict=True):
-        assert t1.actions == t2.actions and t1.goal == t2.goal
-        assert all(x.equal(y) and set(y.points) == {o.name for o in y.objects}
-                   for x, y in zip(t1.states, t2.states, strict=True))
