@@ -28,6 +28,8 @@ import numpy as np
 from unipred_pddl.data import Action, ControllerSpec, Dataset, GoalAtom, ParamSpace, State, Trajectory
 from unipred_pddl.logic import Domain, Object, Predicate, PredicateKind, Type, Variable
 
+from .world import FeatureDicts, World, feature_dicts, object_features, state_from_dicts
+
 if TYPE_CHECKING:
     from PIL import Image
 
@@ -38,14 +40,11 @@ Sampler = Callable[[State, tuple[Object, ...], np.random.Generator], np.ndarray]
 """``params = sample(state, controller_objects, rng)`` for one controller."""
 
 ControllerHandler = Callable[..., Any]
-"""``handler(world, *objects, *params)``: the transition of one controller. After the world (the
-``State`` itself for the default ``Env.step``, which takes the returned next state; a ``World`` that
-the handler changes in place for an env whose ``step`` passes one) come exactly the controller's
-arguments: its objects (``Object``, in the order of ``ControllerSpec.arg_types``), then its
-continuous parameters (floats, in the order of its parameter box)."""
-
-FeatureDicts = dict[str, dict[str, float]]
-"""``{object: {feature: value}}``: a mutable copy of a state's features (see ``feature_dicts``)."""
+"""``handler(world, *objects, *params)``: the transition of one controller. After the world (for
+``Env.step`` the ``State`` itself, and the handler returns the next state; for ``InPlaceEnv.step`` a
+``World`` that the handler changes in place) come exactly the controller's arguments: its objects
+(``Object``, in the order of ``ControllerSpec.arg_types``), then its continuous parameters (floats,
+in the order of its parameter box)."""
 
 _R = TypeVar("_R")
 
@@ -54,8 +53,8 @@ PDDL_ROOT = Path(__file__).resolve().parents[1] / "domains_pddl"
 
 __all__ = [
     "PDDL_ROOT", "SPLITS", "Action", "Classifier", "ControllerHandler", "ControllerSpec", "Env", "EnvTask",
-    "FeatureDicts", "Oracle", "ParamSpace", "Sampler", "State", "World", "call_handler", "feature_dicts",
-    "ground_atoms", "object_features", "predicate", "state_from_dicts",
+    "FeatureDicts", "InPlaceEnv", "Oracle", "ParamSpace", "Sampler", "State", "World", "call_handler",
+    "feature_dicts", "ground_atoms", "object_features", "predicate", "state_from_dicts",
 ]
 
 
@@ -100,47 +99,6 @@ def ground_atoms(
             if fn(state, combo):
                 out.add((p.name, *(o.name for o in combo)))
     return out
-
-
-def object_features(state: State, obj: Object) -> dict[str, float]:
-    """``{feature: value}`` of one object of a state (a copy)."""
-    return dict(zip(state.feature_names[obj.type], state.features[obj.name].tolist(), strict=True))
-
-
-def feature_dicts(state: State) -> FeatureDicts:
-    """Mutable ``{object: {feature: value}}`` copy of a state's features, for writing transitions."""
-    return {o.name: object_features(state, o) for o in state.objects}
-
-
-def state_from_dicts(
-    objects: tuple[Object, ...], values: Mapping[str, Mapping[str, float]],
-    feature_names: Mapping[str, tuple[str, ...]], hidden: Mapping[str, Any] | None = None,
-) -> State:
-    """The state whose features are ``values`` (the inverse of ``feature_dicts``)."""
-    feats = {o.name: np.array([values[o.name][f] for f in feature_names[o.type]], np.float32)
-             for o in objects}
-    return State(objects, feats, feature_names, hidden=hidden or {})
-
-
-@dataclass
-class World:
-    """A mutable copy of a state, for writing a transition in place: the features by object
-    (``values``) and the simulator-only data (``hidden``); ``to_state`` makes the next state."""
-
-    state: State
-    values: FeatureDicts
-    hidden: dict[str, Any]
-
-    @staticmethod
-    def of(state: State) -> World:
-        return World(state, feature_dicts(state), dict(state.hidden))
-
-    def names(self, type_name: str) -> list[str]:
-        """The names of the state's objects of type ``type_name``, in the state's order."""
-        return [o.name for o in self.state.objects_of_type(type_name)]
-
-    def to_state(self) -> State:
-        return state_from_dicts(self.state.objects, self.values, self.state.feature_names, self.hidden)
 
 
 class Env(ABC):
@@ -191,7 +149,8 @@ class Env(ABC):
     def controller_handlers(self) -> Mapping[str, ControllerHandler]:
         """The transition of every controller, by name (see ``ControllerHandler``).
 
-        An env either defines this table and keeps the default ``step``, or overrides ``step``."""
+        An env either defines this table and keeps ``step`` (``Env``'s or ``InPlaceEnv``'s), or
+        overrides ``step``."""
         raise NotImplementedError(f"{type(self).__name__} defines neither step nor controller_handlers")
 
     def step(self, state: State, action: Action) -> State:
@@ -257,6 +216,24 @@ class Env(ABC):
 
     def empty_dataset(self, **meta: Any) -> Dataset:
         return Dataset(self.name, self.types, [], self.controllers, dict(meta))
+
+
+class InPlaceEnv(Env):
+    """An env whose controller handlers change a ``World`` (a mutable copy of the state) in place.
+
+    ``step`` checks the action, copies the state, calls the controller's handler on the copy,
+    lets ``finish_step`` apply what every controller ends with, and returns the copy as the next
+    state."""
+
+    def step(self, state: State, action: Action) -> State:
+        self.check_action(state, action)
+        world = World.of(state)
+        call_handler(self.controller_handlers(), state, action, world)
+        self.finish_step(world, action)
+        return world.to_state()
+
+    def finish_step(self, world: World, action: Action) -> None:
+        """What every controller of the env ends with (by default nothing)."""
 
 
 def call_handler(handlers: Mapping[str, Callable[..., _R]], state: State, action: Action, world: object) -> _R:

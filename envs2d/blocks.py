@@ -23,21 +23,9 @@ import numpy as np
 from unipred_pddl.data import Action, ControllerSpec, ParamSpace, State
 from unipred_pddl.logic import Object, PredicateKind, Type
 
-from .base import (
-    Classifier,
-    ControllerHandler,
-    Env,
-    EnvTask,
-    FeatureDicts,
-    Oracle,
-    Sampler,
-    World,
-    call_handler,
-    object_features,
-    predicate,
-    state_from_dicts,
-)
+from .base import Classifier, ControllerHandler, EnvTask, InPlaceEnv, Oracle, Sampler, predicate
 from .geometry import Rect
+from .world import FeatureDicts, World, object_features, state_from_dicts
 
 if TYPE_CHECKING:
     from PIL import Image
@@ -138,7 +126,7 @@ def _fall(w: FeatureDicts, blocks: list[str], b: str, x: float, y: float) -> Non
     w[b]["theta"] = float(body.angle)
 
 
-class BlocksEnv(Env):
+class BlocksEnv(InPlaceEnv):
     name: ClassVar[str] = "blocks"
     types = (ROBOT, BLOCK)
     controllers = CONTROLLERS
@@ -188,17 +176,13 @@ class BlocksEnv(Env):
         return [float(lo + x + i * gap) for i, x in enumerate(free)]
 
     # -- transition -----------------------------------------------------------------------------
-    def step(self, state: State, action: Action) -> State:
-        """The controller's handler changes a mutable copy of the world; a held block hangs under the gripper."""
-        self.check_action(state, action)
-        world = World.of(state)
-        call_handler(self.controller_handlers(), state, action, world)
+    def finish_step(self, world: World, action: Action) -> None:
+        """A held block hangs under the gripper."""
         w = world.values
         robot = w[action.objects[0]]
         for b in world.names("block"):
             if w[b]["held"] > 0.5:
                 w[b]["x"], w[b]["y"], w[b]["theta"] = robot["x"], robot["y"] - SIZE / 2, 0.0
-        return world.to_state()
 
     def controller_handlers(self) -> Mapping[str, ControllerHandler]:
         """Handlers change a ``World`` in place."""

@@ -22,24 +22,12 @@ from typing import TYPE_CHECKING, ClassVar
 
 import numpy as np
 
-from unipred_pddl.data import Action, ControllerSpec, ParamSpace, State
+from unipred_pddl.data import ControllerSpec, ParamSpace, State
 from unipred_pddl.logic import Object, PredicateKind, Type
 
-from .base import (
-    Classifier,
-    ControllerHandler,
-    Env,
-    EnvTask,
-    FeatureDicts,
-    Oracle,
-    Sampler,
-    World,
-    call_handler,
-    feature_dicts,
-    predicate,
-    state_from_dicts,
-)
+from .base import Classifier, ControllerHandler, EnvTask, InPlaceEnv, Oracle, Sampler, predicate
 from .geometry import Rect
+from .world import FeatureDicts, World, feature_dicts, state_from_dicts
 
 if TYPE_CHECKING:
     from PIL import Image
@@ -101,7 +89,7 @@ def _sees(w: FeatureDicts, s: str, t: str) -> bool:
     return True
 
 
-class SatellitesEnv(Env):
+class SatellitesEnv(InPlaceEnv):
     name: ClassVar[str] = "satellites"
     types = (SAT, TGT)
     controllers = CONTROLLERS
@@ -153,13 +141,6 @@ class SatellitesEnv(Env):
         return EnvTask(self.name, split, objects, state, goal, f"{split}-{n_sat}sat-{n_tgt}tgt")
 
     # -- transition -----------------------------------------------------------------------------
-    def step(self, state: State, action: Action) -> State:
-        """The controller's handler changes a mutable copy of the world."""
-        self.check_action(state, action)
-        world = World.of(state)
-        call_handler(self.controller_handlers(), state, action, world)
-        return world.to_state()
-
     def controller_handlers(self) -> Mapping[str, ControllerHandler]:
         """Handlers change a ``World`` in place; all but ``move-to`` act only while the satellite sees the target."""
         return {"move-to": self._move_to, "calibrate": self._calibrate,

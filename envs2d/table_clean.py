@@ -44,23 +44,9 @@ import numpy as np
 from unipred_pddl.data import Action, ControllerSpec, ParamSpace, State
 from unipred_pddl.logic import Object, PredicateKind, Type
 
-from .base import (
-    PDDL_ROOT,
-    Classifier,
-    ControllerHandler,
-    Env,
-    EnvTask,
-    FeatureDicts,
-    Oracle,
-    Sampler,
-    World,
-    call_handler,
-    feature_dicts,
-    object_features,
-    predicate,
-    state_from_dicts,
-)
+from .base import PDDL_ROOT, Classifier, ControllerHandler, EnvTask, InPlaceEnv, Oracle, Sampler, predicate
 from .geometry import Rect
+from .world import FeatureDicts, World, feature_dicts, object_features, state_from_dicts
 
 if TYPE_CHECKING:
     from PIL import Image
@@ -187,7 +173,7 @@ def _slide(y0: float, speed: float, direction: float) -> float:
     return float(body.position.y)
 
 
-class TableCleanEnv(Env):
+class TableCleanEnv(InPlaceEnv):
     """Feature observations: poses, sizes, gripper status, the table's dirty fraction."""
 
     name: ClassVar[str] = "table_clean"
@@ -264,20 +250,15 @@ class TableCleanEnv(Env):
                        {"scenario": scenario, "box_near": box_near})
 
     # -- transition -----------------------------------------------------------------------------
-    def step(self, state: State, action: Action) -> State:
-        """The controller's handler changes a mutable copy of the world; then every skill ends with
-        the arm retracted to its home pose (as real pick/place skills do), so the robot's pose does
-        not record which skill ran last; whatever it holds comes along."""
-        self.check_action(state, action)
-        world = World.of(state)
-        call_handler(self.controller_handlers(), state, action, world)
+    def finish_step(self, world: World, action: Action) -> None:
+        """Every skill ends with the arm retracted to its home pose (as real pick/place skills do),
+        so the robot's pose does not record which skill ran last; whatever it holds comes along."""
         robot = world.values[action.objects[0]]
         robot["x"], robot["y"] = HOME
         for v in world.values.values():
             if "held" in v and v["held"] > 0.5:
                 v["x"], v["y"] = robot["x"], robot["y"]
         _set_heights(world.values, world.names("box"))
-        return world.to_state()
 
     def controller_handlers(self) -> Mapping[str, ControllerHandler]:
         """Handlers change a ``World`` in place (the simulator-only ``hidden`` holds the dirt spots)."""

@@ -1,12 +1,13 @@
-"""Packing: fit checks in pymunk, region widths only in the image, splits, its PDDL, its pictures.
-
-What every env must satisfy (oracle solves, determinism, partial PDDL, dataset round trip) is
-checked for Packing by the contract suite, test_envs.py."""
+"""Packing: fit checks in pymunk, region widths only in the image, splits, its PDDL, its pictures
+(the contract every env meets is tested in test_envs.py)."""
 
 from __future__ import annotations
 
+from functools import partial
+
 import numpy as np
 import pytest
+from env_scripts import seeded_task
 
 from envs2d.base import EnvTask
 from envs2d.oracle import OracleSolver, collect_demos
@@ -16,11 +17,7 @@ from unipred_pddl.logic import PredicateKind
 from unipred_pddl.pddl_io import read_domain
 
 ENV = PackingEnv()
-
-
-def _task(split: str, k: int, seed: int = 3) -> tuple[EnvTask, np.random.Generator]:
-    rng = np.random.default_rng([seed, k])
-    return ENV.sample_task(split, rng), rng
+_task = partial(seeded_task, ENV)
 
 
 def test_splits_differ_as_described() -> None:

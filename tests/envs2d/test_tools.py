@@ -1,14 +1,16 @@
 """Tools: point-set compatibility, grasps, placements and fastening in physics, splits, its PDDL.
 
-What every env must satisfy (oracle solves, determinism, partial PDDL, dataset round trip) is
-checked for Tools by the contract suite, test_envs.py."""
+Oracle solving, determinism, the generic partial-PDDL checks and the dataset round trip are the
+contract suite's (test_envs.py)."""
 
 from __future__ import annotations
 
+from functools import partial
+
 import numpy as np
 import pytest
+from env_scripts import seeded_task
 
-from envs2d.base import EnvTask
 from envs2d.oracle import collect_demos
 from envs2d.tools import ITEMS, TIP_WIDTHS, TOOLS, ToolsEnv, head_width, tip_width
 from unipred_pddl.data import Action, State
@@ -16,11 +18,7 @@ from unipred_pddl.logic import PredicateKind
 from unipred_pddl.pddl_io import read_domain
 
 ENV = ToolsEnv()
-
-
-def _task(split: str, k: int, seed: int = 3) -> tuple[EnvTask, np.random.Generator]:
-    rng = np.random.default_rng([seed, k])
-    return ENV.sample_task(split, rng), rng
+_task = partial(seeded_task, ENV)
 
 
 @pytest.mark.parametrize("split", ["train", "test"])
