@@ -54,7 +54,7 @@ PDDL_ROOT = Path(__file__).resolve().parents[1] / "domains_pddl"
 __all__ = [
     "PDDL_ROOT", "SPLITS", "Action", "Classifier", "ControllerHandler", "ControllerSpec", "Env", "EnvTask",
     "FeatureDicts", "InPlaceEnv", "Oracle", "ParamSpace", "Sampler", "State", "World", "call_handler",
-    "feature_dicts", "ground_atoms", "object_features", "predicate", "state_from_dicts",
+    "feature_dicts", "feature_flag", "ground_atoms", "object_features", "predicate", "state_from_dicts",
 ]
 
 
@@ -83,6 +83,17 @@ class Oracle:
     domain_path: Path
     classifiers: Mapping[str, Classifier]
     samplers: Mapping[str, Sampler]
+
+
+def feature_flag(feature: str, arg: int = 0, *, is_set: bool = True) -> Classifier:
+    """The classifier "binary ``feature`` of argument ``arg`` is set" (> 0.5), or with ``is_set=False``
+    "is unset" (< 0.5): ``holding(?r, ?b)`` is ``feature_flag("held", 1)``."""
+
+    def holds(state: State, objs: tuple[Object, ...]) -> bool:
+        value = state.get(objs[arg], feature)
+        return value > 0.5 if is_set else value < 0.5
+
+    return holds
 
 
 def ground_atoms(

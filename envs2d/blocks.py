@@ -23,7 +23,7 @@ import numpy as np
 from unipred_pddl.data import Action, ControllerSpec, ParamSpace, State
 from unipred_pddl.logic import Object, PredicateKind, Type
 
-from .base import Classifier, ControllerHandler, EnvTask, InPlaceEnv, Oracle, Sampler, predicate
+from .base import Classifier, ControllerHandler, EnvTask, InPlaceEnv, Oracle, Sampler, feature_flag, predicate
 from .geometry import Rect
 from .world import FeatureDicts, World, object_features, state_from_dicts
 
@@ -250,16 +250,9 @@ def _ocls_ontable(state: State, objs: tuple[Object, ...]) -> bool:
     return _on_table(object_features(state, objs[0]))
 
 
-def _ocls_holding(state: State, objs: tuple[Object, ...]) -> bool:
-    return object_features(state, objs[1])["held"] > 0.5
-
-
-def _ocls_hand_empty(state: State, objs: tuple[Object, ...]) -> bool:
-    return object_features(state, objs[0])["grip"] < 0.5
-
-
 ORACLE_CLASSIFIERS: Mapping[str, Classifier] = {
-    "on": _cls_on, "ontable": _ocls_ontable, "holding": _ocls_holding, "hand-empty": _ocls_hand_empty,
+    "on": _cls_on, "ontable": _ocls_ontable, "holding": feature_flag("held", 1),
+    "hand-empty": feature_flag("grip", is_set=False),
 }
 
 

@@ -29,7 +29,7 @@ from PIL import Image, ImageDraw
 from unipred_pddl.data import ControllerSpec, ParamSpace, State
 from unipred_pddl.logic import Object, PredicateKind, Type
 
-from .base import Classifier, ControllerHandler, Env, EnvTask, Oracle, Sampler, predicate
+from .base import Classifier, ControllerHandler, Env, EnvTask, Oracle, Sampler, feature_flag, predicate
 from .geometry import Rect, is_clear, static_space
 
 TABLE_W, TABLE_H = 24.0, 10.0
@@ -302,12 +302,6 @@ class PackingEnv(Env):
 
     # -- oracle -------------------------------------------------------------------------------
     def oracle(self) -> Oracle:
-        def hand_empty(state: State, objs: tuple[Object, ...]) -> bool:
-            return state.get(objs[0], "hand_empty") > 0.5
-
-        def holding(state: State, objs: tuple[Object, ...]) -> bool:
-            return state.get(objs[1], "held") > 0.5
-
         def on_table(state: State, objs: tuple[Object, ...]) -> bool:
             return state.get(objs[0], "held") < 0.5 and self._box_of(state, objs[0]) is None
 
@@ -325,8 +319,8 @@ class PackingEnv(Env):
             return holds
 
         cls: dict[str, Classifier] = {
-            **self.classifiers(), "hand-empty": hand_empty, "holding": holding, "on-table": on_table,
-            "in-left": in_side(True), "in-right": in_side(False), "left-wide": wide(True),
+            **self.classifiers(), "hand-empty": feature_flag("hand_empty"), "holding": feature_flag("held", 1),
+            "on-table": on_table, "in-left": in_side(True), "in-right": in_side(False), "left-wide": wide(True),
             "right-wide": wide(False)}
         samplers: dict[str, Sampler] = {"pick": self._sample_pick, "place-left": self._sample_place(True),
                                         "place-right": self._sample_place(False),

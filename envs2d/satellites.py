@@ -25,7 +25,7 @@ import numpy as np
 from unipred_pddl.data import ControllerSpec, ParamSpace, State
 from unipred_pddl.logic import Object, PredicateKind, Type
 
-from .base import Classifier, ControllerHandler, EnvTask, InPlaceEnv, Oracle, Sampler, predicate
+from .base import Classifier, ControllerHandler, EnvTask, InPlaceEnv, Oracle, Sampler, feature_flag, predicate
 from .geometry import Rect
 from .world import FeatureDicts, World, feature_dicts, state_from_dicts
 
@@ -223,22 +223,16 @@ class SatellitesEnv(InPlaceEnv):
         return Oracle(self.oracle_pddl_path, ORACLE_CLASSIFIERS, ORACLE_SAMPLERS)
 
 
-def _flag(feature: str, arg: int = 0) -> Classifier:
-    def cls(state: State, objs: tuple[Object, ...]) -> bool:
-        return state.get(objs[arg], feature) > 0.5
-
-    return cls
-
-
 def _cls_calib(state: State, objs: tuple[Object, ...]) -> bool:
     return round(state.get(objs[0], "calib_id")) == round(state.get(objs[1], "id"))
 
 
 GIVEN_CLASSIFIERS: Mapping[str, Classifier] = {
-    "camera-reading": _flag("camera_read"), "infrared-reading": _flag("infrared_read"),
-    "geiger-reading": _flag("geiger_read"), "has-camera": _flag("has_camera"),
-    "has-infrared": _flag("has_infrared"), "has-geiger": _flag("has_geiger"),
-    "shoots-chem-x": _flag("shoots_x"), "shoots-chem-y": _flag("shoots_y"), "calibration-target": _cls_calib,
+    "camera-reading": feature_flag("camera_read"), "infrared-reading": feature_flag("infrared_read"),
+    "geiger-reading": feature_flag("geiger_read"), "has-camera": feature_flag("has_camera"),
+    "has-infrared": feature_flag("has_infrared"), "has-geiger": feature_flag("has_geiger"),
+    "shoots-chem-x": feature_flag("shoots_x"), "shoots-chem-y": feature_flag("shoots_y"),
+    "calibration-target": _cls_calib,
 }
 
 
@@ -247,8 +241,8 @@ def _ocls_sees(state: State, objs: tuple[Object, ...]) -> bool:
 
 
 ORACLE_CLASSIFIERS: Mapping[str, Classifier] = {
-    **GIVEN_CLASSIFIERS, "sees": _ocls_sees, "calibrated": _flag("calibrated"),
-    "has-chem-x": _flag("has_chem_x"), "has-chem-y": _flag("has_chem_y"),
+    **GIVEN_CLASSIFIERS, "sees": _ocls_sees, "calibrated": feature_flag("calibrated"),
+    "has-chem-x": feature_flag("has_chem_x"), "has-chem-y": feature_flag("has_chem_y"),
 }
 
 

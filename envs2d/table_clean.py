@@ -44,7 +44,17 @@ import numpy as np
 from unipred_pddl.data import Action, ControllerSpec, ParamSpace, State
 from unipred_pddl.logic import Object, PredicateKind, Type
 
-from .base import PDDL_ROOT, Classifier, ControllerHandler, EnvTask, InPlaceEnv, Oracle, Sampler, predicate
+from .base import (
+    PDDL_ROOT,
+    Classifier,
+    ControllerHandler,
+    EnvTask,
+    InPlaceEnv,
+    Oracle,
+    Sampler,
+    feature_flag,
+    predicate,
+)
 from .geometry import Rect
 from .world import FeatureDicts, World, feature_dicts, object_features, state_from_dicts
 
@@ -498,18 +508,6 @@ def _ocls_on_table(state: State, objs: tuple[Object, ...]) -> bool:
     return _toy_on_table(w, objs[0].name, boxes)
 
 
-def _ocls_holding_toy(state: State, objs: tuple[Object, ...]) -> bool:
-    return object_features(state, objs[1])["held"] > 0.5
-
-
-def _ocls_holding_towel(state: State, objs: tuple[Object, ...]) -> bool:
-    return object_features(state, objs[1])["held"] > 0.5
-
-
-def _ocls_hand_empty(state: State, objs: tuple[Object, ...]) -> bool:
-    return object_features(state, objs[0])["grip"] < 0.5
-
-
 def _ocls_towel_in_box(state: State, objs: tuple[Object, ...]) -> bool:
     w, b = object_features(state, objs[0]), object_features(state, objs[1])
     return w["held"] < 0.5 and _inside_box(w["x"], w["y"], w["width"] / 2, w["height"] / 2, b)
@@ -521,7 +519,8 @@ def _ocls_near(state: State, objs: tuple[Object, ...]) -> bool:
 
 ORACLE_CLASSIFIERS: Mapping[str, Classifier] = {
     "in-box": _cls_in_box, "clean": _cls_clean, "on-table": _ocls_on_table,
-    "holding-toy": _ocls_holding_toy, "holding-towel": _ocls_holding_towel, "hand-empty": _ocls_hand_empty,
+    "holding-toy": feature_flag("held", 1), "holding-towel": feature_flag("held", 1),
+    "hand-empty": feature_flag("grip", is_set=False),
     "towel-in-box": _ocls_towel_in_box, "near": _ocls_near,
 }
 

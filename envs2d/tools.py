@@ -34,7 +34,7 @@ from PIL import Image, ImageDraw
 from unipred_pddl.data import ControllerSpec, ParamSpace, State
 from unipred_pddl.logic import Object, PredicateKind, Type
 
-from .base import Classifier, ControllerHandler, Env, EnvTask, Oracle, Sampler, predicate
+from .base import Classifier, ControllerHandler, Env, EnvTask, Oracle, Sampler, feature_flag, predicate
 from .geometry import Rect, is_clear, static_space
 
 if TYPE_CHECKING:
@@ -168,14 +168,6 @@ def _fastened(state: State, objs: tuple[Object, ...]) -> bool:
 def _placed(state: State, objs: tuple[Object, ...]) -> bool:
     item, board = objs
     return state.get(item, "held") < 0.5 and _inside_board(state, item, board)
-
-
-def _holding(state: State, objs: tuple[Object, ...]) -> bool:
-    return state.get(objs[1], "held") > 0.5
-
-
-def _hand_empty(state: State, objs: tuple[Object, ...]) -> bool:
-    return state.get(objs[0], "hand_empty") > 0.5
 
 
 class ToolsEnv(Env):
@@ -390,9 +382,9 @@ class ToolsEnv(Env):
     # -- oracle -------------------------------------------------------------------------------
     def oracle(self) -> Oracle:
         cls: dict[str, Classifier] = dict(self.classifiers())
-        cls["hand-empty"] = _hand_empty
+        cls["hand-empty"] = feature_flag("hand_empty")
         for t in (*ITEMS, *TOOLS):
-            cls[f"holding-{t}"] = _holding
+            cls[f"holding-{t}"] = feature_flag("held", 1)
         for i in ITEMS:
             cls[f"{i}-placed"] = _placed
         samplers: dict[str, Sampler] = {}
