@@ -4,10 +4,11 @@
 this package does not import pymunk or Pillow; each domain module imports what it needs.
 """
 
-from .base import PDDL_ROOT, SPLITS, Classifier, Env, EnvTask, Oracle, Sampler, ground_atoms, predicate
+from .base import PDDL_ROOT, SPLITS, Classifier, Env, EnvTask, InPlaceEnv, Oracle, Sampler, ground_atoms, predicate
 from .registry import UnknownEnvError, available_envs, env_factory, make_env, register_env
+from .world import World
 
 __all__ = [
-    "PDDL_ROOT", "SPLITS", "Classifier", "Env", "EnvTask", "Oracle", "Sampler", "UnknownEnvError",
-    "available_envs", "env_factory", "ground_atoms", "make_env", "predicate", "register_env",
+    "PDDL_ROOT", "SPLITS", "Classifier", "Env", "EnvTask", "InPlaceEnv", "Oracle", "Sampler", "UnknownEnvError",
+    "World", "available_envs", "env_factory", "ground_atoms", "make_env", "predicate", "register_env",
 ]

@@ -12,6 +12,11 @@ strips it (and, in image modes, adds the rendered scene and crops). ``step`` rai
 for an action of the wrong arity or argument types or with parameters outside the controller's
 box (clip samples with ``env.controller(name).params.clip``); an action that is well formed but
 physically infeasible just leaves the world as physics has it.
+
+Transitions are written per controller: ``controller_handlers()`` maps each controller name to a
+handler that takes exactly that controller's objects and parameters (``ControllerHandler``);
+``Env.step`` (handlers return the next state) and ``InPlaceEnv.step`` (handlers change a ``World``)
+check the action and call its handler through ``call_handler``.
 """
 
 from __future__ import annotations
