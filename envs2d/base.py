@@ -12,6 +12,11 @@ strips it (and, in image modes, adds the rendered scene and crops). ``step`` rai
 for an action of the wrong arity or argument types or with parameters outside the controller's
 box (clip samples with ``env.controller(name).params.clip``); an action that is well formed but
 physically infeasible just leaves the world as physics has it.
+
+Transitions are written per controller: ``controller_handlers()`` maps each controller name to a
+handler that takes exactly that controller's objects and parameters (``ControllerHandler``);
+``Env.step`` (handlers return the next state) and ``InPlaceEnv.step`` (handlers change a ``World``)
+check the action and call its handler through ``call_handler``.
 """
 
 from __future__ import annotations
@@ -21,12 +26,14 @@ from collections.abc import Callable, Iterable, Mapping
 from dataclasses import dataclass, field
 from itertools import product
 from pathlib import Path
-from typing import TYPE_CHECKING, Any, ClassVar
+from typing import TYPE_CHECKING, Any, ClassVar, TypeVar
 
 import numpy as np
 
 from unipred_pddl.data import Action, ControllerSpec, Dataset, GivenDomain, GoalAtom, ParamSpace, State, Trajectory
-from unipred_pddl.logic import Object, Predicate, PredicateKind, Type, Variable
+from unipred_pddl.logic import Domain, Object, Predicate, PredicateKind, Type, Variable
+
+from .world import FeatureDicts, World, feature_dicts, object_features, state_from_dicts
 
 if TYPE_CHECKING:
     from PIL import Image
@@ -37,12 +44,22 @@ Classifier = Callable[[State, tuple[Object, ...]], bool]
 Sampler = Callable[[State, tuple[Object, ...], np.random.Generator], np.ndarray]
 """``params = sample(state, controller_objects, rng)`` for one controller."""
 
+ControllerHandler = Callable[..., Any]
+"""``handler(world, *objects, *params)``: the transition of one controller. After the world (for
+``Env.step`` the ``State`` itself, and the handler returns the next state; for ``InPlaceEnv.step`` a
+``World`` that the handler changes in place) come exactly the controller's arguments: its objects
+(``Object``, in the order of ``ControllerSpec.arg_types``), then its continuous parameters (floats,
+in the order of its parameter box)."""
+
+_R = TypeVar("_R")
+
 SPLITS = ("train", "test")
 PDDL_ROOT = Path(__file__).resolve().parents[1] / "domains_pddl"
 
 __all__ = [
-    "PDDL_ROOT", "SPLITS", "Action", "Classifier", "ControllerSpec", "Env", "EnvTask", "Oracle",
-    "ParamSpace", "Sampler", "State", "feature_dicts", "ground_atoms", "predicate", "state_from_dicts",
+    "PDDL_ROOT", "SPLITS", "Action", "Classifier", "ControllerHandler", "ControllerSpec", "Env", "EnvTask",
+    "FeatureDicts", "InPlaceEnv", "Oracle", "ParamSpace", "Sampler", "State", "World", "call_handler",
+    "feature_dicts", "feature_flag", "ground_atoms", "object_features", "predicate", "state_from_dicts",
 ]
 
 
@@ -73,6 +90,17 @@ class Oracle:
     samplers: Mapping[str, Sampler]
 
 
+def feature_flag(feature: str, arg: int = 0, *, is_set: bool = True) -> Classifier:
+    """The classifier "binary ``feature`` of argument ``arg`` is set" (> 0.5), or with ``is_set=False``
+    "is unset" (< 0.5): ``holding(?r, ?b)`` is ``feature_flag("held", 1)``."""
+
+    def holds(state: State, objs: tuple[Object, ...]) -> bool:
+        value = state.get(objs[arg], feature)
+        return value > 0.5 if is_set else value < 0.5
+
+    return holds
+
+
 def ground_atoms(
     state: State, predicates: Iterable[Predicate], classifiers: Mapping[str, Classifier]
 ) -> set[GoalAtom]:
@@ -87,22 +115,6 @@ def ground_atoms(
             if fn(state, combo):
                 out.add((p.name, *(o.name for o in combo)))
     return out
-
-
-def feature_dicts(state: State) -> dict[str, dict[str, float]]:
-    """Mutable ``{object: {feature: value}}`` copy of a state's features, for writing transitions."""
-    fn = state.feature_names
-    return {o.name: dict(zip(fn[o.type], state.features[o.name].tolist(), strict=True))
-            for o in state.objects}
-
-
-def state_from_dicts(
-    objects: tuple[Object, ...], values: Mapping[str, Mapping[str, float]],
-    feature_names: Mapping[str, tuple[str, ...]], hidden: Mapping[str, Any] | None = None,
-) -> State:
-    feats = {o.name: np.array([values[o.name][f] for f in feature_names[o.type]], np.float32)
-             for o in objects}
-    return State(objects, feats, feature_names, hidden=hidden or {})
 
 
 class Env(ABC):
@@ -122,7 +134,7 @@ class Env(ABC):
     def partial_pddl_path(self) -> Path:
         return self.pddl_dir / "partial.pddl"
 
-    def partial_domain(self):  # type: ignore[no-untyped-def]
+    def partial_domain(self) -> Domain:
         """``partial.pddl`` read, with each given predicate's kind (goal or static) set from the env:
         a reader alone sees every predicate of the partial domain as static."""
         from dataclasses import replace
@@ -156,9 +168,21 @@ class Env(ABC):
     @abstractmethod
     def sample_task(self, split: str, rng: np.random.Generator) -> EnvTask: ...
 
-    @abstractmethod
+    def controller_handlers(self) -> Mapping[str, ControllerHandler]:
+        """The transition of every controller, by name (see ``ControllerHandler``).
+
+        An env either defines this table and keeps ``step`` (``Env``'s or ``InPlaceEnv``'s), or
+        overrides ``step``."""
+        raise NotImplementedError(f"{type(self).__name__} defines neither step nor controller_handlers")
+
     def step(self, state: State, action: Action) -> State:
-        """Deterministic transition; an infeasible action leaves the world as physics has it."""
+        """Deterministic transition; an infeasible action leaves the world as physics has it.
+
+        The default checks the action and returns ``handler(state, *objects, *params)`` of its
+        controller from ``controller_handlers``."""
+        self.check_action(state, action)
+        next_state: State = call_handler(self.controller_handlers(), state, action, state)
+        return next_state
 
     def observe(self, state: State) -> State:
         """What learning sees of a simulator state."""
@@ -214,3 +238,34 @@ class Env(ABC):
 
     def empty_dataset(self, **meta: Any) -> Dataset:
         return Dataset(self.name, self.types, [], self.controllers, dict(meta))
+
+
+class InPlaceEnv(Env):
+    """An env whose controller handlers change a ``World`` (a mutable copy of the state) in place.
+
+    ``step`` checks the action, copies the state, calls the controller's handler on the copy,
+    lets ``finish_step`` apply what every controller ends with, and returns the copy as the next
+    state."""
+
+    def step(self, state: State, action: Action) -> State:
+        self.check_action(state, action)
+        world = World.of(state)
+        call_handler(self.controller_handlers(), state, action, world)
+        self.finish_step(world, action)
+        return world.to_state()
+
+    def finish_step(self, world: World, action: Action) -> None:
+        """What every controller of the env ends with (by default nothing)."""
+
+
+def call_handler(handlers: Mapping[str, Callable[..., _R]], state: State, action: Action, world: object) -> _R:
+    """``handlers[action.controller](world, *objects, *params)``, the objects looked up in ``state``.
+
+    The one place where an action becomes a call of its controller's handler; ``check_action``
+    has already made sure that the objects and parameters fit the controller's signature."""
+    try:
+        handler = handlers[action.controller]
+    except KeyError:
+        raise ValueError(f"{action}: no handler for controller {action.controller!r} "
+                         f"(handlers: {', '.join(sorted(handlers))})") from None
+    return handler(world, *(state.obj(n) for n in action.objects), *action.params)
