@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import os
 import re
+from dataclasses import dataclass
 from typing import Any
 
 from .errors import PDDLError, quote
@@ -259,3 +260,59 @@ def parse_sexprs_lark(text: str, filename: str = "<string>") -> list[Expr]:
     except UnexpectedInput as e:
         raise PDDLError("cannot read this input", filename, getattr(e, "line", 1) or 1,
                         getattr(e, "column", 1) or 1) from None
+
+
+@dataclass(frozen=True)
+class LenientScan:
+    """What ``scan_lenient`` read, and what it repaired to read it."""
+
+    exprs: list[Expr]
+    stray_closes: tuple[tuple[int, int], ...]  # (line, column) of every ')' without a '(' (skipped)
+    dropped: str  # the unfinished element cut off at the end of the text ('' when none)
+    dropped_at: tuple[int, int] | None  # (line, column) where that element began
+    closed_from: tuple[int, int]  # lists that end here or later were closed after the end of the text
+
+    def closed_at_end(self, x: SList) -> bool:
+        """Whether ``x`` was left open by the text (and closed by the repair)."""
+        return (x.end_line, x.end_column) >= self.closed_from
+
+
+def scan_lenient(text: str, filename: str = "<string>") -> LenientScan:
+    """``parse_sexprs`` for text whose parentheses need not balance, such as PDDL in an LLM's
+    answer: a ``)`` without ``(`` is skipped; at the end of a cut-off text, the lists opened after
+    its last ``)`` (a half-written atom or action, which would otherwise read as a wrong one) are
+    dropped and the lists still open are closed.
+
+    One iterative pass over the parentheses finds the repairs; they blank characters out, cut the
+    tail and append ``)`` on a line of their own, so every position is the one in ``text`` and
+    ``parse_sexprs`` then reads the result without error.
+    """
+    stray: list[int] = []
+    opened: list[int] = []  # offsets of the '(' still open
+    last_close = -1
+    for m in _PAREN_OR_COMMENT.finditer(text):
+        c = m.group()
+        if c == "(":
+            opened.append(m.start())
+        elif c == ")":
+            last_close = m.start()
+            if opened:
+                opened.pop()
+            else:
+                stray.append(m.start())
+    cut = len(text)
+    unfinished = [i for i, at in enumerate(opened) if at > last_close] if last_close >= 0 else []
+    if unfinished:
+        cut = opened[unfinished[0]]
+        del opened[unfinished[0]:]
+    pieces: list[str] = []
+    prev = 0
+    for at in stray:
+        pieces += [text[prev:at], " "]
+        prev = at + 1
+    pieces.append(text[prev:cut])
+    kept = "".join(pieces)
+    closed_from = (kept.count("\n") + 2, 1)
+    exprs = parse_sexprs(kept + "\n" + ")" * len(opened) if opened else kept, filename)
+    return LenientScan(exprs, tuple(_line_col(text, at) for at in stray), text[cut:],
+                       _line_col(text, cut) if cut < len(text) else None, closed_from)

@@ -1,22 +1,28 @@
 """Finding, repairing and validating PDDL in free LLM text; turning it into effect hypotheses.
 
-An answer may wrap the PDDL in prose or markdown fences, be cut off, shout in upper case, or be
-wrong. This module:
+An answer may wrap the PDDL in prose or markdown fences, hold several domains, be cut off, shout
+in upper case, or be wrong. This module reads it with the PDDL front end of ``pddl_io``:
 
-1. **finds** the ``(define (domain ...))`` block (PDDL completion) or the ``(:pattern ...)`` forms
-   (per-predicate answers) in the text: inside fenced blocks first, then anywhere;
-2. **repairs only what is safe**: closing parentheses missing at the end of the text (a truncated
-   answer) and letter case (everything is read lower-case, as PDDL is case-insensitive);
-3. **parses** the block with a lark grammar of PDDL s-expressions (variables, keywords and names
-   as separate terminals, ``;`` comments);
-4. **validates** it against the partial domain: types and actions (names, parameter types)
+1. **finds** the ``(define (domain ...))`` forms (PDDL completion) or the ``(:pattern ...)`` forms
+   (per-predicate answers): ``pddl_io.sexpr.scan_lenient`` scans the fenced blocks (or, when
+   they hold none, the whole text) and the forms are picked out of the s-expressions wherever
+   they stand, so prose in parentheses around them does not matter. Positions are those of the
+   answer, so messages say where (line and column in the answer);
+2. **repairs only what is safe** (the lenient scan): closing parentheses missing at the end of a
+   cut-off answer (after dropping the half-written last element, which would otherwise read as a
+   wrong one) and letter case (PDDL is case-insensitive; everything is read lower-case);
+3. **bounds the work**: scanning and every walk over a form here are iterative, and a form nested
+   deeper than ``MAX_DEPTH`` levels is an ``ExtractError`` before any reader looks inside it;
+4. **translates and validates** with pddl_io's readers (typed lists, atoms with their arity and
+   variable checks) against the partial domain: types and actions (names, parameter types)
    unchanged, new predicates declared with known types, arities respected, effect atoms only over
    the action's parameters. Problems local to one predicate drop that predicate (with the reason);
-   changed types or actions reject the whole answer. The salvaged completion is written as PDDL
-   and read back with ``pddl_io.parse_domain`` as a last check;
+   changed types or actions reject the whole answer;
 5. **converts** what survives into ``EffectHypothesis`` objects (add / delete per action with the
    argument mapping). ``(forall (?o - T) (not (p ... ?o ...)))`` next to ``(p ... ?t ...)`` in
-   one action (the same atom but for ``?o``) is the exclusive add of ``effects``.
+   one action (the same atom but for ``?o``) is the exclusive add of ``effects``. The completed
+   domain (the partial one plus the salvaged predicates and effects) is built as ``logic`` objects
+   and written by ``pddl_io.write_domain``.
 
 LLM text is only ever parsed, never executed. Every rejection carries a reason for the run log.
 """
@@ -25,63 +31,62 @@ from __future__ import annotations
 
 import itertools
 import re
-from collections.abc import Sequence
+from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
 
-from lark import Lark, Token, Transformer
-from lark.exceptions import UnexpectedInput
-
-from unipred_pddl.llm.prompts import PromptDomain
-from unipred_pddl.logic import Type, TypeHierarchy
+from unipred_pddl.errors import InputError
+from unipred_pddl.llm.prompts import ActionView, PromptDomain
+from unipred_pddl.logic import (
+    OBJECT_TYPE,
+    TRUE,
+    Atom,
+    Domain,
+    EffectClause,
+    Operator,
+    Predicate,
+    PredicateKind,
+    Type,
+    TypeHierarchy,
+    Variable,
+)
+from unipred_pddl.pddl_io import PDDLError, write_domain
+from unipred_pddl.pddl_io.reader import MAX_DEPTH
+from unipred_pddl.pddl_io.sexpr import Expr, LenientScan, SList, Token, scan_lenient
+from unipred_pddl.pddl_io.translate_base import Reader, rest_of
+from unipred_pddl.pddl_io.translate_formulas import Formulas
 
 from ..effects import ControllerEffect, EffectHypothesis, EffectKind
 
-_GRAMMAR = r"""
-start: _item*
-_item: list | VAR | KEYWORD | NAME
-list: "(" _item* ")"
-VAR: /\?[^\s();?]+/
-KEYWORD: /:[^\s();?]+/
-NAME: /[^\s();?:][^\s();?]*/
-COMMENT: /;[^\n]*/
-%import common.WS
-%ignore WS
-%ignore COMMENT
-"""
-
 MAX_VARIANTS = 4  # hypotheses from one predicate whose action lists it more than once
+ANSWER = "answer"  # how located errors name the text they are about
+_RESERVED = frozenset({"and", "or", "not", "imply", "exists", "forall", "=", "when", "either"})
+_IGNORED_EFFECTS = frozenset({"forall", "when", "increase", "decrease", "assign", "scale-up", "scale-down"})
 
 
-class SX(list):  # type: ignore[type-arg]
-    """A parenthesised list of ``Token`` / ``SX`` items with its line in the block."""
-
-    line: int = 1
-    forall_var: str | None = None  # an effect atom deleted for every value of this variable
-
-
-class _Build(Transformer):  # type: ignore[type-arg]
-    def list(self, children: list[Token | SX]) -> SX:
-        out = SX(children)
-        return out
-
-    def start(self, children: list[Token | SX]) -> list[Token | SX]:
-        return children
-
-
-_PARSER = Lark(_GRAMMAR, parser="lalr", transformer=_Build(), propagate_positions=False)
-
-
-class ExtractError(ValueError):
-    """The answer cannot be used at all (the message says why)."""
+class ExtractError(InputError, ValueError):
+    """The answer (or one form of it) cannot be used at all; the message says why and where."""
 
 
 @dataclass(frozen=True)
 class Block:
-    """A located s-expression block of the answer, after safe repairs."""
+    """One ``(head ...)`` form of the answer, after the safe repairs."""
 
-    text: str
+    form: SList
+    text: str  # the form as written, lower case
     offset: int  # character offset of its "(" in the answer
     repairs: tuple[str, ...] = ()
+
+    def checked_form(self) -> SList:
+        """The form, unless it nests deeper than the readers go (checked without recursion)."""
+        todo = [(self.form, 1)]
+        while todo:
+            x, depth = todo.pop()
+            if depth > MAX_DEPTH:
+                raise ExtractError(f"the form at line {self.form.line}, column {self.form.column} of the answer "
+                                   f"nests deeper than {MAX_DEPTH} levels (at line {x.line}, column {x.column}); "
+                                   "it is not read")
+            todo.extend((y, depth + 1) for y in x if isinstance(y, SList))
+        return self.form
 
 
 @dataclass(frozen=True)
@@ -121,281 +126,319 @@ class ParseResult:
 # -- 1-2. finding and repairing -------------------------------------------------------------------
 
 _FENCE = re.compile(r"```[^\n`]*\n(.*?)(?:```|\Z)", re.S)
+_NOT_NEWLINE = re.compile(r"[^\n]")
 
 
-def _balanced_end(text: str, start: int) -> tuple[int, int]:
-    """(end offset, missing closing parentheses) of the s-expression opening at ``start``."""
-    depth = 0
-    i = start
-    n = len(text)
-    while i < n:
-        c = text[i]
-        if c == ";":
-            j = text.find("\n", i)
-            i = n if j < 0 else j
-            continue
-        if c == "(":
-            depth += 1
-        elif c == ")":
-            depth -= 1
-            if depth == 0:
-                return i + 1, 0
-        i += 1
-    return n, depth
+class _Answer:
+    """The answer's text, to show the parts of it that messages are about."""
 
+    def __init__(self, text: str) -> None:
+        self.text = text
+        self.line_starts = [0, *(m.end() for m in re.finditer("\n", text))]
 
-def _close_truncated(text: str) -> tuple[str, tuple[str, ...]]:
-    """Close a cut-off block: drop the unfinished element after the last ``)`` (a half-written
-    atom or action would otherwise read as a wrong one), then add the missing ``)``."""
-    text = text.rstrip().removesuffix("```").rstrip()
-    repairs: list[str] = []
-    last = text.rfind(")")
-    tail = text[last + 1:] if last >= 0 else ""
-    if "(" in tail:
-        cut = last + 1 + tail.index("(")
-        dropped = " ".join(text[cut:].split())
-        repairs.append(f"dropped the cut-off tail {dropped[:50]!r}")
-        text = text[:cut].rstrip()
-    _, missing = _balanced_end(text, 0)
-    text += ")" * missing
-    repairs.append(f"added {missing} closing parenthes{'is' if missing == 1 else 'es'} at the end "
-                   "(the answer was cut off)")
-    return text, tuple(repairs)
+    def offset(self, line: int, column: int) -> int:
+        if line > len(self.line_starts):
+            return len(self.text)
+        return min(self.line_starts[line - 1] + column - 1, len(self.text))
+
+    def show(self, x: Expr | None, limit: int = 60) -> str:
+        """``x`` as written (whitespace squeezed, lower case, shortened)."""
+        if x is None:
+            return ""
+        if isinstance(x, SList):
+            start = self.offset(x.line, x.column)
+            s = " ".join(self.text[start:self.offset(x.end_line, x.end_column) + 1].split()).lower()
+        else:
+            s = str(x)
+        return s if len(s) <= limit else s[:limit - 3] + "..."
 
 
 def find_blocks(answer: str, head: str) -> list[Block]:
-    """Every ``(head ...`` form in the answer (``head`` like ``define`` or ``:pattern``), fenced
-    code first, then the whole text; missing closing parentheses at the very end are added."""
-    pat = re.compile(r"\(\s*" + re.escape(head) + r"(?![^\s()])", re.I)
-    sources: list[tuple[str, int]] = [(m.group(1), m.start(1)) for m in _FENCE.finditer(answer)]
-    sources.append((answer, 0))
-    seen: set[int] = set()
+    """Every ``(head ...)`` form of the answer (``head`` like ``define`` or ``:pattern``), from the
+    fenced code blocks when they hold any, else from the whole text. A fenced block is scanned as
+    the answer with everything before it blanked out, so positions stay those of the answer."""
+    src = _Answer(answer)
+    fenced = [_NOT_NEWLINE.sub(" ", answer[:m.start(1)]) + m.group(1) for m in _FENCE.finditer(answer)]
+    for texts in (fenced, [answer]):
+        out = [b for t in texts for b in _blocks_in(t, head.lower(), src)]
+        if out:
+            return out
+    return []
+
+
+def _blocks_in(text: str, head: str, src: _Answer) -> list[Block]:
+    scan = scan_lenient(text, ANSWER)
+    kept = len(text) - len(scan.dropped)  # where the text read ends
     out: list[Block] = []
-    for src, base in sources:
-        pos = 0
-        while (m := pat.search(src, pos)) is not None:
-            end, missing = _balanced_end(src, m.start())
-            at = base + m.start()
-            if at not in seen:
-                seen.add(at)
-                text = src[m.start():end]
-                repairs: tuple[str, ...] = ()
-                if missing:
-                    text, repairs = _close_truncated(text)
-                if text != text.lower():
-                    repairs += ("read in lower case",)
-                out.append(Block(text.lower(), at, repairs))
-            pos = end
-        if out:  # fenced blocks found: do not read the same forms again from the raw text
-            break
+    for form in _forms_headed(scan.exprs, head):
+        start = src.offset(form.line, form.column)
+        end = kept if scan.closed_at_end(form) else src.offset(form.end_line, form.end_column) + 1
+        written = text[start:end]
+        repairs = _repairs(form, scan)
+        if written != written.lower():
+            repairs += ("read in lower case",)
+        out.append(Block(form, written.lower(), start, repairs))
     return out
 
 
-def parse_sexprs(text: str) -> list[Token | SX]:
-    try:
-        return _PARSER.parse(text)  # type: ignore[return-value]
-    except UnexpectedInput as e:
-        raise ExtractError(f"unreadable PDDL at line {e.line}, column {e.column} of the block") from None
-
-
-# -- helpers -------------------------------------------------------------------------------------
-
-def _typed_list(items: Sequence[Token | SX], where: str) -> list[tuple[str, str]]:
-    """``?a ?b - t ?c - u`` → [(?a, t), (?b, t), (?c, u)]; untyped names get ``object``."""
-    out: list[tuple[str, str]] = []
-    pending: list[str] = []
-    i = 0
-    while i < len(items):
-        it = items[i]
-        if isinstance(it, SX):
-            raise ExtractError(f"{where}: unexpected list {_show(it)} in a typed list")
-        if str(it) == "-":
-            if i + 1 >= len(items) or isinstance(items[i + 1], SX):
-                raise ExtractError(f"{where}: '-' must be followed by one type name (no 'either')")
-            t = str(items[i + 1])
-            out += [(p, t) for p in pending]
-            if not pending:
-                raise ExtractError(f"{where}: type {t} without a name before '-'")
-            pending = []
-            i += 2
-            continue
-        pending.append(str(it))
-        i += 1
-    out += [(p, "object") for p in pending]
+def _forms_headed(exprs: Sequence[Expr], head: str) -> list[SList]:
+    """The lists that start with ``head``, in text order, at any depth (not those inside a found one)."""
+    out: list[SList] = []
+    todo = [x for x in reversed(exprs) if isinstance(x, SList)]
+    while todo:
+        x = todo.pop()
+        if x and isinstance(x[0], Token) and x[0] == head:
+            out.append(x)
+        else:
+            todo.extend(y for y in reversed(x) if isinstance(y, SList))
     return out
 
 
-def _show(x: Token | SX, limit: int = 60) -> str:
-    s = str(x) if not isinstance(x, SX) else "(" + " ".join(_show(y, 1000) for y in x) + ")"
-    return s if len(s) <= limit else s[:limit - 3] + "..."
+def _repairs(form: SList, scan: LenientScan) -> tuple[str, ...]:
+    """What the lenient scan did to ``form``: the dropped cut-off tail and the closing parentheses added."""
+    if not scan.closed_at_end(form):
+        return ()
+    out: list[str] = []
+    if scan.dropped_at is not None and scan.dropped_at > (form.line, form.column):
+        out.append(f"dropped the cut-off tail {' '.join(scan.dropped.split())[:50]!r}")
+    added = 0
+    x: Expr | None = form
+    while isinstance(x, SList) and scan.closed_at_end(x):  # the lists left open end in each other's last item
+        added += 1
+        x = x[-1] if x else None
+    out.append(f"added {added} closing parenthes{'is' if added == 1 else 'es'} at the end (the answer was cut off)")
+    return tuple(out)
 
 
-def _head(x: Token | SX) -> str:
-    return str(x[0]) if isinstance(x, SX) and x and not isinstance(x[0], SX) else ""
+# -- 3-4. reading against the partial domain -----------------------------------------------------
+
+def _head(x: Expr | None) -> str:
+    return str(x[0]) if isinstance(x, SList) and x and isinstance(x[0], Token) else ""
 
 
-def _effect_literals(eff: Token | SX, where: str, notes: list[str]) -> list[tuple[bool, SX]]:
-    """(positive?, atom) for the plain literals of an effect; conditional and quantified parts are
-    not effect vectors of this method and are skipped with a note."""
-    if not isinstance(eff, SX) or not eff:
-        return []
-    h = _head(eff)
-    if h == "and":
-        return [lit for e in eff[1:] for lit in _effect_literals(e, where, notes)]
-    if h == "not" and len(eff) == 2 and isinstance(eff[1], SX):
-        return [(False, eff[1])]
-    if h == "forall" and len(eff) == 3 and isinstance(eff[1], SX) and _head(eff[2]) == "not" \
-            and len(eff[2]) == 2 and isinstance(eff[2][1], SX):
-        try:
-            (var, _), = _typed_list(eff[1], where)
-        except (ExtractError, ValueError):
-            var = None
-        if var is not None:  # the delete half of an exclusive add (paired with its add in build)
-            atom = SX(eff[2][1])
-            atom.forall_var = var
-            return [(False, atom)]
-    if h in ("forall", "when", "increase", "decrease", "assign", "scale-up", "scale-down"):
-        notes.append(f"{where}: {h} effect {_show(eff)} ignored (only plain add/delete effects are used)")
-        return []
-    return [(True, eff)]
+def _fmt(names: Iterable[str]) -> str:
+    return ", ".join(sorted(names)) or "none"
 
 
-def _forall_delete(name: str, args: Sequence[str], free: int, free_type: str) -> str:
-    """The delete half of an exclusive add as PDDL text (its variable named apart from ``args``)."""
-    var, k = "?o", 0
-    while var in args:
-        k += 1
-        var = f"?o{k}"
-    inner = " ".join(var if i == free else a for i, a in enumerate(args))
-    return f"(forall ({var} - {free_type}) (not ({name} {inner})))"
+@dataclass(frozen=True)
+class _Literal:
+    """An effect literal: ``(p ...)``, ``(not (p ...))`` or ``(forall (?o - t) (not (p ...)))``."""
+
+    positive: bool
+    node: SList  # the atom as written
+    forall: Variable | None = None  # the atom is deleted for every value of this variable
+    atom: Atom | None = None  # once translated
 
 
-def _exclusive_position(forall_atom: SX, args: Sequence[str]) -> int | None:
-    """The position of the forall variable when ``forall_atom`` equals ``args`` everywhere else."""
-    fargs = [str(a) for a in forall_atom[1:]]
-    if len(fargs) != len(args) or fargs.count(str(forall_atom.forall_var)) != 1:
-        return None
-    j = fargs.index(str(forall_atom.forall_var))
-    return j if all(a == b for i, (a, b) in enumerate(zip(fargs, args, strict=True)) if i != j) else None
+class _Reading:
+    """One answer read against the partial domain with pddl_io's readers; collects problems and notes."""
 
-
-@dataclass
-class _PredDecl:
-    name: str
-    types: tuple[str, ...]
-
-
-class _Validator:
-    """Checks against the partial domain and builds hypotheses."""
-
-    def __init__(self, dom: PromptDomain, origin: str) -> None:
-        self.dom = dom
-        self.origin = origin
-        self.hierarchy = TypeHierarchy([Type(t, (p,) if p else ("object",)) for t, p in dom.types])
+    def __init__(self, dom: PromptDomain, origin: str, src: _Answer, res: ParseResult) -> None:
+        self.dom, self.origin, self.src, self.res = dom, origin, src, res
+        self.reader = Reader(ANSWER)
         self.types = set(dom.type_names)
+        self.terms = Formulas(self.reader, {}, self.types | {OBJECT_TYPE}, {}, str)
+        self.hierarchy = TypeHierarchy([Type(t, (p,) if p else (OBJECT_TYPE,)) for t, p in dom.types])
         parents = {p for _, p in dom.types}
         self.concrete = {t for t in self.types if t not in parents}
+
+    @staticmethod
+    def located(e: PDDLError) -> str:
+        return f"{e.message} (line {e.line}, column {e.column})"
+
+    @staticmethod
+    def at(x: Expr) -> str:
+        return f"line {x.line}, column {x.column}"
+
+    def variables(self, x: Expr | None, what: str, within: SList) -> tuple[Variable, ...]:
+        """A typed variable list (``?a ?b - t ?c``), by pddl_io's typed-list reader; raises ``PDDLError``."""
+        return self.reader.variables(self.reader.slist(x, what, within), str)
 
     def compatible(self, arg_type: str, param_type: str) -> bool:
         return self.hierarchy.is_subtype(arg_type, param_type) or self.hierarchy.is_subtype(param_type, arg_type)
 
-    def check_decl(self, name: str, params: list[tuple[str, str]], problems: list[str]) -> _PredDecl | None:
-        unknown = [t for _, t in params if t not in self.types and t != "object"]
-        if unknown:
-            problems.append(f"predicate {name}: unknown type{'s' if len(unknown) > 1 else ''} "
-                            f"{', '.join(sorted(set(unknown)))} (the domain's types: {', '.join(self.dom.type_names)})")
-            return None
-        if not params:
-            problems.append(f"predicate {name}: no parameters (a nullary predicate has no objects to classify)")
-            return None
-        return _PredDecl(name, tuple(t for _, t in params))
+    def declare(self, name: str, node: SList, params: tuple[Variable, ...]) -> Predicate | None:
+        """The new predicate ``name``, if its declaration can be used (else the problem is recorded)."""
+        where = f"predicate {name} ({self.at(node)})"
+        several = [v.name for v in params if len(v.types) != 1]
+        unknown = sorted({t for v in params for t in v.types if t not in self.types and t != OBJECT_TYPE})
+        if name in _RESERVED:
+            self.res.problems.append(f"{where}: {name!r} cannot be declared as a predicate")
+        elif several:
+            self.res.problems.append(f"{where}: parameter{'s' if len(several) > 1 else ''} {', '.join(several)} "
+                                     "with several types; give each one type of the domain")
+        elif unknown:
+            self.res.problems.append(f"predicate {name}: unknown type{'s' if len(unknown) > 1 else ''} "
+                                     f"{', '.join(unknown)} (the domain's types: {', '.join(self.dom.type_names)}; "
+                                     f"{self.at(node)})")
+        elif not params:
+            self.res.problems.append(f"{where}: no parameters (a nullary predicate has no objects to classify)")
+        else:
+            return Predicate(name, params)
+        return None
 
-    def build(self, decl: _PredDecl, effects: dict[str, list[tuple[bool, SX]]], where: str,
-              problems: list[str], notes: list[str]) -> list[NamedHypothesis]:
-        """Hypotheses of one predicate from its effect literals per shown action name."""
+    def literals(self, effect: Expr | None, where: str) -> list[_Literal]:
+        """The plain literals of an effect, in text order; conditional, numeric and other quantified
+        parts are not effect vectors of this method and are skipped with a note."""
+        out: list[_Literal] = []
+        todo = [effect]
+        while todo:
+            x = todo.pop()
+            if not isinstance(x, SList) or not x:
+                continue
+            h = _head(x)
+            if h == "and":
+                todo.extend(reversed(x[1:]))
+            elif h == "not" and len(x) == 2 and isinstance(x[1], SList):
+                out.append(_Literal(False, x[1]))
+            elif h == "forall" and (quantified := self._forall_delete(x)) is not None:
+                out.append(_Literal(False, quantified[1], quantified[0]))
+            elif h in _IGNORED_EFFECTS:
+                self.res.notes.append(f"{where}: {h} effect {self.src.show(x)} ignored (only plain add/delete "
+                                      "effects are used)")
+            else:
+                out.append(_Literal(True, x))
+        return out
+
+    def _forall_delete(self, x: SList) -> tuple[Variable, SList] | None:
+        """``?o`` and ``(p ...)`` of ``(forall (?o - t) (not (p ...)))``, the delete half of an exclusive add."""
+        body = x[2] if len(x) == 3 else None
+        atom = body[1] if isinstance(body, SList) and _head(body) == "not" and len(body) == 2 else None
+        if not isinstance(atom, SList):
+            return None
+        try:
+            vs = self.variables(x[1], "a variable list '(?x - type)'", x)
+        except PDDLError:
+            return None
+        return (vs[0], atom) if len(vs) == 1 else None
+
+    def translate(self, lit: _Literal, pred: Predicate, scope: dict[str, Variable], act: str) -> _Literal | None:
+        """``lit`` with its atom over ``scope`` (the action's parameters under the names the answer
+        uses), by pddl_io's atom reader; ``None`` when the predicate cannot be used (problem recorded)."""
+        node = lit.node
+        if len(node) - 1 != pred.arity:
+            self.res.problems.append(f"predicate {pred.name}: wrong arity in {act}: {self.src.show(node)} "
+                                     f"({self.at(node)}) has {len(node) - 1} argument(s), the predicate is "
+                                     f"declared with {pred.arity}")
+            return None
+        if lit.forall is not None:
+            scope = {**scope, lit.forall.name: lit.forall}
+        try:
+            terms = self.terms.atom_args(node, pred, scope)
+        except PDDLError as e:
+            self.res.problems.append(f"predicate {pred.name}: {self.src.show(node)} in {act}: {self.located(e)}")
+            return None
+        return _Literal(lit.positive, node, lit.forall, Atom(pred, terms))
+
+    def check_arities(self, f: Expr | None, arities: dict[str, int], where: str) -> list[str]:
+        """Predicates used with a wrong arity in ``f`` (problems recorded). Preconditions are not
+        used, but a wrong arity there marks the predicate as misunderstood."""
+        wrong: list[str] = []
+        todo = [f]
+        while todo:
+            x = todo.pop()
+            if not isinstance(x, SList) or not x:
+                continue
+            h = _head(x)
+            if h in arities:
+                if len(x) - 1 != arities[h]:
+                    self.res.problems.append(f"predicate {h}: wrong arity in {where}: {self.src.show(x)} "
+                                             f"({self.at(x)}) has {len(x) - 1} argument(s), declared with "
+                                             f"{arities[h]}")
+                    wrong.append(h)
+            else:
+                todo.extend(reversed(x[1:]))
+        return wrong
+
+    def build(self, pred: Predicate, effects: dict[str, list[_Literal]]) -> list[NamedHypothesis]:
+        """Hypotheses of one predicate from its translated effect literals per shown action name."""
+        name = pred.name
+        declared = [v.types[0] for v in pred.parameters]
         per_action: dict[str, list[ControllerEffect]] = {}
         arg_types: dict[int, set[str]] = {}
         for act_name, lits in effects.items():
             act = self.dom.action_named(act_name)
             assert act is not None
             options: list[ControllerEffect] = []
-            foralls = [atom for _, atom in lits if atom.forall_var is not None]
+            foralls = [lit for lit in lits if lit.forall is not None]
             paired: set[int] = set()
-            for positive, atom in lits:
-                if atom.forall_var is not None:
+            for lit in lits:
+                if lit.forall is not None or lit.atom is None:
                     continue
-                args = [str(a) for a in atom[1:]]
-                if any(isinstance(a, SX) for a in atom[1:]):
-                    problems.append(f"predicate {decl.name}: nested term in {_show(atom)} in {act_name}")
-                    return []
-                if len(args) != len(decl.types):
-                    problems.append(f"predicate {decl.name}: wrong arity in {act_name}: {_show(atom)} has "
-                                    f"{len(args)} argument(s), the predicate is declared with {len(decl.types)}")
-                    return []
-                idx: list[int] = []
-                for a in args:
-                    if a not in act.params:
-                        problems.append(f"predicate {decl.name}: {_show(atom)} in {act_name} uses {a}, which is "
-                                        f"not a parameter of {act_name} ({' '.join(act.params)})")
-                        return []
-                    idx.append(act.params.index(a))
+                idx = [act.params.index(t.name) for t in lit.atom.terms]  # terms are the action's parameters
                 if len(set(idx)) != len(idx):
-                    notes.append(f"{act_name}: {_show(atom)} repeats an argument; effect skipped")
+                    self.res.notes.append(f"{act_name}: {self.src.show(lit.node)} repeats an argument; effect skipped")
                     continue
                 for j, i in enumerate(idx):
-                    if not self.compatible(act.types[i], decl.types[j]):
-                        problems.append(f"predicate {decl.name}: in {act_name}, {args[j]} has type {act.types[i]} "
-                                        f"but parameter {j + 1} of {decl.name} has type {decl.types[j]}")
+                    if not self.compatible(act.types[i], declared[j]):
+                        self.res.problems.append(
+                            f"predicate {name}: in {act_name}, {act.params[i]} has type {act.types[i]} but parameter "
+                            f"{j + 1} of {name} has type {declared[j]} ({self.at(lit.node)})")
                         return []
                     arg_types.setdefault(j, set()).add(act.types[i])
                 excl = None
-                for fi, fa in enumerate(foralls if positive else ()):
-                    j = _exclusive_position(fa, args)
-                    if j is not None:
-                        excl = j
+                for fi, fa in enumerate(foralls if lit.positive else ()):
+                    excl = _exclusive_position(fa, lit.atom)
+                    if excl is not None:
                         paired.add(fi)
                         break
-                ce = ControllerEffect(act.original, EffectKind.ADD if positive else EffectKind.DELETE, tuple(idx),
-                                      excl)
+                ce = ControllerEffect(act.original, EffectKind.ADD if lit.positive else EffectKind.DELETE,
+                                      tuple(idx), excl)
                 if ce not in options:
                     options.append(ce)
             for fi, fa in enumerate(foralls):
                 if fi not in paired:
-                    notes.append(f"{act_name}: forall delete of {_show(fa)} over {fa.forall_var} ignored (only "
-                                 "next to the add of the same atom but for that variable is it an effect)")
+                    assert fa.forall is not None
+                    self.res.notes.append(f"{act_name}: forall delete of {self.src.show(fa.node)} over "
+                                          f"{fa.forall.name} ignored (only next to the add of the same atom but "
+                                          "for that variable is it an effect)")
             if options:
                 per_action[act.original] = options
         # narrow abstract parameter types to the one concrete type the effects bind them to
-        types = list(decl.types)
+        types = list(declared)
         for j, t in enumerate(types):
             if t in self.concrete:
                 continue
-            bound = {x for x in arg_types.get(j, set())}
+            bound = arg_types.get(j, set())
             if len(bound) == 1 and next(iter(bound)) in self.concrete:
-                notes.append(f"predicate {decl.name}: parameter {j + 1} type {t} read as {next(iter(bound))}")
+                self.res.notes.append(f"predicate {name}: parameter {j + 1} type {t} read as {next(iter(bound))}")
                 types[j] = next(iter(bound))
             else:
-                problems.append(f"predicate {decl.name}: parameter {j + 1} has type {t}, which covers several "
-                                f"types; use one of {', '.join(sorted(self.concrete))}")
+                self.res.problems.append(f"predicate {name}: parameter {j + 1} has type {t}, which covers several "
+                                         f"types; use one of {', '.join(sorted(self.concrete))}")
                 return []
         if not per_action:
-            problems.append(f"predicate {decl.name}: no action adds or deletes it (nothing to learn from)")
+            self.res.problems.append(f"predicate {name}: no action adds or deletes it (nothing to learn from)")
             return []
         multi = {a: o for a, o in per_action.items() if len(o) > 1}
         if multi:
-            notes.append(f"predicate {decl.name}: listed more than once in the effect of "
-                         f"{', '.join(self.dom.action_shown(a).name for a in sorted(multi))}; one hypothesis per "
-                         f"choice (a predicate appears at most once in an operator's effects)")
-        combos = itertools.islice(itertools.product(*per_action.values()), MAX_VARIANTS)
+            self.res.notes.append(f"predicate {name}: listed more than once in the effect of "
+                                  f"{', '.join(self.dom.action_shown(a).name for a in sorted(multi))}; one hypothesis "
+                                  "per choice (a predicate appears at most once in an operator's effects)")
         out: list[NamedHypothesis] = []
-        for combo in combos:
+        for combo in itertools.islice(itertools.product(*per_action.values()), MAX_VARIANTS):
             h = EffectHypothesis(tuple(types), tuple(combo), None, self.origin)
             if all(h.key != o.hypothesis.key for o in out):
-                out.append(NamedHypothesis(decl.name, h))
+                out.append(NamedHypothesis(name, h))
         return out
 
 
-# -- 3-5. completions ------------------------------------------------------------------------------
+def _exclusive_position(forall_delete: _Literal, add: Atom) -> int | None:
+    """The position of the forall variable when the deleted atom equals ``add`` everywhere else."""
+    assert forall_delete.atom is not None
+    terms = forall_delete.atom.terms
+    at = [j for j, t in enumerate(terms) if t is forall_delete.forall]
+    if forall_delete.atom.predicate != add.predicate or len(at) != 1:
+        return None
+    j = at[0]
+    return j if all(a == b for i, (a, b) in enumerate(zip(terms, add.terms, strict=True)) if i != j) else None
+
+
+def _parameters(act: ActionView) -> dict[str, Variable]:
+    return {p: Variable(p, (t,)) for p, t in zip(act.params, act.types, strict=True)}
+
+
+# -- completions -----------------------------------------------------------------------------------
 
 def _nothing_found(what: str, answer: str) -> str:
     """The rejection reason of an answer without the expected form: its size and how it starts."""
@@ -409,214 +452,191 @@ def parse_completion(answer: str, dom: PromptDomain, origin: str = "llm:completi
     if not blocks:
         res.rejected = _nothing_found("no (define (domain ...)) block", answer)
         return res
+    src = _Answer(answer)
     last_error = ""
     for block in reversed(blocks):  # the last complete block is the model's final word
+        out = ParseResult(repairs=list(block.repairs))
         try:
-            items = parse_sexprs(block.text)
-            out = _completion_from_tree(items, dom, origin)
+            _read_completion(block.checked_form(), _Reading(dom, origin, src, out))
         except ExtractError as e:
             last_error = str(e)
             continue
-        out.repairs = list(block.repairs)
         if out.rejected is None and out.hypotheses:
-            out.pddl = _validated_pddl(dom, out)
+            out.pddl = completed_domain_pddl(dom, [(n.name, n.hypothesis) for n in out.hypotheses])
         return out
     res.rejected = last_error
     return res
 
 
-def _completion_from_tree(items: list[Token | SX], dom: PromptDomain, origin: str) -> ParseResult:
-    res = ParseResult()
-    if len(items) != 1 or not isinstance(items[0], SX) or _head(items[0]) != "define":
-        raise ExtractError("the block is not one (define ...) form")
-    define = items[0]
-    val = _Validator(dom, origin)
-    decls: dict[str, _PredDecl] = {}
-    dropped: set[str] = set()  # declared, but unusable (the reason is already recorded)
-    actions: dict[str, SX] = {}
+def _read_completion(define: SList, rd: _Reading) -> None:
+    """Fill ``rd.res`` from one ``(define ...)`` form; raises ``ExtractError`` when it cannot be read."""
+    res, dom, show = rd.res, rd.dom, rd.src.show
     given = {p.name: p for p in dom.predicates}
+    new: dict[str, Predicate] = {}
+    dropped: set[str] = set()  # declared, but unusable (the reason is already recorded)
+    actions: dict[str, SList] = {}
     for part in define[1:]:
         h = _head(part)
-        if h == "domain" or h in (":requirements", ":constants", ":functions"):
-            if h == ":constants" and isinstance(part, SX) and len(part) > 1:
-                res.notes.append("constants ignored (effects use only action parameters)")
+        if not isinstance(part, SList):
+            res.notes.append(f"unknown part {show(part)} ignored")
+        elif h in ("domain", ":requirements", ":functions"):
             continue
-        if h == ":types":
-            assert isinstance(part, SX)
-            got = {(n, t) for n, t in _typed_list(part[1:], ":types")}
-            want = {(n, p or "object") for n, p in dom.types}
+        elif h == ":constants":
+            if len(part) > 1:
+                res.notes.append("constants ignored (effects use only action parameters)")
+        elif h == ":types":
+            try:
+                got = {(n, ts) for _, n, ts in rd.reader.typed_list(
+                    part[1:], "a type name", part, str, lambda x, within: rd.reader.name(x, "a type name", within))}
+            except PDDLError as e:
+                raise ExtractError(f"unreadable :types: {rd.located(e)}") from None
+            want = {(n, (p or OBJECT_TYPE,)) for n, p in dom.types}
             if got != want:
                 added = sorted(n for n, _ in got - want)
                 removed = sorted(n for n, _ in want - got)
                 res.rejected = (f"the types were changed (declared {_fmt(added)} differently or newly, "
                                 f"{_fmt(removed)} missing or re-parented); the partial domain's types must stay")
-                return res
+                return
         elif h == ":predicates":
-            assert isinstance(part, SX)
             for p in part[1:]:
-                if not isinstance(p, SX) or not p or isinstance(p[0], SX):
-                    res.problems.append(f"unreadable predicate declaration {_show(p)}")
+                if not isinstance(p, SList) or not isinstance(p[0] if p else None, Token):
+                    res.problems.append(f"unreadable predicate declaration {show(p)} ({rd.at(p)})")
                     continue
                 name = str(p[0])
                 try:
-                    params = _typed_list(p[1:], f"predicate {name}")
-                except ExtractError as e:
-                    res.problems.append(str(e))
+                    params = rd.reader.variables(rest_of(p), str)
+                except PDDLError as e:
+                    res.problems.append(f"predicate {name}: {rd.located(e)}")
                     continue
                 if name in given:
                     g = given[name]
-                    if tuple(t for _, t in params) != g.types:
+                    if tuple(v.types for v in params) != tuple((t,) for t in g.types):
                         res.problems.append(f"given predicate {name} redeclared with types "
-                                            f"{[t for _, t in params]} (kept as {list(g.types)})")
+                                            f"{[' '.join(v.types) for v in params]} (kept as {list(g.types)})")
                     continue
-                d = val.check_decl(name, params, res.problems)
-                if d is not None:
-                    decls[name] = d
+                pred = rd.declare(name, p, params)
+                if pred is not None:
+                    new[name] = pred
                 else:
                     dropped.add(name)
         elif h == ":action":
-            assert isinstance(part, SX)
-            if len(part) < 2 or isinstance(part[1], SX):
-                res.problems.append(f"unreadable action {_show(part)}")
+            if len(part) < 2 or not isinstance(part[1], Token):
+                res.problems.append(f"unreadable action {show(part)} ({rd.at(part)})")
                 continue
             actions[str(part[1])] = part
         elif h == ":derived":
-            res.notes.append(f"derived predicate {_show(part)} ignored (derived forms are found by selection)")
+            res.notes.append(f"derived predicate {show(part)} ignored (derived forms are found by selection)")
         else:
-            res.notes.append(f"unknown part {_show(part)} ignored")
+            res.notes.append(f"unknown part {show(part)} ignored")
     shown = {a.name: a for a in dom.actions}
     unknown = sorted(set(actions) - set(shown))
     if unknown:
         res.rejected = f"the actions were changed: unknown action(s) {_fmt(unknown)} (the domain's: {_fmt(shown)})"
-        return res
+        return
     missing = sorted(set(shown) - set(actions))
     if missing:
         res.notes.append(f"action(s) {_fmt(missing)} missing from the answer: read as having no effect")
-    effects: dict[str, dict[str, list[tuple[bool, SX]]]] = {n: {} for n in decls}
-    used_undeclared: dict[str, str] = {}
+    effects: dict[str, dict[str, list[_Literal]]] = {n: {} for n in new}
+    undeclared: dict[str, tuple[str, SList]] = {}
     for aname, form in actions.items():
         act = shown[aname]
-        fields = _action_fields(form, res)
+        try:
+            fields = rd.reader.keyed_fields(form, (":parameters", ":precondition", ":effect"), form, 2)
+        except PDDLError as e:
+            res.problems.append(f"action {aname}: {rd.located(e)}; its effect is not used")
+            continue
+        scope = _parameters(act)
         if ":parameters" in fields:
             try:
-                params = _typed_list(fields[":parameters"] if isinstance(fields[":parameters"], SX) else [],
-                                     f"action {aname} parameters")
-            except ExtractError as e:
-                res.rejected = str(e)
-                return res
-            if tuple(t for _, t in params) != act.types:
-                res.rejected = (f"the parameters of action {aname} were changed to "
-                                f"({' '.join(f'{n} - {t}' for n, t in params)}); they must stay "
+                params = rd.variables(fields[":parameters"][1], "a parameter list '(?x - type ...)'", form)
+            except PDDLError as e:
+                res.rejected = f"action {aname}: unreadable parameters: {rd.located(e)}"
+                return
+            if tuple(v.types for v in params) != tuple((t,) for t in act.types):
+                written = " ".join(f"{v.name} - {'|'.join(v.types)}" for v in params)
+                res.rejected = (f"the parameters of action {aname} were changed to ({written}); they must stay "
                                 f"({' '.join(f'{n} - {t}' for n, t in zip(act.params, act.types, strict=True))})")
-                return res
-            rename = {n: act.params[i] for i, (n, _) in enumerate(params)}
-        else:
-            rename = {p: p for p in act.params}
-        for key in (":precondition",):
-            if key in fields:
-                _check_arities(fields[key], decls, given, f"{aname} precondition", res)
-        if ":effect" in fields:
-            for positive, atom in _effect_literals(fields[":effect"], aname, res.notes):
-                if not atom or isinstance(atom[0], SX):
-                    res.problems.append(f"{aname}: unreadable effect {_show(atom)}")
-                    continue
-                pname = str(atom[0])
-                if pname in given:
-                    continue  # given predicates have observed truth values; their effects are learned
-                if pname not in decls:
-                    if pname not in dropped:
-                        used_undeclared.setdefault(pname, aname)
-                    continue
-                renamed = SX([atom[0], *(Token("VAR", rename.get(str(a), str(a))) if not isinstance(a, SX) else a
-                                         for a in atom[1:])])
-                renamed.forall_var = atom.forall_var
-                effects[pname].setdefault(aname, []).append((positive, renamed))
-    for pname, aname in sorted(used_undeclared.items()):
-        res.problems.append(f"predicate {pname} (used in {aname}) is not declared in :predicates with types")
-    for name, d in decls.items():
-        res.hypotheses += val.build(d, effects[name], name, res.problems, res.notes)
-    return res
+                return
+            shown_vars = list(scope.values())
+            scope = {v.name: shown_vars[i] for i, v in enumerate(params)}  # the answer's names for them
+        if ":precondition" in fields:
+            arities = {n: p.arity for n, p in new.items()} | {n: len(g.types) for n, g in given.items()}
+            for wrong in rd.check_arities(fields[":precondition"][1], arities, f"{aname} precondition"):
+                if new.pop(wrong, None) is not None:
+                    dropped.add(wrong)
+        if ":effect" not in fields:
+            continue
+        for lit in rd.literals(fields[":effect"][1], aname):
+            if not isinstance(lit.node[0], Token):
+                res.problems.append(f"{aname}: unreadable effect {show(lit.node)} ({rd.at(lit.node)})")
+                continue
+            pname = str(lit.node[0])
+            if pname in given or pname in dropped:
+                continue  # given predicates have observed truth values; their effects are learned
+            pred = new.get(pname)
+            if pred is None:
+                undeclared.setdefault(pname, (aname, lit.node))
+                continue
+            done = rd.translate(lit, pred, scope, aname)
+            if done is None:
+                del new[pname]
+                dropped.add(pname)
+                continue
+            effects[pname].setdefault(aname, []).append(done)
+    for pname, (aname, node) in sorted(undeclared.items()):
+        res.problems.append(f"predicate {pname} (used in {aname}, {rd.at(node)}) is not declared in :predicates "
+                            "with types")
+    for name, pred in new.items():
+        res.hypotheses += rd.build(pred, effects[name])
 
 
-def _fmt(names: object) -> str:
-    return ", ".join(sorted(names)) if names else "none"  # type: ignore[call-overload]
+# -- the completed domain as logic objects -------------------------------------------------------
 
-
-def _action_fields(form: SX, res: ParseResult) -> dict[str, Token | SX]:
-    out: dict[str, Token | SX] = {}
-    i = 2
-    while i < len(form):
-        k = form[i]
-        if isinstance(k, Token) and str(k).startswith(":") and i + 1 < len(form):
-            out[str(k)] = form[i + 1]
-            i += 2
-        else:
-            res.notes.append(f"action {form[1]}: stray {_show(k)} ignored")
-            i += 1
-    return out
-
-
-def _check_arities(f: Token | SX, decls: dict[str, _PredDecl], given: dict, where: str, res: ParseResult) -> None:
-    """Preconditions are not used, but a wrong arity there marks the predicate as misunderstood."""
-    if not isinstance(f, SX) or not f:
-        return
-    h = _head(f)
-    if h in decls or h in given:
-        n = len(decls[h].types) if h in decls else len(given[h].types)
-        if len(f) - 1 != n:
-            res.problems.append(f"predicate {h}: wrong arity in {where}: {_show(f)} has {len(f) - 1} argument(s), "
-                                f"declared with {n}")
-            decls.pop(h, None)
-        return
-    for x in f[1:]:
-        _check_arities(x, decls, given, where, res)
-
-
-def _validated_pddl(dom: PromptDomain, res: ParseResult) -> str | None:
-    """The partial domain plus the salvaged predicates and effects, read back by pddl_io."""
-    from unipred_pddl.pddl_io import PDDLError, parse_domain
-
-    text = completed_domain_pddl(dom, [(n.name, n.hypothesis) for n in res.hypotheses])
-    try:
-        parse_domain(text, "<completion>")
-    except PDDLError as e:  # a bug here rather than in the answer; never lose the run over it
-        res.notes.append(f"salvaged completion does not read back: {e}")
-        return None
-    return text
+def completed_domain(dom: PromptDomain, preds: Sequence[tuple[str, EffectHypothesis]]) -> Domain:
+    """The shown partial domain with hypotheses as predicates and effects (one variant per name;
+    later variants get ``-2``, ``-3`` suffixes). An exclusive add is written as the add next to
+    ``(forall (?o - T) (not ...))`` over the exclusive position."""
+    counts: dict[str, int] = {}
+    new: list[tuple[Predicate, EffectHypothesis]] = []
+    for n, h in preds:
+        counts[n] = counts.get(n, 0) + 1
+        name = n if counts[n] == 1 else f"{n}-{counts[n]}"
+        new.append((Predicate(name, tuple(Variable(f"?v{i}", (t,)) for i, t in enumerate(h.types))), h))
+    given = [Predicate(p.name, tuple(Variable(v, (t,)) for v, t in zip(p.params, p.types, strict=True)),
+                       PredicateKind.GOAL if p.kind == "goal" else PredicateKind.STATIC) for p in dom.predicates]
+    operators: list[Operator] = []
+    for a in dom.actions:
+        params = tuple(_parameters(a).values())
+        add: list[Atom] = []
+        delete: list[Atom] = []
+        quantified: list[EffectClause] = []
+        for pred, h in new:
+            e = h.effect_of(a.original)
+            if e is None:
+                continue
+            terms = tuple(params[i] for i in e.arg_map)
+            (add if e.kind > 0 else delete).append(Atom(pred, terms))
+            if e.exclusive is not None:
+                other = _fresh_variable({v.name for v in params}, h.types[e.exclusive])
+                others = (*terms[:e.exclusive], other, *terms[e.exclusive + 1:])
+                quantified.append(EffectClause(delete=(Atom(pred, others),), variables=(other,)))
+        plain = (EffectClause(tuple(add), tuple(delete)),) if add or delete else ()
+        operators.append(Operator(a.name, params, TRUE, (*plain, *quantified)))
+    types = tuple(Type(t, (p or OBJECT_TYPE,)) for t, p in dom.types)
+    return Domain(dom.name, (":strips", ":typing"), types, (), (*given, *(p for p, _ in new)), (), tuple(operators))
 
 
 def completed_domain_pddl(dom: PromptDomain, preds: Sequence[tuple[str, EffectHypothesis]]) -> str:
-    """PDDL of the shown partial domain with hypotheses as predicates and effects (one variant per
-    name; later variants get ``-2``, ``-3`` suffixes)."""
-    names: dict[str, int] = {}
-    uniq: list[tuple[str, EffectHypothesis]] = []
-    for n, h in preds:
-        names[n] = names.get(n, 0) + 1
-        uniq.append((n if names[n] == 1 else f"{n}-{names[n]}", h))
-    base = dom.to_pddl().rstrip()
-    head, _, rest = base.partition("  (:action")
-    decl = "".join(f"\n    ({n}{''.join(f' ?v{i} - {t}' for i, t in enumerate(h.types))})" for n, h in uniq)
-    head = head.rstrip()
-    if any(h.has_exclusive for _, h in uniq) and ":conditional-effects" not in head:
-        head = head.replace("(:requirements", "(:requirements :conditional-effects", 1)  # forall deletes
-    if head.endswith("(:predicates)"):
-        head = head[: -len("(:predicates)")] + "(:predicates" + decl + ")"
-    else:
-        head = head[:-1] + decl + ")"
-    out = [head]
-    for a in dom.actions:
-        lits: list[str] = []
-        for n, h in uniq:
-            e = h.effect_of(a.original)
-            if e is not None:
-                atom = f"({n} {' '.join(a.params[i] for i in e.arg_map)})"
-                if e.exclusive is not None:
-                    lits.append(_forall_delete(n, [a.params[i] for i in e.arg_map], e.exclusive, h.types[e.exclusive]))
-                lits.append(atom if e.kind > 0 else f"(not {atom})")
-        params = " ".join(f"{p} - {t}" for p, t in zip(a.params, a.types, strict=True))
-        out.append(f"  (:action {a.name}\n    :parameters ({params})\n    :effect (and {' '.join(lits)}))")
-    del rest
-    return "\n".join(out) + ")\n"
+    """``completed_domain`` as PDDL text, by ``pddl_io.write_domain``."""
+    return write_domain(completed_domain(dom, preds))
+
+
+def _fresh_variable(taken: set[str], type_name: str) -> Variable:
+    name, k = "?o", 0
+    while name in taken:
+        k += 1
+        name = f"?o{k}"
+    return Variable(name, (type_name,))
 
 
 # -- per-predicate patterns ------------------------------------------------------------------------
@@ -628,56 +648,66 @@ def parse_patterns(answer: str, dom: PromptDomain, origin: str = "llm:pattern") 
     if not blocks:
         res.rejected = _nothing_found("no (:pattern ...) form", answer)
         return res
-    val = _Validator(dom, origin)
-    given = {p.name for p in dom.predicates}
+    rd = _Reading(dom, origin, _Answer(answer), res)
     for block in blocks:
         res.repairs += [r for r in block.repairs if r not in res.repairs]
         try:
-            items = parse_sexprs(block.text)
+            form = block.checked_form()
         except ExtractError as e:
             res.problems.append(str(e))
             continue
-        form = items[0] if len(items) == 1 and isinstance(items[0], SX) else None
-        if form is None or len(form) < 2 or not isinstance(form[1], SX) or not form[1] or isinstance(form[1][0], SX):
-            res.problems.append(f"pattern {_show(block.text)}: expected (:pattern (NAME ?p - type ...) ...)")
-            continue
-        name = str(form[1][0])
-        if name in given:
-            res.problems.append(f"pattern for given predicate {name} ignored (its truth values are observed)")
-            continue
-        try:
-            params = _typed_list(form[1][1:], f"pattern {name}")
-        except ExtractError as e:
-            res.problems.append(str(e))
-            continue
-        decl = val.check_decl(name, params, res.problems)
-        if decl is None:
-            continue
-        effects: dict[str, list[tuple[bool, SX]]] = {}
-        bad = False
-        for line in form[2:]:
-            if not isinstance(line, SX) or len(line) < 2 or isinstance(line[0], SX):
-                res.problems.append(f"pattern {name}: unreadable line {_show(line)}")
-                bad = True
-                break
-            aname = str(line[0])
-            if dom.action_named(aname) is None:
-                res.problems.append(f"pattern {name}: unknown action {aname}")
-                bad = True
-                break
-            for lit in line[1:]:
-                for positive, atom in _effect_literals(lit, aname, res.notes):
-                    if _head(atom) != name:
-                        res.problems.append(f"pattern {name}: {aname} line speaks about {_show(atom)}")
-                        bad = True
-                        continue
-                    effects.setdefault(aname, []).append((positive, atom))
-        if bad:
-            continue
-        res.hypotheses += val.build(decl, effects, name, res.problems, res.notes)
+        _read_pattern(form, rd)
     if not res.hypotheses and res.rejected is None and not res.problems:
         res.rejected = "the patterns give no hypothesis"
     return res
+
+
+def _read_pattern(form: SList, rd: _Reading) -> None:
+    """Add the hypotheses of one ``(:pattern ...)`` form to ``rd.res`` (or the reason it gives none)."""
+    res, show = rd.res, rd.src.show
+    decl = form[1] if len(form) > 1 else None
+    if not isinstance(decl, SList) or not isinstance(decl[0] if decl else None, Token):
+        res.problems.append(f"pattern {show(form)} ({rd.at(form)}): expected (:pattern (NAME ?p - type ...) ...)")
+        return
+    name = str(decl[0])
+    if name in {p.name for p in rd.dom.predicates}:
+        res.problems.append(f"pattern for given predicate {name} ignored (its truth values are observed)")
+        return
+    try:
+        params = rd.reader.variables(rest_of(decl), str)
+    except PDDLError as e:
+        res.problems.append(f"pattern {name}: {rd.located(e)}")
+        return
+    pred = rd.declare(name, decl, params)
+    if pred is None:
+        return
+    effects: dict[str, list[_Literal]] = {}
+    for line in form[2:]:
+        if not isinstance(line, SList) or len(line) < 2 or not isinstance(line[0], Token):
+            res.problems.append(f"pattern {name}: unreadable line {show(line)} ({rd.at(line)})")
+            return
+        act = rd.dom.action_named(str(line[0]))
+        if act is None:
+            res.problems.append(f"pattern {name}: unknown action {line[0]} ({rd.at(line[0])})")
+            return
+        for item in line[1:]:
+            for lit in rd.literals(item, act.name):
+                if _head(lit.node) != name:
+                    res.problems.append(f"pattern {name}: {act.name} line speaks about {show(lit.node)} "
+                                        f"({rd.at(lit.node)})")
+                    return
+                done = rd.translate(lit, pred, _parameters(act), act.name)
+                if done is None:
+                    return
+                effects.setdefault(act.name, []).append(done)
+    res.hypotheses += rd.build(pred, effects)
+
+
+def _forall_delete(name: str, args: Sequence[str], free: int, free_type: str) -> str:
+    """The delete half of an exclusive add in the answer format (its variable named apart from ``args``)."""
+    var = _fresh_variable(set(args), free_type).name
+    inner = " ".join(var if i == free else a for i, a in enumerate(args))
+    return f"(forall ({var} - {free_type}) (not ({name} {inner})))"
 
 
 def render_pattern(name: str, h: EffectHypothesis, dom: PromptDomain) -> str:
