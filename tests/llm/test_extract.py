@@ -2,13 +2,17 @@
 
 from __future__ import annotations
 
+import subprocess
+import sys
 from pathlib import Path
 
 import pytest
 
+from unipred_pddl.errors import InputError
 from unipred_pddl.learning.effects import EffectKind
 from unipred_pddl.learning.proposers.llm import prompt_domain_of_partial
 from unipred_pddl.learning.proposers.pddl_extract import (
+    ExtractError,
     completed_domain_pddl,
     find_blocks,
     parse_completion,
@@ -156,3 +160,105 @@ def test_find_blocks_prefers_fenced_code_and_completed_pddl_reads_back() -> None
     res = parse_patterns("(:pattern (holding ?a - robot ?b - toy) (pick-toy-from-table (holding ?r ?t)))", dom)
     text = completed_domain_pddl(dom, [(n.name, n.hypothesis) for n in res.hypotheses])
     assert parse_domain(text).operator("pick-toy-from-table").add_atoms
+
+
+SATELLITES = read_domain(ROOT / "domains_pddl" / "satellites" / "partial.pddl")
+
+
+def line_col(text: str, needle: str) -> tuple[int, int]:
+    at = text.index(needle)
+    return text.count("\n", 0, at) + 1, at - (text.rfind("\n", 0, at) + 1) + 1
+
+
+def test_prose_fences_and_two_domains_the_last_one_counts() -> None:
+    dom = prompt_domain_of_partial(BLOCKS)
+    draft = GOOD_BLOCKS.replace("ontable", "on-table")
+    answer = ("First a draft (it may be wrong:\n```pddl\n" + draft + "\n```\n"
+              "Hmm :-) the name is off. Final answer; the (:action forms) are unchanged:\n\n```lisp\n"
+              + GOOD_BLOCKS + "\n```\nDone)")
+    assert [b.text for b in find_blocks(answer, "define")] == [draft.lower(), GOOD_BLOCKS.lower()]
+    res = parse_completion(answer, dom)
+    assert res.ok and not res.problems and not res.repairs
+    assert sorted(n.name for n in res.hypotheses) == ["hand-empty", "holding", "ontable"]
+    # a final block that cannot be read at all leaves the model's previous block
+    deep = "(define (domain blocks) (:action stack :effect " + "(and " * 300 + ")" * 300 + "))"
+    res2 = parse_completion(f"```pddl\n{draft}\n```\nor rather\n```pddl\n{deep}\n```", dom)
+    assert res2.ok and "on-table" in [n.name for n in res2.hypotheses]
+
+
+def test_forall_delete_next_to_its_add_is_written_as_an_exclusive_add() -> None:
+    dom = prompt_domain_of_partial(SATELLITES)
+    answer = """```pddl
+(define (domain satellites) (:requirements :strips :typing :conditional-effects)
+  (:types satellite target - object)
+  (:predicates (sees ?s - satellite ?t - target) (calibrated ?s - satellite))
+  (:action move-to :parameters (?sat - satellite ?to - target)
+    :effect (and (forall (?other - target) (not (sees ?sat ?other))) (sees ?sat ?to) (not (calibrated ?sat))))
+  (:action calibrate :parameters (?s - satellite ?t - target) :effect (calibrated ?s)))
+```"""
+    res = parse_completion(answer, dom)
+    assert res.ok, res.reason()
+    [sees] = [n.hypothesis for n in res.hypotheses if n.name == "sees"]
+    assert [(e.controller, int(e.kind), e.arg_map, e.exclusive) for e in sees.effects] == [("move-to", 1, (0, 1), 1)]
+    assert res.pddl is not None and "(forall (?o - target) (not (sees ?s ?o)))" in res.pddl
+    move = parse_domain(res.pddl).operator("move-to")
+    quantified = [c for c in move.effects if c.variables]
+    assert [(str(c.delete[0].predicate), [t.name for t in c.delete[0].terms]) for c in quantified] == \
+        [("sees", ["?s", "?o"])]
+    assert {str(a.predicate) for c in move.effects if not c.variables for a in c.add} == {"sees"}
+
+
+def test_deep_nesting_is_a_clear_extract_error_not_a_recursion_error() -> None:
+    dom = prompt_domain_of_partial(BLOCKS)
+    deep = "```pddl\n(define (domain blocks)\n (:action stack :effect " + "(and " * 100_000 + ")" * 100_000 + "))\n```"
+    [block] = find_blocks(deep, "define")
+    with pytest.raises(ExtractError, match="nests deeper than 200 levels") as err:
+        block.checked_form()
+    assert isinstance(err.value, InputError) and isinstance(err.value, ValueError)
+    assert "line 2, column 1" in str(err.value)  # where the form starts in the answer
+    res = parse_completion(deep, dom)
+    assert not res.ok and "nests deeper" in res.reason()
+    # prose nested and left open around a good domain does not matter; nor does an unbalanced answer
+    res2 = parse_completion("(" * 100_000 + GOOD_BLOCKS, dom)
+    assert res2.ok and not res2.repairs  # the prose lists were closed, not the domain
+    assert not parse_completion("(" * 100_000 + ")" * 50_000, dom).ok
+    bad = parse_patterns("(:pattern (p ?a - robot) " + "(" * 100_000 + ")" * 100_001, prompt_domain_of_partial(TABLE))
+    assert not bad.ok and "nests deeper" in bad.reason()
+
+
+def test_problems_say_where_in_the_answer() -> None:
+    dom = prompt_domain_of_partial(BLOCKS)
+    text = GOOD_BLOCKS.replace("(holding ?r ?b) (not (hand-empty ?r)) (not (on ?b ?c))",
+                               "(holding ?r ?b) (gripping ?r ?b) (not (hand-empty ?z))")
+    answer = "Here you are.\n```pddl\n" + text + "\n```"
+    res = parse_completion(answer, dom)
+    line, col = line_col(answer, "(gripping")
+    problems = " | ".join(res.problems)
+    assert f"predicate gripping (used in unstack, line {line}, column {col}) is not declared" in problems
+    line, col = line_col(answer, "?z")
+    [var] = [p for p in res.problems if "?z" in p]
+    assert var.startswith("predicate hand-empty:") and f"line {line}, column {col}" in var
+    assert sorted(n.name for n in res.hypotheses) == ["holding", "ontable"]
+
+
+def test_the_prompt_text_and_the_completed_domain_describe_the_same_partial_domain() -> None:
+    for partial in (BLOCKS, TABLE, SATELLITES):
+        for hidden in (False, True):
+            dom = prompt_domain_of_partial(partial, no_semantics=hidden)
+            shown = parse_domain(dom.to_pddl())
+            written = parse_domain(completed_domain_pddl(dom, []))
+            assert (shown.name, shown.types, shown.predicates) == (written.name, written.types, written.predicates)
+            assert [(o.name, o.parameters, o.effects) for o in shown.operators] == \
+                [(o.name, o.parameters, o.effects) for o in written.operators]
+
+
+def test_reading_an_answer_does_not_import_lark() -> None:
+    code = ("import sys\nfrom pathlib import Path\n"
+            "from unipred_pddl.learning.proposers.llm import prompt_domain_of_partial\n"
+            "from unipred_pddl.learning.proposers.pddl_extract import parse_completion\n"
+            "from unipred_pddl.pddl_io import read_domain\n"
+            f"dom = prompt_domain_of_partial(read_domain({str(ROOT / 'domains_pddl' / 'blocks' / 'partial.pddl')!r}))\n"
+            f"assert parse_completion({GOOD_BLOCKS!r}, dom).ok\n"
+            "print('LARK', 'lark' in sys.modules)\n")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout
+    assert "LARK False" in out

@@ -13,7 +13,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from unipred_pddl.pddl_io import PDDLError
-from unipred_pddl.pddl_io.sexpr import SList, Token, parse_sexprs, parse_sexprs_lark
+from unipred_pddl.pddl_io.sexpr import SList, Token, parse_sexprs, parse_sexprs_lark, scan_lenient
 
 BENCH = Path(__file__).resolve().parents[2].parent / "shared" / "benchmarks" / "pddl"
 FILES = sorted(p for p in BENCH.rglob("*.pddl"))
@@ -74,3 +74,30 @@ def test_unbalanced_errors_point_at_the_culprit(text: str, where: str) -> None:
     with pytest.raises(PDDLError) as err:
         parse_sexprs(text, "f.pddl")
     assert str(err.value).startswith(f"f.pddl:{where}:")
+
+
+@settings(max_examples=300, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(st.lists(PIECES, max_size=40))
+def test_lenient_scan_reads_any_soup_and_balanced_text_like_the_strict_scan(parts: list[str]) -> None:
+    text = "".join(parts)
+    scan = scan_lenient(text, "f.pddl")  # never raises
+    strict = outcome(parse_sexprs, text)
+    if strict[0] == "ok":
+        assert shape(scan.exprs) == strict[1] and not scan.stray_closes and scan.dropped_at is None
+
+
+def test_lenient_scan_repairs_keep_the_positions_of_the_text() -> None:
+    text = "so) (a (b c) ; (x\n  (d (e"
+    scan = scan_lenient(text)
+    assert scan.stray_closes == ((1, 3),)
+    assert scan.dropped == "(d (e" and scan.dropped_at == (2, 3)
+    [so, a] = scan.exprs
+    assert so == "so" and isinstance(a, SList) and (a.line, a.column) == (1, 5) and scan.closed_at_end(a)
+    b = a[1]
+    assert isinstance(b, SList) and (b.end_line, b.end_column) == (1, 12) and not scan.closed_at_end(b)
+
+
+def test_lenient_scan_is_iterative() -> None:
+    scan = scan_lenient("(" * 100_000 + "x")  # no ')' at all: nothing is dropped, everything is closed
+    [top] = scan.exprs
+    assert scan.dropped_at is None and isinstance(top, SList) and scan.closed_at_end(top)
