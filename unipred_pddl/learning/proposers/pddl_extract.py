@@ -457,7 +457,7 @@ def parse_completion(answer: str, dom: PromptDomain, origin: str = "llm:completi
     for block in reversed(blocks):  # the last complete block is the model's final word
         out = ParseResult(repairs=list(block.repairs))
         try:
-            _read_completion(block.checked_form(), _Reading(dom, origin, src, out))
+            _Completion(dom, origin, src, out).read(block.checked_form())
         except ExtractError as e:
             last_error = str(e)
             continue
@@ -468,126 +468,144 @@ def parse_completion(answer: str, dom: PromptDomain, origin: str = "llm:completi
     return res
 
 
-def _read_completion(define: SList, rd: _Reading) -> None:
-    """Fill ``rd.res`` from one ``(define ...)`` form; raises ``ExtractError`` when it cannot be read."""
-    res, dom, show = rd.res, rd.dom, rd.src.show
-    given = {p.name: p for p in dom.predicates}
-    new: dict[str, Predicate] = {}
-    dropped: set[str] = set()  # declared, but unusable (the reason is already recorded)
-    actions: dict[str, SList] = {}
-    for part in define[1:]:
-        h = _head(part)
-        if not isinstance(part, SList):
-            res.notes.append(f"unknown part {show(part)} ignored")
-        elif h in ("domain", ":requirements", ":functions"):
-            continue
-        elif h == ":constants":
-            if len(part) > 1:
-                res.notes.append("constants ignored (effects use only action parameters)")
-        elif h == ":types":
-            try:
-                got = {(n, ts) for _, n, ts in rd.reader.typed_list(
-                    part[1:], "a type name", part, str, lambda x, within: rd.reader.name(x, "a type name", within))}
-            except PDDLError as e:
-                raise ExtractError(f"unreadable :types: {rd.located(e)}") from None
-            want = {(n, (p or OBJECT_TYPE,)) for n, p in dom.types}
-            if got != want:
-                added = sorted(n for n, _ in got - want)
-                removed = sorted(n for n, _ in want - got)
-                res.rejected = (f"the types were changed (declared {_fmt(added)} differently or newly, "
-                                f"{_fmt(removed)} missing or re-parented); the partial domain's types must stay")
-                return
-        elif h == ":predicates":
-            for p in part[1:]:
-                if not isinstance(p, SList) or not isinstance(p[0] if p else None, Token):
-                    res.problems.append(f"unreadable predicate declaration {show(p)} ({rd.at(p)})")
-                    continue
-                name = str(p[0])
-                try:
-                    params = rd.reader.variables(rest_of(p), str)
-                except PDDLError as e:
-                    res.problems.append(f"predicate {name}: {rd.located(e)}")
-                    continue
-                if name in given:
-                    g = given[name]
-                    if tuple(v.types for v in params) != tuple((t,) for t in g.types):
-                        res.problems.append(f"given predicate {name} redeclared with types "
-                                            f"{[' '.join(v.types) for v in params]} (kept as {list(g.types)})")
-                    continue
-                pred = rd.declare(name, p, params)
-                if pred is not None:
-                    new[name] = pred
-                else:
-                    dropped.add(name)
-        elif h == ":action":
-            if len(part) < 2 or not isinstance(part[1], Token):
-                res.problems.append(f"unreadable action {show(part)} ({rd.at(part)})")
+class _Completion(_Reading):
+    """One ``(define ...)`` form read into ``res``: the declarations first, then each action's effects."""
+
+    def __init__(self, dom: PromptDomain, origin: str, src: _Answer, res: ParseResult) -> None:
+        super().__init__(dom, origin, src, res)
+        self.given = {p.name: p for p in dom.predicates}
+        self.new: dict[str, Predicate] = {}
+        self.dropped: set[str] = set()  # declared, but unusable (the reason is already recorded)
+        self.effects: dict[str, dict[str, list[_Literal]]] = {}
+        self.undeclared: dict[str, tuple[str, SList]] = {}  # predicate -> (action, first use)
+
+    def read(self, define: SList) -> None:
+        """Raises ``ExtractError`` when the form cannot be read at all."""
+        res, show = self.res, self.src.show
+        actions: dict[str, SList] = {}
+        for part in define[1:]:
+            h = _head(part)
+            if not isinstance(part, SList):
+                res.notes.append(f"unknown part {show(part)} ignored")
+            elif h in ("domain", ":requirements", ":functions"):
                 continue
-            actions[str(part[1])] = part
-        elif h == ":derived":
-            res.notes.append(f"derived predicate {show(part)} ignored (derived forms are found by selection)")
-        else:
-            res.notes.append(f"unknown part {show(part)} ignored")
-    shown = {a.name: a for a in dom.actions}
-    unknown = sorted(set(actions) - set(shown))
-    if unknown:
-        res.rejected = f"the actions were changed: unknown action(s) {_fmt(unknown)} (the domain's: {_fmt(shown)})"
-        return
-    missing = sorted(set(shown) - set(actions))
-    if missing:
-        res.notes.append(f"action(s) {_fmt(missing)} missing from the answer: read as having no effect")
-    effects: dict[str, dict[str, list[_Literal]]] = {n: {} for n in new}
-    undeclared: dict[str, tuple[str, SList]] = {}
-    for aname, form in actions.items():
-        act = shown[aname]
+            elif h == ":constants":
+                if len(part) > 1:
+                    res.notes.append("constants ignored (effects use only action parameters)")
+            elif h == ":types":
+                if not self.types_kept(part):
+                    return
+            elif h == ":predicates":
+                for decl in part[1:]:
+                    self.predicate(decl)
+            elif h == ":action":
+                if len(part) < 2 or not isinstance(part[1], Token):
+                    res.problems.append(f"unreadable action {show(part)} ({self.at(part)})")
+                    continue
+                actions[str(part[1])] = part
+            elif h == ":derived":
+                res.notes.append(f"derived predicate {show(part)} ignored (derived forms are found by selection)")
+            else:
+                res.notes.append(f"unknown part {show(part)} ignored")
+        shown = {a.name: a for a in self.dom.actions}
+        unknown = sorted(set(actions) - set(shown))
+        if unknown:
+            res.rejected = f"the actions were changed: unknown action(s) {_fmt(unknown)} (the domain's: {_fmt(shown)})"
+            return
+        missing = sorted(set(shown) - set(actions))
+        if missing:
+            res.notes.append(f"action(s) {_fmt(missing)} missing from the answer: read as having no effect")
+        for name, form in actions.items():
+            if not self.action(shown[name], form):
+                return
+        for pname, (aname, node) in sorted(self.undeclared.items()):
+            res.problems.append(f"predicate {pname} (used in {aname}, {self.at(node)}) is not declared in "
+                                ":predicates with types")
+        for name, pred in self.new.items():
+            res.hypotheses += self.build(pred, self.effects.get(name, {}))
+
+    def types_kept(self, part: SList) -> bool:
+        """Whether ``(:types ...)`` declares the partial domain's types (else the answer is rejected)."""
         try:
-            fields = rd.reader.keyed_fields(form, (":parameters", ":precondition", ":effect"), form, 2)
+            got = {(n, ts) for _, n, ts in self.reader.typed_list(
+                part[1:], "a type name", part, str, lambda x, within: self.reader.name(x, "a type name", within))}
         except PDDLError as e:
-            res.problems.append(f"action {aname}: {rd.located(e)}; its effect is not used")
-            continue
+            raise ExtractError(f"unreadable :types: {self.located(e)}") from None
+        want = {(n, (p or OBJECT_TYPE,)) for n, p in self.dom.types}
+        if got != want:
+            added = sorted(n for n, _ in got - want)
+            removed = sorted(n for n, _ in want - got)
+            self.res.rejected = (f"the types were changed (declared {_fmt(added)} differently or newly, "
+                                 f"{_fmt(removed)} missing or re-parented); the partial domain's types must stay")
+        return got == want
+
+    def predicate(self, decl: Expr) -> None:
+        """One declaration of ``(:predicates ...)``: a new predicate, or a given one (kept as given)."""
+        if not isinstance(decl, SList) or not isinstance(decl[0] if decl else None, Token):
+            self.res.problems.append(f"unreadable predicate declaration {self.src.show(decl)} ({self.at(decl)})")
+            return
+        name = str(decl[0])
+        try:
+            params = self.reader.variables(rest_of(decl), str)
+        except PDDLError as e:
+            self.res.problems.append(f"predicate {name}: {self.located(e)}")
+            return
+        g = self.given.get(name)
+        if g is not None:
+            if tuple(v.types for v in params) != tuple((t,) for t in g.types):
+                self.res.problems.append(f"given predicate {name} redeclared with types "
+                                         f"{[' '.join(v.types) for v in params]} (kept as {list(g.types)})")
+            return
+        pred = self.declare(name, decl, params)
+        if pred is not None:
+            self.new[name] = pred
+        else:
+            self.dropped.add(name)
+
+    def action(self, act: ActionView, form: SList) -> bool:
+        """Collect the effect literals of one action; ``False`` when its parameters were changed (rejected)."""
+        res = self.res
+        try:
+            fields = self.reader.keyed_fields(form, (":parameters", ":precondition", ":effect"), form, 2)
+        except PDDLError as e:
+            res.problems.append(f"action {act.name}: {self.located(e)}; its effect is not used")
+            return True
         scope = _parameters(act)
         if ":parameters" in fields:
             try:
-                params = rd.variables(fields[":parameters"][1], "a parameter list '(?x - type ...)'", form)
+                params = self.variables(fields[":parameters"][1], "a parameter list '(?x - type ...)'", form)
             except PDDLError as e:
-                res.rejected = f"action {aname}: unreadable parameters: {rd.located(e)}"
-                return
+                res.rejected = f"action {act.name}: unreadable parameters: {self.located(e)}"
+                return False
             if tuple(v.types for v in params) != tuple((t,) for t in act.types):
                 written = " ".join(f"{v.name} - {'|'.join(v.types)}" for v in params)
-                res.rejected = (f"the parameters of action {aname} were changed to ({written}); they must stay "
-                                f"({' '.join(f'{n} - {t}' for n, t in zip(act.params, act.types, strict=True))})")
-                return
+                kept = " ".join(f"{n} - {t}" for n, t in zip(act.params, act.types, strict=True))
+                res.rejected = (f"the parameters of action {act.name} were changed to ({written}); "
+                                f"they must stay ({kept})")
+                return False
             shown_vars = list(scope.values())
             scope = {v.name: shown_vars[i] for i, v in enumerate(params)}  # the answer's names for them
         if ":precondition" in fields:
-            arities = {n: p.arity for n, p in new.items()} | {n: len(g.types) for n, g in given.items()}
-            for wrong in rd.check_arities(fields[":precondition"][1], arities, f"{aname} precondition"):
-                if new.pop(wrong, None) is not None:
-                    dropped.add(wrong)
-        if ":effect" not in fields:
-            continue
-        for lit in rd.literals(fields[":effect"][1], aname):
+            arities = {n: p.arity for n, p in self.new.items()} | {n: len(g.types) for n, g in self.given.items()}
+            for wrong in self.check_arities(fields[":precondition"][1], arities, f"{act.name} precondition"):
+                if self.new.pop(wrong, None) is not None:
+                    self.dropped.add(wrong)
+        for lit in self.literals(fields[":effect"][1], act.name) if ":effect" in fields else ():
             if not isinstance(lit.node[0], Token):
-                res.problems.append(f"{aname}: unreadable effect {show(lit.node)} ({rd.at(lit.node)})")
+                res.problems.append(f"{act.name}: unreadable effect {self.src.show(lit.node)} ({self.at(lit.node)})")
                 continue
             pname = str(lit.node[0])
-            if pname in given or pname in dropped:
+            pred = self.new.get(pname)
+            if pname in self.given or pname in self.dropped:
                 continue  # given predicates have observed truth values; their effects are learned
-            pred = new.get(pname)
             if pred is None:
-                undeclared.setdefault(pname, (aname, lit.node))
-                continue
-            done = rd.translate(lit, pred, scope, aname)
-            if done is None:
-                del new[pname]
-                dropped.add(pname)
-                continue
-            effects[pname].setdefault(aname, []).append(done)
-    for pname, (aname, node) in sorted(undeclared.items()):
-        res.problems.append(f"predicate {pname} (used in {aname}, {rd.at(node)}) is not declared in :predicates "
-                            "with types")
-    for name, pred in new.items():
-        res.hypotheses += rd.build(pred, effects[name])
+                self.undeclared.setdefault(pname, (act.name, lit.node))
+            elif (done := self.translate(lit, pred, scope, act.name)) is None:
+                del self.new[pname]
+                self.dropped.add(pname)
+            else:
+                self.effects.setdefault(pname, {}).setdefault(act.name, []).append(done)
+        return True
 
 
 # -- the completed domain as logic objects -------------------------------------------------------
