@@ -212,6 +212,7 @@ def test_deep_nesting_is_a_clear_extract_error_not_a_recursion_error() -> None:
     dom = prompt_domain_of_partial(BLOCKS)
     deep = "```pddl\n(define (domain blocks)\n (:action stack :effect " + "(and " * 100_000 + ")" * 100_000 + "))\n```"
     [block] = find_blocks(deep, "define")
+    assert repr(block).startswith("Block(text='(define (domain blocks)")  # shown without walking the form
     with pytest.raises(ExtractError, match="nests deeper than 200 levels") as err:
         block.checked_form()
     assert isinstance(err.value, InputError) and isinstance(err.value, ValueError)

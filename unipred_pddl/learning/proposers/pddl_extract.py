@@ -71,7 +71,7 @@ class ExtractError(InputError, ValueError):
 class Block:
     """One ``(head ...)`` form of the answer, after the safe repairs."""
 
-    form: SList
+    form: SList = field(repr=False, compare=False)  # may nest deeply: never printed or compared recursively
     text: str  # the form as written, lower case
     offset: int  # character offset of its "(" in the answer
     repairs: tuple[str, ...] = ()
