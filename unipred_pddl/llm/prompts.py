@@ -113,6 +113,10 @@ class PromptDomain:
 
     # -- rendering ------------------------------------------------------------------------------
     def to_pddl(self) -> str:
+        """The partial domain as the prompts show it. Laid out here rather than by
+        ``pddl_io.write_domain``: comments label the given predicates and every parameter carries its
+        own type, which the writer's normal form does not do (it merges ``?a ?b - t``). It reads as
+        the same domain as ``pddl_extract.completed_domain(self, [])`` (checked by the tests)."""
         by_parent: dict[str, list[str]] = {}
         for t, parent in self.types:
             by_parent.setdefault(parent or "object", []).append(t)
