@@ -12,7 +12,7 @@ from unipred_pddl.data import State
 from unipred_pddl.pddl_io import read_domain
 
 
-def best_oracle_match(env, classifier, states: Sequence[State]) -> tuple[str, float]:  # type: ignore[no-untyped-def]
+def best_oracle_match(env, classifier, states: Sequence[State]) -> tuple[str, float]:
     """(oracle predicate, possibly "not ..."-prefixed, agreement on every grounding of ``states``),
     matching parameter types up to argument order."""
     oracle = env.oracle()

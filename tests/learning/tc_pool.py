@@ -69,7 +69,7 @@ def learned_pool() -> list[LearnedPredicate]:
             for name, (types, _, effs) in SPECS.items()]
 
 
-def mixed_demos(n: int, seed: int = 0):  # type: ignore[no-untyped-def]
+def mixed_demos(n: int, seed: int = 0):
     """``n`` oracle demonstrations of 2-toy Table Clean tasks whose start varies like the test
     distribution's (hand empty / holding the towel / holding a toy; box near or far). The env's
     own ``train`` split always starts with the hand empty and the towel in the box, so the towel is
@@ -97,7 +97,7 @@ def mixed_demos(n: int, seed: int = 0):  # type: ignore[no-untyped-def]
     return env, ds
 
 
-def sample_test_tasks(env, n: int, scenario: str | None = None, seed: int = 99):  # type: ignore[no-untyped-def]
+def sample_test_tasks(env, n: int, scenario: str | None = None, seed: int = 99):
     """The first ``n`` tasks of the env's test split (3 toys), optionally of one scenario."""
     import numpy as np
 

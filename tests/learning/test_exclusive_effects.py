@@ -90,7 +90,7 @@ def test_exclusive_effect_rules_json_and_parameter_orders() -> None:
     with pytest.raises(ValueError, match="not a parameter position"):
         ControllerEffect("look", A, (0, 1), exclusive=2)
     with pytest.raises(ValueError, match="not a bool"):
-        ControllerEffect("look", A, (0, 1), exclusive=True)  # type: ignore[arg-type]
+        ControllerEffect("look", A, (0, 1), exclusive=True)
     # plain effects keep the JSON (and so keys, digests, names) of earlier versions
     assert PLAIN.key == '{"effects":[["look",1,[0,1]]],"scope":null,"types":["robot","ball"]}'
     assert LOOKING.to_json()["effects"] == [["look", 1, [0, 1], 1]]
@@ -145,7 +145,7 @@ def test_only_the_exclusive_hypothesis_trains_to_a_low_loss() -> None:
 # -- operators and PDDL --------------------------------------------------------------------------------
 
 @pytest.fixture(scope="module")
-def looking_domain():  # type: ignore[no-untyped-def]
+def looking_domain():
     ds = looking_world(n_traj=6)
     pred = LOOKING.predicate("looking")
     # a static predicate true of every ball gives look a precondition: VAL (the version we call)
@@ -161,7 +161,7 @@ def looking_domain():  # type: ignore[no-untyped-def]
             build_domain("looking", TYPES, [pred, present], plain_ops, ()))
 
 
-def test_the_operator_deletes_every_other_atom_before_adding(looking_domain) -> None:  # type: ignore[no-untyped-def]
+def test_the_operator_deletes_every_other_atom_before_adding(looking_domain) -> None:
     from unipred_pddl.pddl_io import write_domain
 
     pred, dom, plain = looking_domain
@@ -176,7 +176,7 @@ def test_the_operator_deletes_every_other_atom_before_adding(looking_domain) -> 
     assert "forall" not in write_domain(plain)
 
 
-def test_exported_domain_is_solved_by_fd_and_builtin_and_val_accepts(looking_domain, tmp_path) -> None:  # type: ignore[no-untyped-def]
+def test_exported_domain_is_solved_by_fd_and_builtin_and_val_accepts(looking_domain, tmp_path) -> None:
     from unipred_pddl.pddl_io import read_task, write_domain, write_problem
     from unipred_pddl.planning import plan, run_val, validate_plan
     from unipred_pddl.planning.fd import solve_files
@@ -229,7 +229,7 @@ def test_offline_offers_the_exclusive_add_where_the_sequences_reject_the_plain_o
 def test_enumerate_offers_exclusive_adds_when_asked() -> None:
     ctx = build_context(looking_world())
 
-    def look_sig(cfg: EnumerateConfig):  # type: ignore[no-untyped-def]
+    def look_sig(cfg: EnumerateConfig):
         (sig,) = [s for s in EnumerateProposer(cfg).signatures(ctx) if s.types == ("ball", "robot")]
         return sig
 

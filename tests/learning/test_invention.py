@@ -26,23 +26,23 @@ SIGS = (("ball", "robot"), ("robot",))
 
 
 @pytest.fixture(scope="module")
-def data():  # type: ignore[no-untyped-def]
+def data():
     return make_dataset(n_traj=12, n_balls=3, steps=12, seed=0)
 
 
 @pytest.fixture(scope="module")
-def full(data):  # type: ignore[no-untyped-def]
+def full(data):
     return invent_predicates(data, EnumerateProposer(EnumerateConfig(signatures=SIGS)), (), CFG)
 
 
-def agreement(entry, truth, states, order) -> float:  # type: ignore[no-untyped-def]
+def agreement(entry, truth, states, order) -> float:
     res = entry.classifier.probabilities_batch(states)
     hits = [(p >= 0.5) == truth(s, tuple(objs[i] for i in order))
             for s, (g, ps) in zip(states, res, strict=True) for objs, p in zip(g, ps, strict=True)]
     return float(np.mean(hits))
 
 
-def test_enumerate_prunes_with_data_and_loss(data) -> None:  # type: ignore[no-untyped-def]
+def test_enumerate_prunes_with_data_and_loss(data) -> None:
     ctx = build_context(data)
     prop = EnumerateProposer()
     sigs = {s.types: s for s in prop.signatures(ctx)}
@@ -57,7 +57,7 @@ def test_enumerate_prunes_with_data_and_loss(data) -> None:  # type: ignore[no-u
     assert prop.tree_size(ctx) > 10
 
 
-def test_invention_recovers_hidden_predicates(full) -> None:  # type: ignore[no-untyped-def]
+def test_invention_recovers_hidden_predicates(full) -> None:
     pool = full
     m = pool.metrics
     assert m["classifier_trainings"] == len(pool.history) > 0 and m["tau_predinv_s"] > 0
@@ -80,7 +80,7 @@ def test_invention_recovers_hidden_predicates(full) -> None:  # type: ignore[no-
                                    for s in atoms for a in s)
 
 
-def test_resume_retrains_nothing_finished(data, full, tmp_path) -> None:  # type: ignore[no-untyped-def]
+def test_resume_retrains_nothing_finished(data, full, tmp_path) -> None:
     prop = EnumerateProposer(EnumerateConfig(signatures=SIGS))
     part = invent_predicates(data, prop, (), InventionConfig(max_trainings=7, train=CFG.train), tmp_path)
     assert part.metrics["classifier_trainings"] == 7 and PredicatePool.exists(tmp_path)
@@ -119,11 +119,11 @@ def test_config_from_json_and_proposer_registry() -> None:
         make_proposer("nope")
 
 
-def test_predicates_equal_to_a_given_one_or_its_negation_are_redundant(data, full) -> None:  # type: ignore[no-untyped-def]
+def test_predicates_equal_to_a_given_one_or_its_negation_are_redundant(data, full) -> None:
     # given: held(b) (= holding(b, r) without the robot argument) and busy(r) (= ¬hand-empty(r))
     held = Predicate("held", (Variable("?b", ("ball",)),), PredicateKind.GOAL)
     busy = Predicate("busy", (Variable("?r", ("robot",)),), PredicateKind.GOAL)
-    given = {"held": lambda s, o: truth_holding(s, (None, o[0])),  # type: ignore[arg-type]
+    given = {"held": lambda s, o: truth_holding(s, (None, o[0])),
              "busy": lambda s, o: not truth_hand_empty(s, o)}
     prop = EnumerateProposer(EnumerateConfig(signatures=SIGS))
     pool = invent_predicates(data, prop, (held, busy), CFG, given_classifiers=given)

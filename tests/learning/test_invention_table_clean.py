@@ -17,7 +17,7 @@ EXPECTED = {"holding-toy": ("robot", "toy"), "on-table": ("table", "toy"), "near
             "holding-towel": ("robot", "towel"), "towel-in-box": ("box", "towel")}
 
 
-def _run(demos: int, signatures: tuple[tuple[str, ...], ...] | None, epochs: int):  # type: ignore[no-untyped-def]
+def _run(demos: int, signatures: tuple[tuple[str, ...], ...] | None, epochs: int):
     env = envs2d.make_env("table_clean")
     ds, _ = oracle_mod.collect_demos(env, "train", demos, 0)
     test, _ = oracle_mod.collect_demos(env, "test", 6, 1000)

@@ -11,7 +11,7 @@ from unipred_pddl.learning.pipeline import run_pipeline
 
 
 @pytest.mark.slow
-def test_invented_model_solves_unseen_three_toy_tasks(tmp_path) -> None:  # type: ignore[no-untyped-def]
+def test_invented_model_solves_unseen_three_toy_tasks(tmp_path) -> None:
     env, ds = mixed_demos(20, seed=0)
     ds.save(tmp_path / "data")
     cfg = LearnConfig(data=DataConfig(domain="table_clean", data=str(tmp_path / "data")),

@@ -19,14 +19,14 @@ ABLATION = SelectionConfig(derived_aware=False, given_forms=())
 
 
 @pytest.fixture(scope="module")
-def learned():  # type: ignore[no-untyped-def]
+def learned():
     env, ds = mixed_demos(12, seed=0)
     aware, _ = learn_from_pool(ds, env.given_domain(), learned_pool(), AWARE, FAST)
     ablation, _ = learn_from_pool(ds, env.given_domain(), learned_pool(), ABLATION, FAST)
     return env, ds, aware, ablation
 
 
-def test_same_seed_gives_a_byte_identical_domain(learned, tmp_path) -> None:  # type: ignore[no-untyped-def]
+def test_same_seed_gives_a_byte_identical_domain(learned, tmp_path) -> None:
     env, ds, aware, _ = learned
     again, _ = learn_from_pool(ds, env.given_domain(), learned_pool(), AWARE, FAST)
     tasks = [(t.name + str(i), env.observe(t.init), t.goal) for i, (t, _) in enumerate(sample_test_tasks(env, 3))]
@@ -38,7 +38,7 @@ def test_same_seed_gives_a_byte_identical_domain(learned, tmp_path) -> None:  # 
     assert "(:derived" in a[0].read_text()
 
 
-def test_ground_and_save_load_round_trip(learned, tmp_path) -> None:  # type: ignore[no-untyped-def]
+def test_ground_and_save_load_round_trip(learned, tmp_path) -> None:
     env, ds, aware, _ = learned
     aware.save(tmp_path / "m")
     back = LearnedModel.load(tmp_path / "m", env.classifiers())
@@ -55,7 +55,7 @@ def test_ground_and_save_load_round_trip(learned, tmp_path) -> None:  # type: ig
     assert (back.samplers[a0.controller].mean(s, a0.objects) == aware.samplers[a0.controller].mean(s, a0.objects)).all()
 
 
-def test_exported_pddl_is_solved_by_fd_and_builtin_and_val_accepts(learned, tmp_path) -> None:  # type: ignore[no-untyped-def]
+def test_exported_pddl_is_solved_by_fd_and_builtin_and_val_accepts(learned, tmp_path) -> None:
     from unipred_pddl.pddl_io import read_task
     from unipred_pddl.planning import plan, run_val, validate_plan
     from unipred_pddl.planning.fd import solve_files
@@ -77,7 +77,7 @@ def test_exported_pddl_is_solved_by_fd_and_builtin_and_val_accepts(learned, tmp_
             assert run_val(dom, prob, pf).valid
 
 
-def test_learned_model_solves_unseen_three_toy_tasks_and_the_ablation_does_not(learned) -> None:  # type: ignore[no-untyped-def]
+def test_learned_model_solves_unseen_three_toy_tasks_and_the_ablation_does_not(learned) -> None:
     env, _, aware, ablation = learned
     # holding the towel with toys on the table: the tasks where "no toy on the table" decides
     tasks = sample_test_tasks(env, 4, scenario="holding-towel")
@@ -94,12 +94,12 @@ def test_learned_model_solves_unseen_three_toy_tasks_and_the_ablation_does_not(l
     assert all(len(t.objects) == 7 for t, _ in others)  # robot, 3 toys, box, towel, table
 
 
-def test_closed_loop_replans_when_the_world_differs_from_the_plan(learned) -> None:  # type: ignore[no-untyped-def]
+def test_closed_loop_replans_when_the_world_differs_from_the_plan(learned) -> None:
     env, _, aware, _ = learned
     (task, rng), = sample_test_tasks(env, 1, scenario="holding-toy")
     failed = {"n": 0}
 
-    def slippery(state, action):  # type: ignore[no-untyped-def]
+    def slippery(state, action):
         # the first pick in the world slips: nothing happens (the simulator used for refinement
         # does not know this); the executor must notice from the re-grounded atoms and replan
         if action.controller == "pick-toy-from-table" and failed["n"] == 0:

@@ -28,11 +28,11 @@ def effects(h: EffectHypothesis) -> frozenset:
 
 
 @pytest.fixture(scope="module")
-def ctx():  # type: ignore[no-untyped-def]
+def ctx():
     return build_context(make_dataset(n_traj=16))
 
 
-def test_candidates_are_sequence_consistent_and_ranked(ctx) -> None:  # type: ignore[no-untyped-def]
+def test_candidates_are_sequence_consistent_and_ranked(ctx) -> None:
     cands = OfflineProposer(OfflineConfig(keep_negations=False)).candidates(ctx)
     got = [effects(c.hypothesis) for c in cands]
     assert effects(HELD) in got and effects(BUSY) in got
@@ -44,7 +44,7 @@ def test_candidates_are_sequence_consistent_and_ranked(ctx) -> None:  # type: ig
         assert sum(e.kind is A for e in c.hypothesis.effects) >= sum(e.kind is D for e in c.hypothesis.effects)
     # holding(r, b) says nothing held(b) does not (one robot): only one is kept, the one without
     # the robot, which moves under pick and place (its derived forms would be about the robot)
-    def has_holding(cs) -> bool:  # type: ignore[no-untyped-def]
+    def has_holding(cs) -> bool:
         return any(c.hypothesis.types == ("ball", "robot") and effects(c.hypothesis) == effects(HOLDING) for c in cs)
 
     assert not has_holding(cands)
@@ -54,7 +54,7 @@ def test_candidates_are_sequence_consistent_and_ranked(ctx) -> None:  # type: ig
     assert effects(HELD.negated()) in [effects(c.hypothesis) for c in both] and len(both) == 2 * len(cands)
 
 
-def test_propose_is_pure_and_uses_loss_feedback(ctx) -> None:  # type: ignore[no-untyped-def]
+def test_propose_is_pure_and_uses_loss_feedback(ctx) -> None:
     p = OfflineProposer(OfflineConfig(chunk=1, max_tier=100))
     first = p.propose(ctx, History())
     assert first == OfflineProposer(OfflineConfig(chunk=1, max_tier=100)).propose(ctx, History())
@@ -83,7 +83,7 @@ def test_needs_fewer_trainings_than_enumerate_for_the_same_predicates() -> None:
     assert n_off * 2 <= n_enum, (n_off, n_enum)
     assert t_off < enum.metrics["tau_predinv_s"]
 
-    def canon(pool) -> set:  # type: ignore[no-untyped-def]
+    def canon(pool) -> set:
         # up to negation and the robot argument (one robot): what the predicates say about the data
         out = set()
         for e in pool.entries:
@@ -97,7 +97,7 @@ def test_needs_fewer_trainings_than_enumerate_for_the_same_predicates() -> None:
         {("pick", -1), ("place", 1)} in {frozenset(x) for x in canon(off)}
 
 
-def test_candidates_far_down_the_screen_are_never_trained(ctx) -> None:  # type: ignore[no-untyped-def]
+def test_candidates_far_down_the_screen_are_never_trained(ctx) -> None:
     p = OfflineProposer(OfflineConfig(chunk=8))
     far = [c.hypothesis for c in p.candidates(ctx) if c.tier > 1]
     assert far  # the add-only hypotheses: their labels are not a function of the observations
@@ -124,7 +124,7 @@ def test_an_argument_a_given_static_predicate_pins_is_left_out() -> None:
     env = make_env("satellites")
     ds, _ = collect_demos(env, "train", 12, 0)
 
-    def calibrated(ctx) -> set:  # type: ignore[no-untyped-def]
+    def calibrated(ctx) -> set:
         return {c.hypothesis.types for c in OfflineProposer().candidates(ctx)
                 if {(e.controller, e.kind) for e in c.hypothesis.effects} == {("calibrate", A)}}
 

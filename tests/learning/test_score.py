@@ -28,7 +28,7 @@ def problem(n: int) -> str:
     return f"(define (problem p) (:domain marks) (:objects {objs} - thing) (:init) (:goal (and {goal})))"
 
 
-def brute_force(gt, s: int, d: int) -> int:  # type: ignore[no-untyped-def]
+def brute_force(gt, s: int, d: int) -> int:
     if gt.is_goal(s):
         return 1
     if d == 0:

@@ -15,7 +15,7 @@ from unipred_pddl.logic import Atom, PredicateKind
 
 
 @pytest.fixture(scope="module")
-def setting():  # type: ignore[no-untyped-def]
+def setting():
     env, ds = mixed_demos(12, seed=0)
     pool = learned_pool()
     demos = ground_demos(ds, env.given_domain(), pool)
@@ -23,16 +23,16 @@ def setting():  # type: ignore[no-untyped-def]
     return env, ds, demos, cands
 
 
-def _ops(model):  # type: ignore[no-untyped-def]
+def _ops(model):
     return {o.name: o for o in model.domain.operators}
 
 
-def _atoms(f):  # type: ignore[no-untyped-def]
+def _atoms(f):
     return {(a.predicate.name, *(t.name for t in a.terms)) for a in (f.parts if hasattr(f, "parts") else (f,))
             if isinstance(a, Atom)}
 
 
-def test_intersection_rule_preconditions_and_hypothesis_effects(setting) -> None:  # type: ignore[no-untyped-def]
+def test_intersection_rule_preconditions_and_hypothesis_effects(setting) -> None:
     env, ds, demos, cands = setting
     by = {c.name: c for c in cands}
     m = assemble("tc", ds.types, ds.controllers, demos, env.given_predicates,
@@ -55,7 +55,7 @@ def test_intersection_rule_preconditions_and_hypothesis_effects(setting) -> None
                                  for a in ops["wipe-table"].effects[0].add}
 
 
-def test_derived_predicates_only_in_preconditions(setting) -> None:  # type: ignore[no-untyped-def]
+def test_derived_predicates_only_in_preconditions(setting) -> None:
     env, ds, demos, cands = setting
     by = {c.name: c for c in cands}
     clear = derived_form(by["q-ontable"].predicate, "forall-not", 0)
@@ -76,7 +76,7 @@ def test_derived_predicates_only_in_preconditions(setting) -> None:  # type: ign
             assert "q-ontable-forall0-not" not in {a.predicate.name for a in (*e.add, *e.delete)}
 
 
-def test_derived_aware_selection_finds_the_quantified_precondition(setting) -> None:  # type: ignore[no-untyped-def]
+def test_derived_aware_selection_finds_the_quantified_precondition(setting) -> None:
     env, ds, demos, cands = setting
     # the pool's own forms only (the given predicates' forms are tested below)
     res = Selector("tc", ds.types, ds.controllers, demos, env.given_predicates, cands,
@@ -93,7 +93,7 @@ def test_derived_aware_selection_finds_the_quantified_precondition(setting) -> N
     assert res.last_round and min(res.last_round.values()) >= res.J
 
 
-def test_ablation_treats_derived_candidates_like_basic_ones(setting) -> None:  # type: ignore[no-untyped-def]
+def test_ablation_treats_derived_candidates_like_basic_ones(setting) -> None:
     env, ds, demos, cands = setting
     res = Selector("tc", ds.types, ds.controllers, demos, env.given_predicates, cands,
                    SelectionConfig(derived_aware=False, given_forms=())).run()
@@ -104,7 +104,7 @@ def test_ablation_treats_derived_candidates_like_basic_ones(setting) -> None:  #
     assert scored["q-ontable-forall0-not"] >= SelectionConfig().score.fail_penalty
 
 
-def test_given_goal_predicates_offer_their_forall_not_forms(setting) -> None:  # type: ignore[no-untyped-def]
+def test_given_goal_predicates_offer_their_forall_not_forms(setting) -> None:
     env, ds, demos, cands = setting
     res = Selector("tc", ds.types, ds.controllers, demos, env.given_predicates, cands,
                    SelectionConfig(max_selected=1)).run()
@@ -120,7 +120,7 @@ def test_given_goal_predicates_offer_their_forall_not_forms(setting) -> None:  #
     assert set(off.curve[0].candidates) == first - want
 
 
-def test_one_misgrounded_state_does_not_drop_a_precondition_below_full_support(setting) -> None:  # type: ignore[no-untyped-def]
+def test_one_misgrounded_state_does_not_drop_a_precondition_below_full_support(setting) -> None:
     import copy
 
     from unipred_pddl.learning.operators import learn_operators

@@ -45,7 +45,7 @@ GOOD_BLOCKS = """(define (domain blocks)
     :effect (and (ontable ?b) (hand-empty ?r) (not (holding ?r ?b)))))"""
 
 
-def effects_of(res, name):  # type: ignore[no-untyped-def]
+def effects_of(res, name):
     [h] = [n.hypothesis for n in res.hypotheses if n.name == name]
     return {(e.controller, int(e.kind), e.arg_map) for e in h.effects}
 
@@ -136,7 +136,7 @@ def test_patterns_in_free_text_and_repeated_effects() -> None:
     assert names.count("holding") == 1 and names.count("near") == 2 and "bad" not in names
     assert any("bad: wrong arity" in p for p in res.problems)
     h = res.hypotheses[0].hypothesis
-    assert h.effect_of("pick-toy-from-table").kind is EffectKind.ADD  # type: ignore[union-attr]
+    assert h.effect_of("pick-toy-from-table").kind is EffectKind.ADD
     again = parse_patterns(render_pattern("holding", h, dom), dom)
     assert again.hypotheses[0].hypothesis == h
 

@@ -9,9 +9,12 @@ from __future__ import annotations
 import json
 import sys
 from pathlib import Path
-from typing import Annotated
+from typing import TYPE_CHECKING, Annotated
 
 import typer
+
+if TYPE_CHECKING:
+    from envs2d import Env
 
 
 def _err(msg: str, code: int = 2) -> typer.Exit:
@@ -19,7 +22,7 @@ def _err(msg: str, code: int = 2) -> typer.Exit:
     return typer.Exit(code)
 
 
-def _env(domain: str):
+def _env(domain: str) -> Env:
     from envs2d import UnknownEnvError, make_env
 
     try:
@@ -121,7 +124,7 @@ def eval_cmd(
         raise _err(f"--planner must be 'builtin' or 'fd', got {planner!r}")
     if not (run / "model" / "model.json").is_file():
         raise _err(f"{run}: no learned model (run `unipred learn --out {run}` first)")
-    cfg = EvalConfig(split, tasks, seed, BilevelConfig(planner=planner))
+    cfg = EvalConfig(split, tasks, seed, BilevelConfig(planner="fd" if planner == "fd" else "builtin"))
     with Progress(console=Console(stderr=True)) as bar:
         job = bar.add_task(f"eval {split}", total=tasks)
         try:

@@ -40,7 +40,7 @@ class ParamSpace:
         return a.shape[0] == self.dim and bool(
             np.all(a >= np.asarray(self.low) - tol) and np.all(a <= np.asarray(self.high) + tol))
 
-    def clip(self, x: Sequence[float]) -> np.ndarray:
+    def clip(self, x: Sequence[float] | np.ndarray) -> np.ndarray:
         return np.clip(np.asarray(x, dtype=np.float64).reshape(-1), self.low, self.high)
 
 

@@ -156,7 +156,7 @@ class Action:
     params: tuple[float, ...] = ()
 
     @staticmethod
-    def make(controller: str, objects: Sequence[Object | str], params: Sequence[float] = ()) -> Action:
+    def make(controller: str, objects: Sequence[Object | str], params: Sequence[float] | np.ndarray = ()) -> Action:
         return Action(controller, tuple(o if isinstance(o, str) else o.name for o in objects),
                       tuple(float(p) for p in np.asarray(params, dtype=np.float64).reshape(-1)))
 

@@ -25,7 +25,8 @@ from typing import Literal
 
 import numpy as np
 
-from unipred_pddl.data import Action, Simulator, State
+from unipred_pddl.data import Action, GoalAtom, Simulator, State
+from unipred_pddl.logic import Task
 
 from .model import LearnedModel
 
@@ -33,7 +34,7 @@ from .model import LearnedModel
 @dataclass(frozen=True)
 class BilevelConfig:
     planner: Literal["builtin", "fd"] = "builtin"
-    search: str = "gbfs"
+    search: Literal["gbfs", "astar"] = "gbfs"
     heuristic: str = "hff"
     planner_time_limit: float = 20.0
     samples_per_step: int = 10
@@ -109,7 +110,7 @@ class BilevelPlanner:
             expected.append(frozenset(k for k, i in basic if (s >> i) & 1))
         return Skeleton(steps, expected, frozenset(k for k, _ in basic), time.perf_counter() - t0)
 
-    def _fd_plan(self, task) -> list[tuple[str, tuple[str, ...]]] | None:
+    def _fd_plan(self, task: Task) -> list[tuple[str, tuple[str, ...]]] | None:
         from unipred_pddl.pddl_io import write_domain, write_problem
         from unipred_pddl.planning.fd import solve_files
 
@@ -142,7 +143,7 @@ class BilevelPlanner:
                                    self.config.max_samples)
 
     # -- closed loop ------------------------------------------------------------------------------
-    def solve(self, init: State, goal: Sequence[Sequence[str]], rng: np.random.Generator, name: str = "task",
+    def solve(self, init: State, goal: Sequence[GoalAtom], rng: np.random.Generator, name: str = "task",
               world_step: Callable[[State, Action], State] | None = None) -> EpisodeResult:
         cfg = self.config
         world = world_step or self.env.step

@@ -157,7 +157,7 @@ class PredicateNet(nn.Module):
         if self.pairs:
             mean = np.zeros(n_pair, np.float32) if pair_mean is None else pair_mean
             std = np.ones(n_pair, np.float32) if pair_std is None else pair_std
-            self.pair_norm: nn.Module | None = _Standardise(mean, std)
+            self.pair_norm: _Standardise | None = _Standardise(mean, std)
             self._pair_idx = [(i, j, torch.as_tensor(a), torch.as_tensor(b)) for i, j, a, b in self.pairs]
         else:
             self.pair_norm = None
@@ -169,7 +169,7 @@ class PredicateNet(nn.Module):
             n_pose = POSE_DIMS * len(self.poses)
             mean = np.zeros(n_pose, np.float32) if pose_mean is None else pose_mean
             std = np.ones(n_pose, np.float32) if pose_std is None else pose_std
-            self.pose_norm: nn.Module | None = _Standardise(mean, std)
+            self.pose_norm: _Standardise | None = _Standardise(mean, std)
             fine_cols = [POSE_DIMS * k + d for k in range(len(self.poses)) for d in POSE_FINE]
             self._pose_fine_cols = torch.as_tensor(fine_cols, dtype=torch.int64)
             n_in += n_pose + (len(fine_cols) if self.fine > 0 else 0)

@@ -134,14 +134,14 @@ class DatasetIndex:
         for t, rows in feats.items():
             p_list, c_list = pts[t], crops[t]
             points = None
-            if all(p is not None for p in p_list) and p_list:
-                n = num_points or max(int(p.shape[0]) for p in p_list)
-                points = np.stack([_resample_points(p, n) for p in p_list]).astype(np.float32)
+            point_sets = [p for p in p_list if p is not None]
+            if p_list and len(point_sets) == len(p_list):
+                n = num_points or max(int(p.shape[0]) for p in point_sets)
+                points = np.stack([_resample_points(p, n) for p in point_sets]).astype(np.float32)
             crop_arr = None
-            if all(c is not None for c in c_list) and c_list:
-                shapes = {c.shape for c in c_list}
-                if len(shapes) == 1:
-                    crop_arr = np.stack(c_list).astype(np.uint8)
+            crop_list = [c for c in c_list if c is not None]
+            if c_list and len(crop_list) == len(c_list) and len({c.shape for c in crop_list}) == 1:
+                crop_arr = np.stack(crop_list).astype(np.uint8)
             self.tables[t] = ObjectTable(t, tuple(fnames[t]), np.stack(rows).astype(np.float32),
                                          points, crop_arr, np.asarray(row_state[t], np.int64))
         self.obj_type = np.asarray(obj_type, dtype=object)
@@ -152,8 +152,8 @@ class DatasetIndex:
         n = len(ctrl)
         amax = max((len(a) for a in args), default=0)
         self.args = np.full((n, amax), -1, np.int64)
-        for i, a in enumerate(args):
-            self.args[i, :len(a)] = a
+        for i, arg_ids in enumerate(args):
+            self.args[i, :len(arg_ids)] = arg_ids
         self.ctrl = np.asarray(ctrl, np.int64)
         self.traj = np.asarray(traj_of, np.int64)
         self.step = np.asarray(step_of, np.int64)

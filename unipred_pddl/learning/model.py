@@ -104,8 +104,8 @@ class LearnedModel:
     def ground_many(self, states: Sequence[State], closure: bool = False) -> list[frozenset[GroundAtom]]:
         per_state: list[set[GroundAtom]] = [set() for _ in states]
         for _, g in self._grounders():
-            for acc, atoms in zip(per_state, g(list(states)), strict=True):
-                acc |= atoms
+            for acc, found in zip(per_state, g(list(states)), strict=True):
+                acc |= found
         out = []
         for s, atoms in zip(states, per_state, strict=True):
             universe = Universe(s.objects, self.hierarchy)

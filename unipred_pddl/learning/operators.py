@@ -230,7 +230,8 @@ def learn_operators(
         if precondition_support < 1.0:
             need = precondition_support * steps[c.name] - 1e-9
             demonstrated = frozenset(a for a, k in seen[c.name].items() if k >= need)
-        precondition = conjunction(sorted(demonstrated, key=_atom_key))
+        required: list[Atom] = sorted(demonstrated, key=_atom_key)
+        precondition = conjunction(required)
         effect = EffectClause(tuple(sorted(add, key=_atom_key)), tuple(sorted(delete, key=_atom_key)))
         clauses = ((effect,) if (add or delete) else ()) + tuple(
             sorted(exclusive, key=lambda x: _atom_key(x.delete[0])))

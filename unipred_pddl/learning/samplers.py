@@ -142,7 +142,7 @@ def training_pairs(dataset: Dataset, controller: str) -> tuple[np.ndarray, np.nd
     return np.stack(xs), np.stack(ys)
 
 
-def _train_net(x: np.ndarray, u: np.ndarray, d: int, config: SamplerConfig):
+def _train_net(x: np.ndarray, u: np.ndarray, d: int, config: SamplerConfig) -> dict[str, np.ndarray]:
     import torch
 
     k = x.shape[1]

@@ -30,6 +30,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Literal
 
 from unipred_pddl.logic import (
     And,
@@ -41,6 +42,9 @@ from unipred_pddl.logic import (
 
 from .operators import AbstractDemos, DemoTask
 
+if TYPE_CHECKING:
+    from unipred_pddl.planning.grounding import GroundTask
+
 
 @dataclass(frozen=True)
 class ScoreConfig:
@@ -51,7 +55,7 @@ class ScoreConfig:
     expansion_weight: float = 0.1
     path_weight: float = 0.5
     complexity_weight: float = 0.05
-    search: str = "astar"
+    search: Literal["gbfs", "astar"] = "astar"
     heuristic: str = "hff"
     node_limit: int = 5000
     time_limit: float = 10.0
@@ -135,7 +139,7 @@ def score_model(
     return ScoreResult(mean + config.complexity_weight * n_dynamic, results)
 
 
-def _replay(gt, task: DemoTask) -> tuple[bool, str, float]:
+def _replay(gt: GroundTask, task: DemoTask) -> tuple[bool, str, float]:
     """Whether the model admits the demonstrated skeleton, and sum_t log |applicable(s_t)|."""
     s = gt.init
     log_path = 0.0
@@ -153,7 +157,7 @@ def _replay(gt, task: DemoTask) -> tuple[bool, str, float]:
     return True, "", log_path
 
 
-def _log_count_plans(gt, horizon: int, budget: int) -> float | None:
+def _log_count_plans(gt: GroundTask, horizon: int, budget: int) -> float | None:
     """log of the number of operator sequences of length <= horizon that reach the goal (stopping
     at the first goal state); None when more than ``budget`` abstract states would have to be
     expanded.

@@ -181,9 +181,10 @@ def build_context(dataset: Dataset, given_predicates: Sequence[Predicate] = (),
         from ..operators import classifier_grounder
 
         firsts = [tr.states[0] for tr in dataset.trajectories]
-        per = [[frozenset() for _ in firsts]]
+        per: list[list[frozenset[tuple[str, ...]]]] = [[frozenset() for _ in firsts]]
+        classifiers = given_classifiers or {}
         for p in preds:
-            atoms = classifier_grounder(p, given_classifiers[p.name])(firsts)
+            atoms = classifier_grounder(p, classifiers[p.name])(firsts)
             per.append([frozenset((p.name, *(o.name for o in a.objects)) for a in s) for s in atoms])
         static = tuple(frozenset().union(*(col[i] for col in per)) for i in range(len(firsts)))
     return ProposerContext(tuple(dataset.types), tuple(dataset.controllers), tuple(given_predicates),
