@@ -20,12 +20,19 @@ TABLES = [Object("tab1", ("table",)), Object("tab2", ("table",))]
 U = Universe([*TOYS, *TABLES], TypeHierarchy(()))
 
 
+def test_forms_of_a_predicate_over_one_type_name_the_position() -> None:
+    same = Predicate("on", (Variable("?a", ("block",)), Variable("?b", ("block",))))
+    names = {f.name for f in derived_forms(same)}
+    assert {"not-any-block0-on", "not-any-block1-on", "some-block0-on"} <= names and len(names) == 9
+
+
 def test_forms_of_a_binary_predicate() -> None:
     forms = derived_forms(ON)
     assert len(forms) == 1 + 4 * 2
     names = [f.name for f in forms]
     assert len(set(names)) == len(names)
-    assert "on-forall0-not" in names and "on-exists1" in names and "on-not" in names
+    assert "not-any-toy-on" in names and "some-table-on" in names and "not-on" in names
+    assert "every-toy-on" in names and "not-every-table-on" in names
     for f in forms:
         assert f.predicate.kind is PredicateKind.DERIVED
         assert f.predicate.arity == (2 if f.form == "not" else 1)

@@ -13,7 +13,7 @@ from unipred_pddl.learning.selection import SelectionConfig
 
 FAST = SamplerConfig(epochs=150)
 # the threshold pool's own derived forms only: these tests are about derived-aware selection of
-# q-ontable-forall0-not against the ablation (the given predicates' forms: test_selection.py)
+# not-any-toy-q-ontable against the ablation (the given predicates' forms: test_selection.py)
 AWARE = SelectionConfig(derived_aware=True, given_forms=())
 ABLATION = SelectionConfig(derived_aware=False, given_forms=())
 
@@ -47,9 +47,9 @@ def test_ground_and_save_load_round_trip(learned, tmp_path) -> None:
     atoms = aware.ground(s)
     assert atoms == back.ground(s)
     names = {a.predicate.name for a in atoms}
-    assert "q-ontable" in names and "q-ontable-forall0-not" not in names  # derived: by closure
+    assert "q-ontable" in names and "not-any-toy-q-ontable" not in names  # derived: by closure
     closed = {a.key for a in aware.ground(ds.trajectories[0].states[-1], closure=True)}
-    assert ("q-ontable-forall0-not", "table1") in closed
+    assert ("not-any-toy-q-ontable", "table1") in closed
     a0 = ds.trajectories[0].actions[0]
     assert set(back.samplers) == set(aware.samplers)
     assert (back.samplers[a0.controller].mean(s, a0.objects) == aware.samplers[a0.controller].mean(s, a0.objects)).all()

@@ -6,7 +6,7 @@ from __future__ import annotations
 import pytest
 from tc_pool import learned_pool, mixed_demos
 
-from unipred_pddl.learning.derived_forms import derived_form
+from unipred_pddl.learning.derived_forms import derived_form, derived_forms
 from unipred_pddl.learning.domain_builder import assemble
 from unipred_pddl.learning.learned_predicate import LearnedPredicate
 from unipred_pddl.learning.pipeline import ground_demos
@@ -62,18 +62,18 @@ def test_derived_predicates_only_in_preconditions(setting) -> None:
     m = assemble("tc", ds.types, ds.controllers, demos, env.given_predicates,
                  [by["q-ontable"]], [clear], True)
     wipe = _ops(m)["wipe-table"]
-    assert ("q-ontable-forall0-not", "?tab") in _atoms(wipe.precondition)
+    assert ("not-any-toy-q-ontable", "?tab") in _atoms(wipe.precondition)
     for op in m.domain.operators:
         for e in op.effects:
             assert all(a.predicate.kind is not PredicateKind.DERIVED for a in (*e.add, *e.delete))
-    assert [ax.predicate.name for ax in m.domain.axioms] == ["q-ontable-forall0-not"]
+    assert [ax.predicate.name for ax in m.domain.axioms] == ["not-any-toy-q-ontable"]
     # the ablation: the same concept as a plain predicate gets no consistent effect from the data
     ab = assemble("tc", ds.types, ds.controllers, demos, env.given_predicates, [by["q-ontable"]], [clear], False)
     assert not ab.domain.axioms
-    assert ("q-ontable-forall0-not", "?tab") in _atoms(_ops(ab)["wipe-table"].precondition)
+    assert ("not-any-toy-q-ontable", "?tab") in _atoms(_ops(ab)["wipe-table"].precondition)
     for op in ab.domain.operators:
         for e in op.effects:
-            assert "q-ontable-forall0-not" not in {a.predicate.name for a in (*e.add, *e.delete)}
+            assert "not-any-toy-q-ontable" not in {a.predicate.name for a in (*e.add, *e.delete)}
 
 
 def test_derived_aware_selection_finds_the_quantified_precondition(setting) -> None:
@@ -81,7 +81,7 @@ def test_derived_aware_selection_finds_the_quantified_precondition(setting) -> N
     # the pool's own forms only (the given predicates' forms are tested below)
     res = Selector("tc", ds.types, ds.controllers, demos, env.given_predicates, cands,
                    SelectionConfig(derived_aware=True, given_forms=())).run()
-    assert "q-ontable-forall0-not" in [d.name for d in res.derived]
+    assert "not-any-toy-q-ontable" in [d.name for d in res.derived]
     assert {"q-free", "q-held", "q-ontable"} <= set(res.basic)
     js = [s.J for s in res.curve]
     assert js == sorted(js, reverse=True) and len(set(js)) == len(js)  # strictly decreasing
@@ -98,10 +98,10 @@ def test_ablation_treats_derived_candidates_like_basic_ones(setting) -> None:
     res = Selector("tc", ds.types, ds.controllers, demos, env.given_predicates, cands,
                    SelectionConfig(derived_aware=False, given_forms=())).run()
     names = [d.name for d in res.derived]
-    assert "q-ontable-forall0-not" not in names
+    assert "not-any-toy-q-ontable" not in names
     # it was a candidate and scored as a failure: the demonstrations' wipes cannot be replayed
     scored = {k: v for s in res.curve for k, v in s.candidates.items()} | res.last_round
-    assert scored["q-ontable-forall0-not"] >= SelectionConfig().score.fail_penalty
+    assert scored["not-any-toy-q-ontable"] >= SelectionConfig().score.fail_penalty
 
 
 def test_given_goal_predicates_offer_their_forall_not_forms(setting) -> None:
@@ -111,10 +111,10 @@ def test_given_goal_predicates_offer_their_forall_not_forms(setting) -> None:
     first = set(res.curve[0].candidates)
     goal = [p for p in env.given_predicates if p.kind is not PredicateKind.STATIC]
     # "nothing stands in this relation to x" for every argument of every goal predicate ...
-    want = {f"{p.name}-forall{i}-not" for p in goal for i in range(p.arity)}
+    want = {f.name for p in goal for f in derived_forms(p) if f.form == "forall-not"}
     assert want and want <= first
     # ... and no other form of them (their other forms mostly restate the demonstrations' order)
-    assert not any(n.startswith(tuple(f"{p.name}-" for p in goal)) for n in first - want)
+    assert not any(f.name in first for p in goal for f in derived_forms(p) if f.form != "forall-not")
     off = Selector("tc", ds.types, ds.controllers, demos, env.given_predicates, cands,
                    SelectionConfig(max_selected=1, given_forms=())).run()
     assert set(off.curve[0].candidates) == first - want

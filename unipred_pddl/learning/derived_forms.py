@@ -2,14 +2,14 @@
 
 For a basic ``P(x0, ..., xn-1)`` the forms are (paper, "Derived-aware Predicate Selection"):
 
-- ``P-not(x...)``            := ¬P(x...)
-- ``P-forall{i}(x≠i)``       := ∀xi. P(x...)
-- ``P-forall{i}-not(x≠i)``   := ∀xi. ¬P(x...)
-- ``P-exists{i}(x≠i)``       := ∃xi. P(x...)
-- ``P-exists{i}-not(x≠i)``   := ∃xi. ¬P(x...)
+- ``not-P(x...)``               := ¬P(x...)
+- ``every-<type of xi>-P(x≠i)``      := ∀xi. P(x...)
+- ``not-any-<type of xi>-P(x≠i)``    := ∀xi. ¬P(x...)
+- ``some-<type of xi>-P(x≠i)``       := ∃xi. P(x...)
+- ``not-every-<type of xi>-P(x≠i)``  := ∃xi. ¬P(x...)
 
 one quantifier over one argument at a time (the Table Clean "no toy on the table" concept is
-``on-table-forall0-not(?tab)``). Quantifiers range over every object of the argument's type, as
+``not-any-toy-on(?tab)``; names: ``learning.naming``). Quantifiers range over every object of the argument's type, as
 PDDL does, so the atoms computed here agree with the planners' closure of the exported axioms.
 """
 
@@ -31,6 +31,8 @@ from unipred_pddl.logic import (
     Universe,
     derived_closure,
 )
+
+from .naming import derived_name
 
 FORMS = ("not", "forall", "forall-not", "exists", "exists-not")
 
@@ -66,11 +68,8 @@ class DerivedForm:
         return {"name": self.name, "base": self.base.name, "form": self.form, "argument": self.argument}
 
 
-def form_name(base: str, form: str, argument: int | None) -> str:
-    if form == "not":
-        return f"{base}-not"
-    quant, _, neg = form.partition("-")
-    return f"{base}-{quant}{argument}" + ("-not" if neg else "")
+def form_name(base: Predicate, form: str, argument: int | None) -> str:
+    return derived_name(base.name, form, argument, tuple("-or-".join(v.types) for v in base.parameters))
 
 
 def derived_form(base: Predicate, form: str, argument: int | None = None) -> DerivedForm:
@@ -80,7 +79,7 @@ def derived_form(base: Predicate, form: str, argument: int | None = None) -> Der
     params = base.parameters
     body_atom = Atom(base, params)
     if form == "not":
-        pred = Predicate(form_name(base.name, form, None), params, PredicateKind.DERIVED)
+        pred = Predicate(form_name(base, form, None), params, PredicateKind.DERIVED)
         return DerivedForm(pred, Axiom(Atom(pred, params), Not(body_atom)), base, form, None)
     if argument is None or not 0 <= argument < base.arity:
         raise ValueError(f"{base.name}: form {form} needs an argument position in 0..{base.arity - 1}")
@@ -89,7 +88,7 @@ def derived_form(base: Predicate, form: str, argument: int | None = None) -> Der
     head_vars = tuple(v for i, v in enumerate(params) if i != argument)
     inner: Formula = Not(body_atom) if neg else body_atom
     body: Formula = Forall((bound,), inner) if quant == "forall" else Exists((bound,), inner)
-    pred = Predicate(form_name(base.name, form, argument), head_vars, PredicateKind.DERIVED)
+    pred = Predicate(form_name(base, form, argument), head_vars, PredicateKind.DERIVED)
     return DerivedForm(pred, Axiom(Atom(pred, head_vars), body), base, form, argument)
 
 

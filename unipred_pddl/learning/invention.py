@@ -36,6 +36,7 @@ from .encoders import auto_encoders
 from .grounding_index import DatasetIndex
 from .learned_predicate import LearnedPredicate, PredicateFolderError, load_predicates, save_predicates
 from .loss import score_from_loss
+from .naming import learned_predicate_name
 from .proposers.base import History, HistoryEntry, Proposer, ProposerContext, build_context
 
 if TYPE_CHECKING:
@@ -194,6 +195,12 @@ def invent_predicates(
             if config.dedupe_negations and 1.0 - agree >= config.dedupe_agreement:
                 return "not " + e.name
         return None
+    named_by_proposer = getattr(proposer, "predicate_name", None)
+
+    def proposed_name(h: EffectHypothesis) -> str | None:
+        name = named_by_proposer(h) if callable(named_by_proposer) else None
+        return name if isinstance(name, str) else None
+
     stop = "proposer exhausted"
     while True:
         if config.target is not None and len(pool) >= config.target:
@@ -239,9 +246,7 @@ def invent_predicates(
                     say(f"rejected {r.hypothesis.default_name()} {r.hypothesis.types}: its truth values on the "
                         f"dataset are those of the given {same}")
             if ok:
-                name = r.hypothesis.default_name()
-                while name in names or name in given_names:
-                    name += "x"
+                name = learned_predicate_name(r.hypothesis, names | given_names, proposed_name(r.hypothesis))
                 pred = r.hypothesis.predicate(name)
                 r.classifier.predicate = pred
                 pool.entries.append(LearnedPredicate(pred, r.hypothesis, r.classifier, r.val_loss, r.train_loss, score))

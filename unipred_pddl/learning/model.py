@@ -40,6 +40,7 @@ from unipred_pddl.logic import (
 
 from .derived_forms import DerivedForm
 from .learned_predicate import LearnedPredicate, load_predicates, save_predicates
+from .naming import pddl_name
 from .operators import StateGrounder, classifier_grounder
 from .samplers import ParamSampler
 
@@ -49,11 +50,6 @@ MODEL_VERSION = 1
 
 class ModelFolderError(InputError, ValueError):
     """A saved model that cannot be read or used as asked."""
-
-
-def _pddl_name(s: str) -> str:
-    out = "".join(c if c.isalnum() or c in "-_" else "-" for c in s.lower())
-    return out if out and out[0].isalpha() else "t" + out
 
 
 @dataclass
@@ -133,7 +129,7 @@ class LearnedModel:
 
     def problem(self, state: State, goal: Iterable[Sequence[str]], name: str = "task") -> Problem:
         init = self.ground(state)  # derived atoms of a derived-aware model: by the planner's closure
-        return Problem(_pddl_name(name), self.domain.name, tuple(state.objects), init,
+        return Problem(pddl_name(name), self.domain.name, tuple(state.objects), init,
                        And(self.goal_atoms(state.objects, goal)))
 
     def task(self, state: State, goal: Iterable[Sequence[str]], name: str = "task") -> Task:

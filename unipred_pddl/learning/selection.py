@@ -100,6 +100,25 @@ class Selector:
             if not demos.has(n):
                 raise KeyError(f"predicate {n} is not grounded in the demonstrations")
         self.evaluations = 0
+        # Candidates are tried, and ties in J broken, in an order that depends on what a candidate
+        # is (a basic predicate's signature and hypothesis digest; a derived form's base, form and
+        # argument), not on its display name: renaming predicates never changes what is selected.
+        self._base_key = {**{p.name: p.name for p in self.given},
+                          **{b.name: b.hypothesis.default_name() for b in self.pool.values()}}
+        self._keys: dict[str, str] = {n: self._base_key[n] for n in self.pool}
+
+    def _add_form(self, f: DerivedForm, forms: dict[str, DerivedForm], candidates: list[str]) -> None:
+        forms[f.name] = f
+        candidates.append(f.name)
+        base = self._base_key[f.base.name]
+        if f.form == "not":
+            self._keys[f.name] = f"{base}-not"
+        else:
+            quant, _, neg = f.form.partition("-")
+            self._keys[f.name] = f"{base}-{quant}{f.argument}" + ("-not" if neg else "")
+
+    def _order(self, name: str) -> str:
+        return self._keys[name]
 
     def _split(self, names: Sequence[str], forms: dict[str, DerivedForm]) -> tuple[list[LearnedPredicate],
                                                                                 list[DerivedForm]]:
@@ -119,16 +138,15 @@ class Selector:
         cfg = self.config
         selected: list[str] = []
         forms: dict[str, DerivedForm] = {}
-        candidates: list[str] = sorted(self.pool)
+        candidates: list[str] = sorted(self.pool, key=self._order)
         if cfg.given_forms:
             for p in self.given:
                 if p.kind is PredicateKind.STATIC:
                     continue
                 for f in derived_forms(p):
                     if f.form in cfg.given_forms and f.name not in self.pool and f.name not in forms:
-                        forms[f.name] = f
-                        candidates.append(f.name)
-            candidates.sort()
+                        self._add_form(f, forms, candidates)
+            candidates.sort(key=self._order)
         best_j = math.inf
         empty_j = self.evaluate([], forms).J
         curve: list[SelectionStep] = []
@@ -142,8 +160,8 @@ class Selector:
                 scores[c] = self.evaluate([*selected, c], forms).J
                 if progress is not None:
                     progress(step, c, scores[c])
-            # ties broken by name for determinism
-            psi_best = min(candidates, key=lambda c: (scores[c], c))
+            # ties broken by the candidates' order (see __init__) for determinism
+            psi_best = min(candidates, key=lambda c: (scores[c], self._order(c)))
             j_min = scores[psi_best]
             if j_min >= best_j:
                 why = f"no candidate lowers J below {best_j:.4g}"
@@ -157,9 +175,8 @@ class Selector:
             if psi_best in self.pool:
                 for f in derived_forms(self.pool[psi_best].predicate):
                     if f.name not in forms and f.name not in self.pool:
-                        forms[f.name] = f
-                        candidates.append(f.name)
-                candidates.sort()
+                        self._add_form(f, forms, candidates)
+                candidates.sort(key=self._order)
             if j_min < cfg.epsilon:
                 why = f"J {j_min:.4g} below epsilon {cfg.epsilon:g}"
                 break

@@ -1,0 +1,96 @@
+"""Readable names for learned predicates, made from what the data shows about them.
+
+A basic predicate is named by the controllers that change it, as its effect hypothesis says:
+``after-pick-toy-from-table-until-place-toy-in-box`` is made true by ``pick-toy-from-table`` and
+false by ``place-toy-in-box`` (the first adding and the first deleting controller, in the
+hypothesis's effect order); a predicate that only becomes true reads ``after-<controller>``, one that
+only becomes false ``until-<controller>``. Its parameters keep their types in the PDDL, so
+``(after-pick-toy-from-table-until-place-toy-in-box ?x0 - robot ?x1 - toy)`` reads as "the robot
+has picked the toy and not yet placed it".
+
+A derived form is named by its definition over its base predicate ``P``: ``not-P`` (¬P),
+``not-any-<type>-P`` (∀x ¬P: no object of that type stands in P), ``every-<type>-P`` (∀x P),
+``some-<type>-P`` (∃x P) and ``not-every-<type>-P`` (∃x ¬P), where ``<type>`` is the type of the
+quantified argument — with its position appended (``block0``) when the base has several arguments
+of that type. ``not-any-toy-on(?tab)`` is "no toy is on the table".
+
+Names are deterministic (the same hypothesis gets the same name in every run), valid PDDL names,
+and unique: a clash with a name already taken (a given predicate, an earlier pool member) appends
+the hypothesis's digest. A name a proposer gives (an LLM's ``holding``) is used when it is a valid,
+unused PDDL name.
+"""
+
+from __future__ import annotations
+
+import re
+from collections.abc import Collection
+
+from .effects import EffectHypothesis, EffectKind
+
+_VALID = re.compile(r"[a-z][a-z0-9_-]*\Z")
+_RESERVED = frozenset({"and", "or", "not", "imply", "forall", "exists", "when", "either", "object", "define",
+                       "domain", "problem", "increase", "decrease", "assign", "scale-up", "scale-down",
+                       "at", "over", "start", "end", "all", "preference", "total-cost"})
+MAX_LENGTH = 80
+
+
+def is_valid_name(name: str) -> bool:
+    """A PDDL name: a letter, then letters, digits, ``-`` or ``_``; no keyword."""
+    return bool(_VALID.match(name)) and name not in _RESERVED and not name.endswith("-")
+
+
+def pddl_name(text: str) -> str:
+    """``text`` lower-cased with every other character replaced by ``-`` (and a leading letter)."""
+    out = re.sub(r"-+", "-", "".join(c if c.isalnum() or c in "-_" else "-" for c in text.lower())).strip("-")
+    return out if out and out[0].isalpha() else "p-" + out
+
+
+def basic_name(h: EffectHypothesis) -> str:
+    """The readable name of a hypothesis (before clash handling; see the module docstring)."""
+    adds = [e.controller for e in h.effects if e.kind is EffectKind.ADD]
+    dels = [e.controller for e in h.effects if e.kind is EffectKind.DELETE]
+    if adds and dels:
+        name = f"after-{adds[0]}-until-{dels[0]}"
+    elif adds:
+        name = f"after-{adds[0]}"
+    elif dels:
+        name = f"until-{dels[0]}"
+    else:
+        name = "-".join(("unchanged", *h.types))
+    return pddl_name(name)[:MAX_LENGTH].rstrip("-")
+
+
+def unique_name(preferred: str, h: EffectHypothesis, taken: Collection[str]) -> str:
+    """``preferred`` if it is free, else it with the hypothesis's digest, else with a counter."""
+    if preferred not in taken:
+        return preferred
+    name = f"{preferred}-{h.digest}"
+    k = 2
+    while name in taken:
+        name = f"{preferred}-{h.digest}-{k}"
+        k += 1
+    return name
+
+
+def learned_predicate_name(h: EffectHypothesis, taken: Collection[str], proposed: str | None = None) -> str:
+    """The name of an accepted hypothesis: ``proposed`` (e.g. by an LLM) when it is a valid PDDL
+    name not yet taken, else the readable name made from its effects, made unique."""
+    if proposed:
+        candidate = proposed.strip().lower()
+        if is_valid_name(candidate) and candidate not in taken:
+            return candidate
+    return unique_name(basic_name(h), h, taken)
+
+
+FORM_PREFIX = {"forall-not": "not-any", "forall": "every", "exists": "some", "exists-not": "not-every"}
+
+
+def derived_name(base: str, form: str, argument: int | None, types: tuple[str, ...]) -> str:
+    """The name of a derived form of ``base`` whose parameters have ``types`` (see the module docstring)."""
+    if form == "not":
+        return f"not-{base}"
+    if argument is None:
+        raise ValueError(f"form {form} of {base} needs an argument position")
+    t = types[argument]
+    qualifier = f"{t}{argument}" if types.count(t) > 1 else t
+    return f"{FORM_PREFIX[form]}-{qualifier}-{base}"
