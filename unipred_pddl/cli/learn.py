@@ -13,13 +13,31 @@ from typing import TYPE_CHECKING, Annotated
 
 import typer
 
+from unipred_pddl.errors import EXIT_BAD_INPUT, EXIT_FAILED
+
 if TYPE_CHECKING:
     from envs2d import Env
 
 
-def _err(msg: str, code: int = 2) -> typer.Exit:
+def _err(msg: str, code: int = EXIT_BAD_INPUT) -> typer.Exit:
     print(f"error: {msg}", file=sys.stderr)
     return typer.Exit(code)
+
+
+def _internal(err: BaseException, log: Path) -> typer.Exit:
+    """An unexpected exception: its traceback goes to ``log`` (appended) and the exit code is 1,
+    so a bug is never reported as bad input."""
+    import traceback
+
+    text = "".join(traceback.format_exception(err))
+    try:
+        with open(log, "a") as fh:
+            fh.write(text)
+        where = f"; traceback in {log}"
+    except OSError:
+        print(text, file=sys.stderr)
+        where = ""
+    return _err(f"internal error: {type(err).__name__}: {err}{where}", EXIT_FAILED)
 
 
 def _env(domain: str) -> Env:
@@ -98,6 +116,8 @@ def learn_cmd(
             raise _err(str(e)) from None
         except ModuleNotFoundError as e:
             raise _err(f"{e} (a pipeline stage is not available in this installation)", 1) from None
+        except Exception as e:  # a bug, not bad input: exit 1 and say where the traceback is
+            raise _internal(e, out / "log.txt") from None
     metrics = json.loads((out / "metrics.json").read_text())
     console.log(f"selected: {', '.join(metrics.get('selected_predicates', []))}")
     print(json.dumps({k: metrics[k] for k in ("classifier_trainings", "tau_predinv_s", "tau_predsel_s",
@@ -115,6 +135,7 @@ def eval_cmd(
     from rich.console import Console
     from rich.progress import Progress
 
+    from unipred_pddl.errors import InputError
     from unipred_pddl.eval.learned import EvalConfig, evaluate_run, markdown_table
     from unipred_pddl.learning.bilevel import BilevelConfig
 
@@ -129,8 +150,10 @@ def eval_cmd(
         job = bar.add_task(f"eval {split}", total=tasks)
         try:
             res = evaluate_run(run, cfg, progress=lambda k, ok: bar.advance(job))
-        except (ValueError, FileNotFoundError) as e:
+        except InputError as e:
             raise _err(str(e)) from None
+        except Exception as e:
+            raise _internal(e, run / "log.txt") from None
     print(markdown_table(res), end="")
 
 
@@ -144,16 +167,17 @@ def export_cmd(
     """Write the learned domain (predicates, :derived axioms, operators) and grounded problems."""
     import numpy as np
 
+    from unipred_pddl.errors import InputError
     from unipred_pddl.eval.learned import EVAL_OFFSET
     from unipred_pddl.learning.model import LearnedModel
 
     if not (run / "model" / "model.json").is_file():
         raise _err(f"{run}: no learned model (run `unipred learn --out {run}` first)")
-    env = _env(LearnedModel.env_name_of(run / "model"))
-    model = LearnedModel.load(run / "model", env.classifiers())
     try:
+        env = _env(LearnedModel.env_name_of(run / "model"))
+        model = LearnedModel.load(run / "model", env.classifiers())
         model.check_env(env)
-    except ValueError as e:
+    except InputError as e:
         raise _err(str(e)) from None
     problems = []
     for k in range(tasks):
