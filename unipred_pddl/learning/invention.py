@@ -36,7 +36,7 @@ from .encoders import auto_encoders
 from .grounding_index import DatasetIndex
 from .learned_predicate import LearnedPredicate, PredicateFolderError, load_predicates, save_predicates
 from .loss import score_from_loss
-from .naming import learned_predicate_name
+from .naming import learned_predicate_names
 from .proposers.base import History, HistoryEntry, Proposer, ProposerContext, build_context
 
 if TYPE_CHECKING:
@@ -246,7 +246,12 @@ def invent_predicates(
                     say(f"rejected {r.hypothesis.default_name()} {r.hypothesis.types}: its truth values on the "
                         f"dataset are those of the given {same}")
             if ok:
-                name = learned_predicate_name(r.hypothesis, names | given_names, proposed_name(r.hypothesis))
+                name = r.hypothesis.default_name()  # unique while inventing; readable names at the end
+                while name in names or name in given_names:
+                    name += "x"
+                given_name = proposed_name(r.hypothesis)
+                if given_name:
+                    m["proposed_names"] = {**m.get("proposed_names", {}), r.hypothesis.key: given_name}
                 pred = r.hypothesis.predicate(name)
                 r.classifier.predicate = pred
                 pool.entries.append(LearnedPredicate(pred, r.hypothesis, r.classifier, r.val_loss, r.train_loss, score))
@@ -265,6 +270,8 @@ def invent_predicates(
     m["tau_predinv_s"] = base_tau + time.perf_counter() - t_start
     m["accepted"] = len(pool)
     m["stop"] = stop
+    pool.entries[:] = [e.renamed(n) for e, n in zip(pool.entries, learned_predicate_names(
+        [e.hypothesis for e in pool.entries], given_names, m.get("proposed_names")), strict=True)]
     extra = getattr(proposer, "metrics", None)  # e.g. LLM calls and tokens of the llm proposer
     if callable(extra):
         m.update(extra())

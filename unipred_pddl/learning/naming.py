@@ -15,15 +15,16 @@ quantified argument — with its position appended (``block0``) when the base ha
 of that type. ``not-any-toy-on(?tab)`` is "no toy is on the table".
 
 Names are deterministic (the same hypothesis gets the same name in every run), valid PDDL names,
-and unique: a clash with a name already taken (a given predicate, an earlier pool member) appends
-the hypothesis's digest. A name a proposer gives (an LLM's ``holding``) is used when it is a valid,
-unused PDDL name.
+and unique: hypotheses of one pool that would share a name, or whose name a given predicate has,
+get their digest appended. A name a proposer gives (an LLM's ``holding``) is used when it is a
+valid PDDL name.
 """
 
 from __future__ import annotations
 
 import re
-from collections.abc import Collection
+from collections import Counter
+from collections.abc import Collection, Mapping, Sequence
 
 from .effects import EffectHypothesis, EffectKind
 
@@ -61,25 +62,39 @@ def basic_name(h: EffectHypothesis) -> str:
 
 
 def unique_name(preferred: str, h: EffectHypothesis, taken: Collection[str]) -> str:
-    """``preferred`` if it is free, else it with the hypothesis's digest, else with a counter."""
-    if preferred not in taken:
-        return preferred
-    name = f"{preferred}-{h.digest}"
-    k = 2
+    """``preferred`` if it is free, else it with a counter."""
+    name, k = preferred, 2
     while name in taken:
-        name = f"{preferred}-{h.digest}-{k}"
+        name = f"{preferred}-{k}"
         k += 1
     return name
 
 
-def learned_predicate_name(h: EffectHypothesis, taken: Collection[str], proposed: str | None = None) -> str:
-    """The name of an accepted hypothesis: ``proposed`` (e.g. by an LLM) when it is a valid PDDL
-    name not yet taken, else the readable name made from its effects, made unique."""
-    if proposed:
-        candidate = proposed.strip().lower()
-        if is_valid_name(candidate) and candidate not in taken:
-            return candidate
-    return unique_name(basic_name(h), h, taken)
+def learned_predicate_names(hypotheses: Sequence[EffectHypothesis], taken: Collection[str],
+                            proposed: Mapping[str, str] | None = None) -> list[str]:
+    """Names for a pool of accepted hypotheses, one each, in their order.
+
+    Each hypothesis prefers the name a proposer gave it (``proposed[h.key]``, e.g. an LLM's) when
+    that is a valid PDDL name, else its readable name (``basic_name``). A preferred name that is
+    unique in the pool and not ``taken`` is used as it is; hypotheses that share one all get their
+    digest appended. The result depends only on the set of hypotheses, not on the order in which
+    they were accepted, so a resumed run names its predicates like an uninterrupted one.
+    """
+    proposed = proposed or {}
+
+    def preferred(h: EffectHypothesis) -> str:
+        p = proposed.get(h.key, "").strip().lower()
+        return p if is_valid_name(p) else basic_name(h)
+
+    wanted = [preferred(h) for h in hypotheses]
+    counts = Counter(wanted)
+    out: list[str] = []
+    used = set(taken)
+    for h, w in zip(hypotheses, wanted, strict=True):
+        name = w if counts[w] == 1 and w not in taken else unique_name(f"{w}-{h.digest}", h, used)
+        used.add(name)
+        out.append(name)
+    return out
 
 
 FORM_PREFIX = {"forall-not": "not-any", "forall": "every", "exists": "some", "exists-not": "not-every"}
