@@ -36,6 +36,7 @@ test-all: $(STAMP)
 lint: $(STAMP)
 	$(BIN)/ruff check unipred_pddl envs2d tests examples
 
+# The PDDL benchmarks read benchmarks/pddl (UNIPRED_BENCHMARKS=DIR reads a copy elsewhere).
 bench-pddl: $(STAMP)
 	$(BIN)/python -m unipred_pddl.eval.bench_pddl
 

@@ -1,31 +1,17 @@
-"""Shared test fixtures: where the external PDDL benchmarks live, and their manifest."""
+"""Shared test fixtures: the PDDL benchmark set (benchmarks/pddl) and its manifest."""
 
 from __future__ import annotations
 
 import csv
-import os
 from dataclasses import dataclass
 from pathlib import Path
 
 import pytest
 
+from unipred_pddl.pddl_io.bench import find_benchmarks
+
 REPO = Path(__file__).resolve().parents[1]
-
-
-def _find_benchmarks() -> Path:
-    env = os.environ.get("UNIPRED_BENCHMARKS")
-    candidates = [Path(env)] if env else []
-    candidates += [REPO.parent / "shared" / "benchmarks" / "pddl", REPO / "shared" / "benchmarks" / "pddl"]
-    for c in candidates:
-        if (c / "MANIFEST.tsv").exists():
-            return c
-    raise RuntimeError(
-        "external PDDL benchmarks not found: expected ../shared/benchmarks/pddl beside the checkout "
-        "(or set UNIPRED_BENCHMARKS)"
-    )
-
-
-BENCH = _find_benchmarks()
+BENCH = find_benchmarks()  # benchmarks/pddl in the repository, or $UNIPRED_BENCHMARKS
 
 
 @dataclass(frozen=True)

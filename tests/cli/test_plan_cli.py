@@ -11,11 +11,12 @@ import pytest
 from typer.testing import CliRunner
 
 from unipred_pddl.cli import app
+from unipred_pddl.pddl_io.bench import find_benchmarks
 
 REPO = Path(__file__).resolve().parents[2]
 TC = REPO / "domains_pddl" / "table_clean"
 DOMAIN, TRAIN = str(TC / "oracle.pddl"), str(TC / "problems" / "train-2toys.pddl")
-AXIOMS = REPO.parent / "shared" / "benchmarks" / "pddl" / "validation" / "inval-axioms"
+AXIOMS = find_benchmarks() / "validation" / "inval-axioms"
 runner = CliRunner()
 
 

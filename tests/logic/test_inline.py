@@ -10,9 +10,10 @@ import pytest
 from unipred_pddl.logic import Atom, Axiom, PredicateKind, derived_closure, evaluate
 from unipred_pddl.logic.inline import RecursiveAxiomsError, inline_derived
 from unipred_pddl.pddl_io import read_domain, read_task
+from unipred_pddl.pddl_io.bench import find_benchmarks
 
 REPO = Path(__file__).resolve().parents[2]
-BENCH_DERIVED = REPO.parent / "shared" / "benchmarks" / "pddl" / "derived"
+BENCH_DERIVED = find_benchmarks() / "derived"
 
 
 def _random_states(task, n: int, seed: int):

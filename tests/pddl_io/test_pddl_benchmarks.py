@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import csv
+import os
 import warnings
 from functools import cache
 from pathlib import Path
@@ -10,9 +11,9 @@ from pathlib import Path
 import pytest
 
 try:
-    from conftest import BENCH, PAIRS
+    from conftest import BENCH, PAIRS, REPO
 except ImportError:  # pragma: no cover - when tests/ is a package
-    from tests.conftest import BENCH, PAIRS
+    from tests.conftest import BENCH, PAIRS, REPO
 
 from unipred_pddl.logic import TRUE, Domain, Task
 from unipred_pddl.pddl_io import (
@@ -24,6 +25,7 @@ from unipred_pddl.pddl_io import (
     write_domain,
     write_problem,
 )
+from unipred_pddl.pddl_io.bench import BENCHMARKS_ENV
 
 
 @cache
@@ -68,8 +70,44 @@ def test_pair_fd_rejects_reads_or_raises_located_error(pair) -> None:  # type: i
     assert parse_domain(write_domain(task.domain)) == task.domain
 
 
-def test_benchmark_folder_is_the_shared_one() -> None:
+def test_benchmark_folder_ships_with_the_repository() -> None:
     assert (BENCH / "REFERENCE_RESULTS.tsv").exists()
+    if BENCHMARKS_ENV not in os.environ:
+        assert BENCH == REPO / "benchmarks" / "pddl"
+
+
+def test_the_environment_variable_points_at_a_copy_and_a_wrong_one_is_bad_input(monkeypatch: pytest.MonkeyPatch,
+                                                                                 tmp_path: Path) -> None:
+    from unipred_pddl.errors import InputError
+    from unipred_pddl.eval.bench_pddl import find_benchmarks as for_bench_pddl
+    from unipred_pddl.pddl_io.bench import find_benchmarks
+
+    monkeypatch.setenv(BENCHMARKS_ENV, str(BENCH))
+    assert find_benchmarks() == BENCH == for_bench_pddl()
+    monkeypatch.setenv(BENCHMARKS_ENV, str(tmp_path))
+    with pytest.raises(InputError, match=r"no MANIFEST\.tsv there"):
+        find_benchmarks()
+    with pytest.raises(SystemExit, match="benchmarks not found"):
+        for_bench_pddl()
+
+
+def test_every_copied_file_has_a_source_and_the_readme_names_each_source() -> None:
+    """SOURCES.tsv lists every file copied from elsewhere; what is not listed there is ours (the
+    manifests, Fast Downward's reference plans, the validation cases). The README names every
+    source repository with what is known of its licence."""
+    with open(BENCH / "SOURCES.tsv", newline="") as f:
+        sources = list(csv.DictReader(f, delimiter="\t"))
+    listed = {r["dest"] for r in sources}
+    ours = {"MANIFEST.tsv", "README.md", "REFERENCE_RESULTS.tsv", "SOURCES.tsv", "validation/CASES.tsv"}
+    files = {p.relative_to(BENCH).as_posix() for p in BENCH.rglob("*") if p.is_file()}
+    unlisted = sorted(f for f in files - listed - ours if not f.startswith("plans-fd/"))
+    assert not unlisted
+    assert listed <= files
+    for r in sources:
+        assert (BENCH / r["dest"]).stat().st_size == int(r["bytes"]), r["dest"]
+    readme = (BENCH / "README.md").read_text()
+    for repo in {r["repo"] for r in sources}:
+        assert f"github.com/{repo}" in readme, repo
 
 
 def _notes() -> dict[str, str]:

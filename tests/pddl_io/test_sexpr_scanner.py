@@ -13,9 +13,10 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from unipred_pddl.pddl_io import PDDLError
+from unipred_pddl.pddl_io.bench import find_benchmarks
 from unipred_pddl.pddl_io.sexpr import SList, Token, parse_sexprs, parse_sexprs_lark
 
-BENCH = Path(__file__).resolve().parents[2].parent / "shared" / "benchmarks" / "pddl"
+BENCH = find_benchmarks()
 FILES = sorted(p for p in BENCH.rglob("*.pddl"))
 
 

@@ -7,12 +7,13 @@ from pathlib import Path
 import pytest
 
 from unipred_pddl.pddl_io import read_task
+from unipred_pddl.pddl_io.bench import find_benchmarks
 from unipred_pddl.planning.fd import parse_plan_names, solve_files, solve_task
 from unipred_pddl.planning.validate import validate_plan
 
 REPO = Path(__file__).resolve().parents[2]
 TC = REPO / "domains_pddl" / "table_clean"
-BENCH = REPO.parent / "shared" / "benchmarks" / "pddl"
+BENCH = find_benchmarks()
 
 
 @pytest.mark.parametrize("problem", sorted(p.name for p in (TC / "problems").glob("*.pddl")))

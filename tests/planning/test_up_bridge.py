@@ -8,12 +8,13 @@ import pytest
 
 from unipred_pddl.logic.inline import RecursiveAxiomsError
 from unipred_pddl.pddl_io import read_task
+from unipred_pddl.pddl_io.bench import find_benchmarks
 from unipred_pddl.planning.up_bridge import solve_with_up, to_up_problem
 from unipred_pddl.planning.validate import validate_plan
 
 REPO = Path(__file__).resolve().parents[2]
 TC = REPO / "domains_pddl" / "table_clean"
-BENCH = REPO.parent / "shared" / "benchmarks" / "pddl"
+BENCH = find_benchmarks()
 
 
 def test_up_problem_has_no_derived_fluents_and_keeps_the_rest() -> None:

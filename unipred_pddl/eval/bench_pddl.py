@@ -1,4 +1,4 @@
-"""Sweep the external PDDL benchmarks with the built-in planner: read, solve, validate (ours + VAL).
+"""Sweep the PDDL benchmark set (benchmarks/pddl) with the built-in planner: read, solve, validate (ours + VAL).
 
 For each of the pairs in REFERENCE_RESULTS.tsv: read the files, plan with the built-in planner
 (default: lazy GBFS alternating hAdd and hFF, preferred operators, 60 s), validate the plan with our validator and
@@ -50,13 +50,15 @@ class Row:
 
 
 def find_benchmarks() -> Path:
-    env = os.environ.get("UNIPRED_BENCHMARKS")
-    here = Path(__file__).resolve().parents[2]
-    for c in ([Path(env)] if env else []) + [here.parent / "shared" / "benchmarks" / "pddl",
-                                              here / "shared" / "benchmarks" / "pddl"]:
-        if (c / "REFERENCE_RESULTS.tsv").exists():
-            return c
-    raise SystemExit("benchmarks not found: set UNIPRED_BENCHMARKS to .../shared/benchmarks/pddl")
+    """The benchmark set (``benchmarks/pddl``, or ``$UNIPRED_BENCHMARKS``); exits with the reason
+    when it is not there."""
+    from ..errors import UnipredError
+    from ..pddl_io.bench import find_benchmarks as locate
+
+    try:
+        return locate()
+    except UnipredError as e:
+        raise SystemExit(f"benchmarks not found: {e}") from None
 
 
 def _plan_steps(path: Path) -> int:

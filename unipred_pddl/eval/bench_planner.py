@@ -1,4 +1,4 @@
-"""Built-in planner vs Fast Downward on the external benchmark pairs, side by side in one run.
+"""Built-in planner vs Fast Downward on the benchmark pairs (benchmarks/pddl), side by side in one run.
 
 Both are timed end to end as a user runs them — a fresh process per task: ``unipred plan``
 (read + ground + search in Python) against Fast Downward's driver (translator + search, each its
@@ -14,7 +14,6 @@ from __future__ import annotations
 import argparse
 import csv
 import json
-import os
 import statistics
 import subprocess
 import sys
@@ -42,12 +41,15 @@ class Row:
 
 
 def find_benchmarks() -> Path:
-    env = os.environ.get("UNIPRED_BENCHMARKS")
-    here = Path(__file__).resolve().parents[2]
-    for c in ([Path(env)] if env else []) + [here.parent / "shared" / "benchmarks" / "pddl"]:
-        if (c / "REFERENCE_RESULTS.tsv").exists():
-            return c
-    raise SystemExit("benchmarks not found: set UNIPRED_BENCHMARKS to .../shared/benchmarks/pddl")
+    """The benchmark set (``benchmarks/pddl``, or ``$UNIPRED_BENCHMARKS``); exits with the reason
+    when it is not there."""
+    from ..errors import UnipredError
+    from ..pddl_io.bench import find_benchmarks as locate
+
+    try:
+        return locate()
+    except UnipredError as e:
+        raise SystemExit(f"benchmarks not found: {e}") from None
 
 
 def load_pairs(bench: Path, only: str) -> list[tuple[str, Path, Path, int | None]]:

@@ -1,14 +1,18 @@
-"""Read-time benchmark over the external PDDL benchmarks: ``python -m unipred_pddl.pddl_io.bench``.
+"""The shipped PDDL benchmark set, and a read-time benchmark over it: ``python -m unipred_pddl.pddl_io.bench``.
 
-Per pair: the best (CPU time) of ``--repeat`` in-process reads of domain + problem (parse and translate),
-and the write + re-read time; then a summary, and the cost of a fresh process importing
-``unipred_pddl.pddl_io`` (what every ``unipred`` call pays before it reads anything).
+``find_benchmarks()`` locates the benchmark set (``benchmarks/pddl`` in the repository, or the folder
+named by ``$UNIPRED_BENCHMARKS``); the tests, ``make bench-pddl`` and ``make bench-planner`` all use it.
+
+The benchmark: per pair, the best (CPU time) of ``--repeat`` in-process reads of domain + problem
+(parse and translate), and the write + re-read time; then a summary, and the cost of a fresh process
+importing ``unipred_pddl.pddl_io`` (what every ``unipred`` call pays before it reads anything).
 """
 
 from __future__ import annotations
 
 import argparse
 import csv
+import os
 import resource
 import statistics
 import subprocess
@@ -17,7 +21,28 @@ import time
 import warnings
 from pathlib import Path
 
+from ..errors import InputError, ToolMissingError
 from . import PDDLError, parse_domain, parse_problem, read_domain, read_problem, write_domain, write_problem
+
+BENCHMARKS_ENV = "UNIPRED_BENCHMARKS"
+REPO_BENCHMARKS = Path(__file__).resolve().parents[2] / "benchmarks" / "pddl"
+
+
+def find_benchmarks() -> Path:
+    """The PDDL benchmark folder (the one holding ``MANIFEST.tsv``): ``$UNIPRED_BENCHMARKS`` when
+    set, else ``benchmarks/pddl`` in the repository. It ships with the repository, not with an
+    installed wheel; there, point ``UNIPRED_BENCHMARKS`` at a copy."""
+    env = os.environ.get(BENCHMARKS_ENV)
+    if env:
+        path = Path(env)
+        if not (path / "MANIFEST.tsv").is_file():
+            raise InputError(f"{BENCHMARKS_ENV}={env}: no MANIFEST.tsv there (expected a copy of the "
+                             "repository's benchmarks/pddl)")
+        return path
+    if not (REPO_BENCHMARKS / "MANIFEST.tsv").is_file():
+        raise ToolMissingError(f"the PDDL benchmark set is not at {REPO_BENCHMARKS}: it ships with the "
+                               f"repository (benchmarks/pddl); set {BENCHMARKS_ENV} to a copy of it")
+    return REPO_BENCHMARKS
 
 
 def _pairs(bench: Path) -> list[tuple[str, Path, Path]]:
@@ -44,16 +69,17 @@ def _best(fn, repeat: int, clock=time.process_time) -> float:  # type: ignore[no
 
 def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    default = Path(__file__).resolve().parents[2].parent / "shared" / "benchmarks" / "pddl"
-    ap.add_argument("--bench", type=Path, default=default, help="the external benchmark folder")
+    ap.add_argument("--bench", type=Path, default=None,
+                    help=f"the benchmark folder (default: ${BENCHMARKS_ENV}, else benchmarks/pddl)")
     ap.add_argument("--repeat", type=int, default=5)
     ap.add_argument("--verbose", action="store_true")
     args = ap.parse_args(argv)
+    bench = args.bench if args.bench is not None else find_benchmarks()
     warnings.simplefilter("ignore")
     reads: list[tuple[str, float, int]] = []
     rejected = 0
     total = time.perf_counter()
-    for name, dpath, ppath in _pairs(args.bench):
+    for name, dpath, ppath in _pairs(bench):
         try:
             d = read_domain(dpath)
             p = read_problem(ppath, d)
