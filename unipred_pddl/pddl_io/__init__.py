@@ -1,17 +1,17 @@
 """PDDL I/O: read domain, problem and plan files into the symbolic core, and write them back.
 
-Design. The issue asked for "the ``pddl`` library's AST behind a lenient front end". Measured on
-../shared/benchmarks/pddl: ``pddl`` 0.5.1 parses only 62 of the 110 pairs, and its AST
-validation rejects input Fast Downward accepts (a type named ``object``, names that are
-keywords, missing requirements), so a front end that repaired text for it would have to
-re-implement most of a parser anyway and would still lose positions. We therefore read with our
-own lark LALR grammar for s-expressions (``sexpr``: comments anywhere, everything lowercased as
-Fast Downward does, positions on every token) and translate straight into the core
-(``reader``), which gives located errors for everything. The ``pddl`` library stays as an
-independent cross-check in the tests: wherever it parses an original file, it must also parse
+Design. Files are read with our own lark LALR grammar for s-expressions (``sexpr``: comments
+anywhere, everything lowercased as Fast Downward does, positions on every token) and translated
+straight into the core (``reader``), which gives located errors for everything. The ``pddl``
+library is not used for reading: measured on the benchmark set (benchmarks/pddl), ``pddl`` 0.5.1
+parses only 62 of the 110 pairs, and its validation rejects input Fast Downward accepts (a type
+named ``object``, names that are keywords, missing requirements); a front end that repaired text
+for it would have to re-implement most of a parser and would still lose positions. It serves as
+an independent cross-check in the tests: wherever it parses an original file, it must also parse
 what ``write_domain``/``write_problem`` produce for it (it does for 85 of the 104 pairs we read,
 against 62 of 110 originals), and Fast Downward's translator must produce the same task from our
-output as from the original (all 98 pairs it translates).
+output as from the original (all 98 pairs it translates). ``pddl_lib`` converts between the core
+and the library's objects, for code built on that library.
 
 Public API::
 
@@ -23,6 +23,9 @@ Public API::
     parse_plan(text, task, filename="<string>") -> list[(Operator, tuple[Object, ...])]
     read_plan(path, task);  write_plan(steps, cost=None) -> str
     PDDLError (a ValueError with file, line, column, expected, message); PDDLWarning
+    to_pddl_lib(domain) / from_pddl_lib(lib_domain);  problem_to_pddl_lib(problem, domain=None) /
+    problem_from_pddl_lib(lib_problem, domain): the ``pddl`` library's objects (``pddl_lib``;
+    the library is imported on first use); PDDLLibUnsupported for what one side cannot express
 
 Any bad input raises ``PDDLError`` (never another exception type); lenient readings
 (missing requirements, undeclared types, ...) emit a ``PDDLWarning`` via ``warnings``.
@@ -36,6 +39,14 @@ from ..logic import Domain, Problem
 from .errors import PDDLError
 from .files import decode as _decode
 from .files import read_domain, read_plan, read_problem, read_task
+from .pddl_lib import (
+    PDDLLibUnsupported,
+    from_pddl_lib,
+    pddl_lib_normal_form,
+    problem_from_pddl_lib,
+    problem_to_pddl_lib,
+    to_pddl_lib,
+)
 from .plans import parse_plan, write_plan
 from .reader import PDDLWarning
 from .reader import read_domain_text as _read_domain_text
@@ -58,6 +69,8 @@ def parse_problem(text: str | bytes, domain: Domain, filename: str = "<string>")
 
 
 __all__ = [
-    "PDDLError", "PDDLWarning", "parse_domain", "parse_plan", "parse_problem", "read_domain",
-    "read_plan", "read_problem", "read_task", "write_domain", "write_plan", "write_problem",
+    "PDDLError", "PDDLLibUnsupported", "PDDLWarning", "from_pddl_lib", "parse_domain", "parse_plan",
+    "parse_problem", "pddl_lib_normal_form", "problem_from_pddl_lib", "problem_to_pddl_lib",
+    "read_domain", "read_plan", "read_problem", "read_task", "to_pddl_lib", "write_domain",
+    "write_plan", "write_problem",
 ]
