@@ -42,6 +42,7 @@ lint: $(STAMP)
 typecheck: $(STAMP)
 	$(BIN)/mypy $(TYPED)
 
+# The PDDL benchmarks read benchmarks/pddl (UNIPRED_BENCHMARKS=DIR reads a copy elsewhere).
 bench-pddl: $(STAMP)
 	$(BIN)/python -m unipred_pddl.eval.bench_pddl
 
