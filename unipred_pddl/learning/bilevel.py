@@ -33,13 +33,13 @@ from .model import LearnedModel
 
 @dataclass(frozen=True)
 class BilevelConfig:
-    planner: Literal["builtin", "fd"] = "builtin"
-    search: Literal["gbfs", "astar"] = "gbfs"
-    heuristic: str = "hff"
-    planner_time_limit: float = 20.0
-    samples_per_step: int = 10
+    planner: Literal["builtin", "fd"] = "builtin"  # task planner: the built-in one or Fast Downward
+    search: Literal["gbfs", "astar"] = "gbfs"  # built-in planner: gbfs or astar
+    heuristic: str = "hff"  # its heuristic
+    planner_time_limit: float = 20.0  # seconds per skeleton
+    samples_per_step: int = 10  # parameter samples tried per step before backtracking
     max_samples: int = 300  # per refinement of one skeleton
-    max_replans: int = 3
+    max_replans: int = 3  # new skeletons after a failed refinement
     max_actions: int = 80  # executed in the world per episode
 
 

@@ -61,18 +61,18 @@ from .loss import LossConfig, per_transition_loss, transition_weights
 class TrainConfig:
     """Classifier training; the defaults follow the paper (100 epochs) where it says."""
 
-    epochs: int = 100
-    batch_transitions: int = 32
-    lr: float = 3e-3
-    weight_decay: float = 0.0
-    hidden: tuple[int, ...] = (64, 64)
-    val_fraction: float = 0.2
-    seed: int = 0
+    epochs: int = 100  # passes over the training transitions
+    batch_transitions: int = 32  # transitions per minibatch
+    lr: float = 3e-3  # Adam learning rate
+    weight_decay: float = 0.0  # Adam weight decay
+    hidden: tuple[int, ...] = (64, 64)  # hidden layer widths of the MLP head
+    val_fraction: float = 0.2  # share of trajectories held out for the validation loss
+    seed: int = 0  # initial weights, minibatch order and the split (set from the run seed)
     encoders: Mapping[str, EncoderConfig] = field(default_factory=dict)  # per type; default "vector"
     max_group: int = 64  # at most this many hypotheses in one stacked model
-    threads: int = 1
-    loss: LossConfig = field(default_factory=LossConfig)
-    eval_batch_transitions: int = 2048
+    threads: int = 1  # torch threads while training (pin per process on shared machines)
+    loss: LossConfig = field(default_factory=LossConfig)  # the effect loss (JS reduction)
+    eval_batch_transitions: int = 2048  # transitions per batch when computing losses
     pair_differences: bool = True  # feed same-named feature differences of argument pairs to the head
     pair_fine_scale: float = 10.0  # also tanh(scale * difference / std) (0: off)
     pose_features: bool = True  # feed the other argument's position in an oriented argument's frame

@@ -36,9 +36,9 @@ KINDS = ("vector", "pointnet", "cnn", "dino")
 class EncoderConfig:
     """How objects of one type are embedded."""
 
-    kind: str = "vector"
+    kind: str = "vector"  # vector | pointnet | cnn | dino
     out_dim: int = 32  # embedding size of the pointnet / cnn branch
-    hidden: int = 32
+    hidden: int = 32  # hidden width of the branch
     with_features: bool = True  # concatenate the standardised feature vector (pointnet, cnn, dino)
     dino_path: str | None = None  # local state dict (dino)
     dino_heads: int | None = None  # attention heads (default: embed_dim // 64, at least 1)

@@ -52,9 +52,9 @@ POOL_FOLDER = "classifiers"
 class InventionConfig:
     accept_threshold: float = 0.005  # the paper's threshold on the validation loss
     target: int | None = None  # stop once this many are accepted (None: until the proposer is done)
-    max_iterations: int = 10_000
-    max_trainings: int | None = None
-    train: TrainConfig = field(default_factory=TrainConfig)
+    max_iterations: int = 10_000  # propose/train rounds at most
+    max_trainings: int | None = None  # classifier trainings at most (None: no cap)
+    train: TrainConfig = field(default_factory=TrainConfig)  # classifier training
     score_best: float = 5e-4  # validation loss that scores 100
     score_worst: float = 1.0  # validation loss that scores 0
     # skip an accepted hypothesis whose classifier gives the same truth values as a pool member of the

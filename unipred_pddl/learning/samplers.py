@@ -24,14 +24,14 @@ from unipred_pddl.logic import Object
 
 @dataclass(frozen=True)
 class SamplerConfig:
-    hidden: int = 32
-    epochs: int = 250
-    lr: float = 3e-3
-    weight_decay: float = 1e-3
+    hidden: int = 32  # width of the two hidden layers
+    epochs: int = 250  # full-batch Adam steps
+    lr: float = 3e-3  # Adam learning rate
+    weight_decay: float = 1e-3  # Adam weight decay
     min_std: float = 0.02  # in [-1, 1] units
     uniform_mix: float = 0.15  # fraction of draws taken uniformly over the box
     marginal_mix: float = 0.25  # fraction drawn from the parameters' marginal Gaussian (ignores the state)
-    seed: int = 0
+    seed: int = 0  # initial weights (set from the run seed; sampler i adds i)
 
 
 def _object_features(state: State, o: Object | str) -> np.ndarray:

@@ -48,17 +48,17 @@ if TYPE_CHECKING:
 
 @dataclass(frozen=True)
 class ScoreConfig:
-    fail_penalty: float = 50.0
+    fail_penalty: float = 50.0  # J of a task whose demonstration the model does not admit
     slack: float = 0.5  # plans up to (1 + slack) * |demo| steps are counted
     extra_steps: int = 2  # ... plus this many
     count_state_budget: int = 5000  # abstract states expanded by the counter per task
-    expansion_weight: float = 0.1
-    path_weight: float = 0.5
-    complexity_weight: float = 0.05
-    search: Literal["gbfs", "astar"] = "astar"
-    heuristic: str = "hff"
-    node_limit: int = 5000
-    time_limit: float = 10.0
+    expansion_weight: float = 0.1  # weight of log(1 + A* expansions)
+    path_weight: float = 0.5  # weight of the branching along the demo
+    complexity_weight: float = 0.05  # added per selected dynamic predicate
+    search: Literal["gbfs", "astar"] = "astar"  # the planner of the expansion term
+    heuristic: str = "hff"  # its heuristic
+    node_limit: int = 5000  # its node budget per task
+    time_limit: float = 10.0  # its time budget per task (s)
     max_tasks: int = 20  # distinct abstract demonstration tasks scored (first ones)
 
 

@@ -33,9 +33,9 @@ from .score import ScoreConfig, ScoreResult, score_model
 
 @dataclass(frozen=True)
 class SelectionConfig:
-    derived_aware: bool = True
+    derived_aware: bool = True  # derived candidates as axioms (False: the prior-work ablation)
     epsilon: float = 0.0  # stop once J_min < epsilon
-    max_selected: int = 32
+    max_selected: int = 32  # stop after this many predicates
     # derived forms of the given goal predicates that are candidates from the start. Only "nothing
     # stands in this relation to x" (∀y ¬P): the clear/empty/free concepts ("clear" in Blocks is
     # "no block on it", over the given ``on``); the other forms of goal predicates ("every toy is
@@ -44,7 +44,7 @@ class SelectionConfig:
     # an operator's precondition: lifted atoms true before at least this share of its demonstrated
     # steps (1.0 is the plain intersection rule; learned classifiers misground a state now and then)
     precondition_support: float = 0.98
-    score: ScoreConfig = field(default_factory=ScoreConfig)
+    score: ScoreConfig = field(default_factory=ScoreConfig)  # the planning-based score J
 
 
 @dataclass

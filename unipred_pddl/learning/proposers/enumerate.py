@@ -38,7 +38,7 @@ Choice = tuple[EffectKind, tuple[int, ...], int | None] | None  # kind, arg_map,
 
 @dataclass(frozen=True)
 class EnumerateConfig:
-    max_arity: int = 2
+    max_arity: int = 2  # largest predicate arity enumerated
     expand_threshold: float = 0.02  # prune partial hypotheses whose validation loss is above this
     batch_size: int = 64  # hypotheses per proposal (trained as one stacked model)
     min_change_fraction: float = 0.0  # prune an effect when its objects change in no more than this

@@ -52,9 +52,9 @@ class LLMProposerConfig:
     single_shot: bool = False  # ablation "w/o unified bilevel learning": completion only
     no_semantics: bool = False  # ablation "w/o Semantic": neutral action / predicate names
     demos: int = 3  # demonstrations shown in a prompt
-    demo_max_steps: int = 40
-    patterns_per_query: int = 4
-    queries_per_predicate: int = 3
+    demo_max_steps: int = 40  # steps of a demonstration shown at most
+    patterns_per_query: int = 4  # effect patterns asked for per refinement query
+    queries_per_predicate: int = 3  # refinement queries per seed predicate
     target_accepted: int = 0  # stop once this many predicates are accepted (0: no target)
     max_iterations: int = 12  # refinement (and cold-start) queries in all
     completion_attempts: int = 2  # completion queries before giving up on the warm start

@@ -78,7 +78,7 @@ RESET = 0  # an exclusive add's delete of another atom: false after, whatever it
 
 @dataclass(frozen=True)
 class OfflineConfig:
-    max_arity: int = 2
+    max_arity: int = 2  # largest predicate arity proposed
     min_change_fraction: float = 0.95  # mapped objects must change in at least this share of C's steps
     first_tier: float = 0.01  # screen error of the first tier (relative to the best candidate)
     tier_width: float = 0.02  # candidates are ranked by tier, then by how many events they explain
@@ -87,16 +87,16 @@ class OfflineConfig:
     chunk: int = 4  # candidates of one signature in its first round ...
     chunk_growth: int = 2  # ... growing by this factor per round (each round costs a stacked training)
     patience: int = 1  # chunks whose last member was rejected before a signature is closed
-    max_batch: int = 256
+    max_batch: int = 256  # hypotheses trained in one stacked model at most
     screen_samples: int = 1000  # labelled states per screen (subsampled, seeded)
-    require_interaction: bool = True
+    require_interaction: bool = True  # mapped arguments must change together in some step
     merge_equivalent: bool = True  # of equivalent candidates over nested type multisets keep one ...
     merge_keep_larger: bool = True  # ... the one with more parameters (False: fewer)
     keep_negations: bool = True  # train psi and not psi: operators use basic predicates, so the form matters
     exclusive: bool = True  # try exclusive adds where the sequences reject the plain add
     exclusive_chunk: int = 1  # exclusive candidates of a signature in their first round (fewest effects first)
     max_nodes: int = 200_000  # depth-first search nodes per signature
-    seed: int = 0
+    seed: int = 0  # the screen subsample (set from the run seed)
 
     def to_json(self) -> dict[str, Any]:
         from ..config_io import config_to_json
