@@ -16,13 +16,17 @@ ON_TABLE = EffectHypothesis(("toy",), (ControllerEffect("pick-toy-from-table", D
 def test_a_name_says_which_controllers_make_the_predicate_true_and_false() -> None:
     assert basic_name(HOLDING) == "after-pick-toy-from-table-until-place-toy-in-box"
     assert basic_name(ON_TABLE) == "until-pick-toy-from-table"
+    both = EffectHypothesis(("robot",), (ControllerEffect("pick-toy-from-table", ADD, (0,)),
+                                         ControllerEffect("pick-towel-from-box", ADD, (0,)),
+                                         ControllerEffect("place-toy-in-box", DEL, (0,))))
+    assert basic_name(both) == "after-pick-towel-from-box-or-pick-toy-from-table-until-place-toy-in-box"
+    assert [v.name for v in HOLDING.predicate().parameters] == ["?robot", "?toy"]
     assert basic_name(HOLDING) == basic_name(EffectHypothesis.from_json(HOLDING.to_json()))
 
 
 def test_shared_names_get_the_digest_whatever_the_order_and_proposed_names_are_used_when_valid() -> None:
-    twin = EffectHypothesis(("robot", "toy"), (ControllerEffect("pick-toy-from-table", ADD, (0, 1)),
-                                               ControllerEffect("place-toy-in-box", DEL, (0, 1)),
-                                               ControllerEffect("wipe-table", DEL, (0, 1))))
+    twin = EffectHypothesis(HOLDING.types, HOLDING.effects, ("pick-toy-from-table", "place-toy-in-box"))
+    assert twin.key != HOLDING.key and basic_name(twin) == basic_name(HOLDING)
     names = learned_predicate_names([HOLDING, twin, ON_TABLE], set())
     assert names[2] == "until-pick-toy-from-table"
     assert names[:2] == [f"{basic_name(HOLDING)}-{HOLDING.digest}", f"{basic_name(twin)}-{twin.digest}"]

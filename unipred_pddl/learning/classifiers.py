@@ -55,6 +55,7 @@ from .encoders import (
 )
 from .grounding_index import DatasetIndex, SignatureGroundings, _resample_points
 from .loss import LossConfig, per_transition_loss, transition_weights
+from .naming import parameter_names
 
 
 @dataclass(frozen=True)
@@ -618,6 +619,6 @@ class LearnedClassifier:
         clf = LearnedClassifier(m["types"], m["arg_types"], net, encs, m["num_points"], m["feature_dims"],
                                 m["hidden"], float(m.get("threshold", 0.5)))
         if m.get("predicate"):
-            params = tuple(Variable(f"?x{i}", (t,)) for i, t in enumerate(m["types"]))
+            params = tuple(Variable(n, (t,)) for n, t in zip(parameter_names(m["types"]), m["types"], strict=True))
             clf.predicate = Predicate(m["predicate"], params, PredicateKind.BASIC)
         return clf

@@ -261,7 +261,9 @@ class EffectHypothesis:
 
     def predicate(self, name: str | None = None) -> Predicate:
         """The core predicate (kind ``BASIC``) this hypothesis invents."""
-        params = tuple(Variable(f"?x{i}", (t,)) for i, t in enumerate(self.types))
+        from .naming import parameter_names
+
+        params = tuple(Variable(n, (t,)) for n, t in zip(parameter_names(self.types), self.types, strict=True))
         return Predicate(name or self.default_name(), params, PredicateKind.BASIC)
 
     def describe(self) -> str:

@@ -141,7 +141,7 @@ def load_predicates(folder: Path | str) -> list[LearnedPredicate]:
     for k, e in enumerate(doc):
         pred = Predicate(e["name"], tuple(Variable(n, tuple(t)) for n, t in e["parameters"]), PredicateKind.BASIC)
         clf = _load_classifier(folder, e["classifier"], f"{path}: entry {k} ({e['name']})")
-        if clf is not None and getattr(clf, "predicate", "absent") is None:
+        if clf is not None and hasattr(clf, "predicate"):  # the record's predicate is the one to ground
             clf.predicate = pred
         out.append(LearnedPredicate(pred, EffectHypothesis.from_json(e["hypothesis"]), clf,
                                     _float(e.get("val_loss")), _float(e.get("train_loss")), _float(e.get("score"))))

@@ -2,11 +2,12 @@
 
 A basic predicate is named by the controllers that change it, as its effect hypothesis says:
 ``after-pick-toy-from-table-until-place-toy-in-box`` is made true by ``pick-toy-from-table`` and
-false by ``place-toy-in-box`` (the first adding and the first deleting controller, in the
-hypothesis's effect order); a predicate that only becomes true reads ``after-<controller>``, one that
-only becomes false ``until-<controller>``. Its parameters keep their types in the PDDL, so
-``(after-pick-toy-from-table-until-place-toy-in-box ?x0 - robot ?x1 - toy)`` reads as "the robot
-has picked the toy and not yet placed it".
+false by ``place-toy-in-box``; a predicate that only becomes true reads ``after-<controller>``, one
+that only becomes false ``until-<controller>``. Where several controllers add (or delete) it, two
+are named, joined by ``or`` (``after-pick-towel-from-box-or-pick-toy-from-table-until-...``), and
+``etc`` stands for more. Its parameters are named after their types, so
+``(after-pick-toy-from-table-until-place-toy-in-box ?toy - toy)`` reads as "the toy has been picked
+from the table and not yet placed in the box".
 
 A derived form is named by its definition over its base predicate ``P``: ``not-P`` (¬P),
 ``not-any-<type>-P`` (∀x ¬P: no object of that type stands in P), ``every-<type>-P`` (∀x P),
@@ -32,7 +33,7 @@ _VALID = re.compile(r"[a-z][a-z0-9_-]*\Z")
 _RESERVED = frozenset({"and", "or", "not", "imply", "forall", "exists", "when", "either", "object", "define",
                        "domain", "problem", "increase", "decrease", "assign", "scale-up", "scale-down",
                        "at", "over", "start", "end", "all", "preference", "total-cost"})
-MAX_LENGTH = 80
+MAX_LENGTH = 120
 
 
 def is_valid_name(name: str) -> bool:
@@ -46,19 +47,33 @@ def pddl_name(text: str) -> str:
     return out if out and out[0].isalpha() else "p-" + out
 
 
+def _alternatives(controllers: list[str]) -> str:
+    names = sorted(dict.fromkeys(controllers))
+    return "-or-".join(names[:2]) + ("-etc" if len(names) > 2 else "")
+
+
 def basic_name(h: EffectHypothesis) -> str:
     """The readable name of a hypothesis (before clash handling; see the module docstring)."""
-    adds = [e.controller for e in h.effects if e.kind is EffectKind.ADD]
-    dels = [e.controller for e in h.effects if e.kind is EffectKind.DELETE]
+    adds = _alternatives([e.controller for e in h.effects if e.kind is EffectKind.ADD])
+    dels = _alternatives([e.controller for e in h.effects if e.kind is EffectKind.DELETE])
     if adds and dels:
-        name = f"after-{adds[0]}-until-{dels[0]}"
+        name = f"after-{adds}-until-{dels}"
     elif adds:
-        name = f"after-{adds[0]}"
+        name = f"after-{adds}"
     elif dels:
-        name = f"until-{dels[0]}"
+        name = f"until-{dels}"
     else:
         name = "-".join(("unchanged", *h.types))
     return pddl_name(name)[:MAX_LENGTH].rstrip("-")
+
+
+def parameter_names(types: Sequence[str]) -> tuple[str, ...]:
+    """PDDL variables named after their types: ``?robot ?toy``; ``?block0 ?block1`` for repeats."""
+    out = []
+    for i, t in enumerate(types):
+        base = pddl_name(t)
+        out.append(f"?{base}{i}" if list(types).count(t) > 1 else f"?{base}")
+    return tuple(out)
 
 
 def unique_name(preferred: str, h: EffectHypothesis, taken: Collection[str]) -> str:
