@@ -15,9 +15,11 @@ from .dataset import (
 )
 from .given import DemoSource, GivenClassifier, GivenDomain, Simulator
 from .state import Action, GoalAtom, GroundController, State, Trajectory
+from .validate import DatasetCheck, DatasetProblem, DatasetValidationError, dataset_hash, validate_dataset
 
 __all__ = [
-    "FORMAT_NAME", "FORMAT_VERSION", "Action", "ControllerSpec", "Dataset", "DatasetFormatError", "DemoSource",
-    "GivenClassifier", "GivenDomain", "GoalAtom", "GroundController", "ParamSpace", "Simulator", "State",
-    "Trajectory", "load_dataset", "merge_datasets", "save_dataset",
+    "FORMAT_NAME", "FORMAT_VERSION", "Action", "ControllerSpec", "Dataset", "DatasetCheck", "DatasetFormatError",
+    "DatasetProblem", "DatasetValidationError", "DemoSource", "GivenClassifier", "GivenDomain", "GoalAtom",
+    "GroundController", "ParamSpace", "Simulator", "State", "Trajectory", "dataset_hash", "load_dataset",
+    "merge_datasets", "save_dataset", "validate_dataset",
 ]

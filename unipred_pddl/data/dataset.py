@@ -20,6 +20,7 @@ from __future__ import annotations
 
 import json
 import zipfile
+import zlib
 from collections.abc import Iterator, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -265,11 +266,14 @@ def _load_trajectory(
     if not npz_path.is_file():
         raise DatasetFormatError(mpath, f"{where}file", f"{npz_path} does not exist")
     n_states = len(actions) + 1
+    if npz_path.stat().st_size == 0:
+        raise DatasetFormatError(npz_path, "npz", "empty file (0 bytes); expected a zip of .npy arrays")
     try:
         with np.load(npz_path, allow_pickle=False) as z:
             arrays = {k: z[k] for k in z.files}
-    except (OSError, ValueError, zipfile.BadZipFile) as err:
-        raise DatasetFormatError(npz_path, "npz", f"cannot read arrays ({err})") from None
+    except (OSError, ValueError, EOFError, zipfile.BadZipFile, zlib.error) as err:
+        # a truncated or corrupt zip fails in any of these, depending on where the damage lies
+        raise DatasetFormatError(npz_path, "npz", f"cannot read arrays, truncated or corrupt ({err})") from None
     by_type: dict[str, list[str]] = {}
     for o in objects:
         by_type.setdefault(o.type, []).append(o.name)
