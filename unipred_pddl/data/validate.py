@@ -223,11 +223,13 @@ class _Modality:
 
     def saw(self, where: _Where, present: bool) -> None:
         if present:
+            if not self.with_:
+                self.first_with = where
             self.with_ += 1
-            self.first_with = self.first_with or where
         else:
+            if not self.without:
+                self.first_without = where
             self.without += 1
-            self.first_without = self.first_without or where
 
     @property
     def mixed(self) -> bool:
@@ -329,15 +331,15 @@ def validate_dataset(folder: Path | str, given: GivenDomain | None = None) -> Da
         states += n_actions + 1
         _check_npz(path, data, i, objects, n_actions + 1, fnames, points, crops, images, problems)
 
-    for kind, table in (("points", points), ("crops", crops)):
+    for kind, noun, table in (("points", "point set", points), ("crops", "crop", crops)):
         for tname in sorted(table):
             mod = table[tname]
             if mod.mixed:
                 (file, obj), (file_with, obj_with) = mod.first_without, mod.first_with
                 problems.add(file, f"{kind}/{obj}",
-                             f"object {obj} has no {kind}, while {mod.with_} of {mod.with_ + mod.without} "
-                             f"objects of type {tname} have (e.g. {obj_with} in {file_with}); give every "
-                             f"object of a type {kind} in every state, or none")
+                             f"object {obj} has no {noun}, while {mod.with_} of {mod.with_ + mod.without} "
+                             f"objects of type {tname} have one (e.g. {obj_with} in {file_with}); give every "
+                             f"object of type {tname} a {noun} in every trajectory, or none")
     for tname in sorted(crops):
         sizes = crops[tname].sizes
         if len(sizes) > 1:
@@ -535,14 +537,15 @@ def _check_action(mpath: Path, fld: str, aj: Any, type_of: Mapping[str, str],
     if len(ps) != box.dim:
         problems.add(mpath, f"{fld}.params", f"{c} takes {box.dim} parameters {list(box.names)}, got {len(ps)}")
         return
+    bad_params: list[str] = []  # one problem per action, naming every offending dimension
     for name, p, lo, hi in zip(box.names, ps, box.low, box.high, strict=True):
         tol = PARAM_TOLERANCE * max(1.0, hi - lo)
         if not math.isfinite(p):
-            problems.add(mpath, f"{fld}.params", f"{c} parameter {name} is {p}")
+            bad_params.append(f"{c} parameter {name} is {p}")
         elif not (lo - tol <= p <= hi + tol):
-            problems.add(mpath, f"{fld}.params",
-                         f"{c} parameter {name} = {p:g} is outside its box [{lo:g}, {hi:g}] "
-                         f"(tolerance {tol:g})")
+            bad_params.append(f"{c} parameter {name} = {p:g} is outside its box [{lo:g}, {hi:g}] (tolerance {tol:g})")
+    if bad_params:
+        problems.add(mpath, f"{fld}.params", "; ".join(bad_params))
 
 
 def _load_arrays(path: Path, data: bytes, problems: _Problems) -> dict[str, np.ndarray] | None:
