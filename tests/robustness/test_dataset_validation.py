@@ -311,3 +311,14 @@ def test_the_hash_names_a_missing_trajectory_file(sources: dict[str, Path], tmp_
     with pytest.raises(DatasetFormatError, match=r"traj_00001\.npz: field 'file'"):
         dataset_hash(folder)
     assert "traj_00001.npz does not exist" in _problem(folder)
+
+
+def test_a_controller_the_manifest_does_not_declare_is_named(sources: dict[str, Path],
+                                                             given: dict[str, GivenDomain], tmp_path: Path) -> None:
+    folder = _copy(sources["table_clean"], tmp_path)
+    used = _manifest(folder)["trajectories"][0]["actions"][0]["controller"]
+    mpath = _edit_manifest(folder, lambda m: m["controllers"].pop(used))
+    msg = _problem(folder, given["table_clean"])
+    assert f"{mpath}: field 'controllers': controller '{used}' (used by trajectories[0].actions[0])" in msg
+    _edit_manifest(folder, lambda m: m.pop("controllers"))
+    assert f"{mpath}: field 'controllers': missing: the actions use" in _problem(folder)

@@ -331,6 +331,7 @@ def validate_dataset(folder: Path | str, given: GivenDomain | None = None) -> Da
         states += n_actions + 1
         _check_npz(path, data, i, objects, n_actions + 1, fnames, points, crops, images, problems)
 
+    _check_controllers_declared(m.get("controllers"), entries, specs, mpath, problems)
     for kind, noun, table in (("points", "point set", points), ("crops", "crop", crops)):
         for tname in sorted(table):
             mod = table[tname]
@@ -426,6 +427,28 @@ def _check_controllers(ctrl_j: Any, mpath: Path, given: GivenDomain | None,
             problems.add(mpath, fld, f"parameter box {_box_text(c.params)}, the domain declares "
                          f"{_box_text(g.params)}")
     return specs
+
+
+def _check_controllers_declared(ctrl_j: Any, entries: Sequence[Any], specs: Mapping[str, ControllerSpec],
+                                mpath: Path, problems: _Problems) -> None:
+    """Every controller the actions use is declared in the manifest: learning reads the controllers
+    (argument types, parameter box) from the dataset, not from the domain."""
+    declared = set(ctrl_j) if isinstance(ctrl_j, dict) else set()
+    used: dict[str, str] = {}  # controller -> the first action that uses it
+    for i, e in enumerate(entries):
+        acts = e.get("actions") if isinstance(e, dict) else None
+        for k, a in enumerate(acts if isinstance(acts, list) else []):
+            c = a.get("controller") if isinstance(a, dict) else None
+            if isinstance(c, str):
+                used.setdefault(c, f"trajectories[{i}].actions[{k}]")
+    if used and not declared:
+        names = sorted(used)
+        problems.add(mpath, "controllers", f"missing: the actions use {', '.join(names[:6])}"
+                     f"{' ...' if len(names) > 6 else ''}; declare each with its argument types and parameter box")
+        return
+    for c, fld in used.items():
+        if c in specs and c not in declared:  # an unknown controller is already named at its action
+            problems.add(mpath, "controllers", f"controller '{c}' (used by {fld}) is not declared in the manifest")
 
 
 def _check_entry(
