@@ -93,6 +93,7 @@ def test_a_saved_dataset_passes_with_counts_and_hash(name: str, sources: dict[st
     assert (check.domain, check.trajectories, check.transitions) == (name, 2, ds.num_transitions)
     assert check.states == ds.num_transitions + 2
     assert check.hash == dataset_hash(sources[name])
+    assert set(check.controllers) == {c.name for c in ds.controllers}
     if name == "tools":
         assert "bolt" in check.point_types and not check.crop_types
     if name == "table_clean_image":

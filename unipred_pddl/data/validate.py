@@ -108,7 +108,8 @@ class DatasetCheck:
     """What ``validate_dataset`` found in a valid dataset.
 
     ``hash`` equals ``dataset_hash(folder)``; ``point_types`` and ``crop_types`` are the types whose
-    objects all carry a point set / a crop; ``crop_sizes`` gives ``(H, W)`` per crop type."""
+    objects all carry a point set / a crop; ``crop_sizes`` gives ``(H, W)`` per crop type;
+    ``controllers`` are the names the manifest declares."""
 
     folder: Path
     domain: str
@@ -255,8 +256,8 @@ def validate_dataset(folder: Path | str, given: GivenDomain | None = None) -> Da
     Reads the manifest and every trajectory file once (the module docstring lists the checks) and
     returns a ``DatasetCheck`` with the counts and the content hash, or raises
     ``DatasetValidationError`` listing the problems (up to ``MAX_LISTED`` in the message). Fatal
-    manifest problems (missing, not JSON, another format or version) stop before the trajectory
-    files; everything else is collected."""
+    manifest problems (missing, not JSON, another format or version, another domain than
+    ``given.name``) stop before the trajectory files; everything else is collected."""
     folder = Path(folder)
     mpath = folder / MANIFEST
     problems = _Problems()
@@ -356,7 +357,7 @@ def validate_dataset(folder: Path | str, given: GivenDomain | None = None) -> Da
     return DatasetCheck(
         folder=folder, domain=domain, format_version=FORMAT_VERSION, trajectories=len(entries),
         transitions=transitions, states=states, hash=digest.hexdigest(), bytes=total_bytes,
-        types=tuple(fnames), controllers=tuple(specs),
+        types=tuple(fnames), controllers=tuple(m.get("controllers") or ()),
         point_types=tuple(sorted(t for t, mod in points.items() if mod.with_ and not mod.without)),
         crop_types=tuple(sorted(t for t, mod in crops.items() if mod.with_ and not mod.without)),
         crop_sizes={t: next(iter(mod.sizes)) for t, mod in sorted(crops.items()) if mod.with_ and not mod.without},
