@@ -98,11 +98,11 @@ def learn_cmd(
             llm=LLMProposerConfig(no_completion=no_completion, no_feedback=no_feedback, single_shot=single_shot,
                                   no_semantics=no_semantics),
             endpoint=EndpointConfig(base_url=llm_base_url, model=llm_model, api_key_env=llm_api_key_env))
+        cfg = LearnConfig(seed=seed, data=DataConfig(domain=domain, data=str(data) if data else None, demos=demos),
+                          proposer=prop, selection=SelectionConfig(derived_aware=derived_aware),
+                          samplers=SamplerConfig(epochs=sampler_epochs))
     except InputError as e:
         raise _err(str(e)) from None
-    cfg = LearnConfig(seed=seed, data=DataConfig(domain=domain, data=str(data) if data else None, demos=demos),
-                      proposer=prop, selection=SelectionConfig(derived_aware=derived_aware),
-                      samplers=SamplerConfig(epochs=sampler_epochs))
     console = Console(stderr=True)
     with console.status("starting") as status:
         def progress(stage: str, msg: str) -> None:

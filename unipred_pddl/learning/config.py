@@ -48,6 +48,10 @@ class DataConfig:
     demos: int = 50  # oracle demonstrations to generate when `data` is None
     split: str = "train"  # the task distribution the demonstrations are drawn from
 
+    def __post_init__(self) -> None:
+        if self.data is None and self.demos < 1:
+            raise ConfigError(f"data.demos: at least 1 demonstration is needed, got {self.demos}")
+
 
 @dataclass(frozen=True)
 class EndpointConfig:

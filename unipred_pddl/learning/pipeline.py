@@ -31,6 +31,7 @@ from pathlib import Path
 from typing import Any
 
 from unipred_pddl.data import Dataset, DemoSource, GivenDomain, load_dataset
+from unipred_pddl.data.validate import dataset_hash, validate_dataset
 from unipred_pddl.errors import InputError
 from unipred_pddl.logic import TypeHierarchy
 
@@ -95,6 +96,18 @@ def learn_from_pool(dataset: Dataset, given: GivenDomain, pool: Sequence[Learned
     sel = select(dataset, given, pool, selection)
     return build_model(dataset, given, pool, sel, samplers, {"selection": sel.to_json()},
                        selection.precondition_support), sel
+
+
+def _check_same_dataset(run: Run, data_dir: Path) -> None:
+    """A resumed run must read the dataset it started with (its checkpoints were learned on it)."""
+    summary, _ = run.load_stage("data")
+    started = summary.get("dataset_hash")
+    if started is None:  # a run folder of an earlier version: nothing to compare with
+        return
+    now = dataset_hash(data_dir)
+    if now != started:
+        raise RunFolderError(f"{data_dir}: the dataset changed since the run started (content hash {now[:16]}..., "
+                             f"the run's {started[:16]}...); use a new --out folder, or restore the dataset")
 
 
 # -- the resumable run --------------------------------------------------------------------------------------
@@ -186,22 +199,25 @@ def run_pipeline(folder: Path | str, config: LearnConfig, given: GivenDomain, de
     metrics = run.metrics()
     data_cfg = config.data
 
-    # 1. data
+    # 1. data: checked before any work, and tied to the run by its content hash
+    data_dir = Path(data_cfg.data) if data_cfg.data else run.folder / "data"
     if not run.done("data"):
-        say("data", "collecting demonstrations")
+        say("data", "collecting demonstrations" if not data_cfg.data else f"checking {data_dir}")
         t0 = time.perf_counter()
         if data_cfg.data:
-            ds = load_dataset(data_cfg.data)
             info: dict[str, Any] = {"source": str(data_cfg.data)}
         elif demos is None:
             raise InputError("no dataset folder in the config and no demonstration source given")
         else:
-            ds, made = demos(data_cfg.split, data_cfg.demos, derive_seeds(config.seed).demos)
-            ds.save(run.folder / "data")
+            made_ds, made = demos(data_cfg.split, data_cfg.demos, derive_seeds(config.seed).demos)
+            made_ds.save(data_dir)
             info = {"source": "oracle", **made}
-        run.save_stage("data", {**info, "trajectories": len(ds), "transitions": ds.num_transitions,
-                                "seconds": time.perf_counter() - t0})
-    ds = load_dataset(data_cfg.data) if data_cfg.data else load_dataset(run.folder / "data")
+        check = validate_dataset(data_dir, given)
+        run.save_stage("data", {**info, "trajectories": check.trajectories, "transitions": check.transitions,
+                                "dataset_hash": check.hash, "seconds": time.perf_counter() - t0})
+    else:
+        _check_same_dataset(run, data_dir)
+    ds = load_dataset(data_dir)
     say("data", f"{len(ds)} demonstrations, {ds.num_transitions} transitions")
 
     # 2. invention
