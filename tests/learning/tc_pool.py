@@ -6,9 +6,12 @@ their own; it reads only observed features (never the oracle classifiers).
 
 from __future__ import annotations
 
+import json
+from pathlib import Path
+
 from unipred_pddl.data import State
 from unipred_pddl.learning.effects import ControllerEffect, EffectHypothesis, EffectKind
-from unipred_pddl.learning.learned_predicate import LearnedPredicate
+from unipred_pddl.learning.learned_predicate import LearnedPredicate, register_classifier_class
 from unipred_pddl.logic import Object, Predicate, PredicateKind, Variable
 
 ADD, DEL = EffectKind.ADD, EffectKind.DELETE
@@ -45,14 +48,22 @@ SPECS = {
 }
 
 
+@register_classifier_class
 class Threshold:
-    """A picklable per-tuple classifier (``holds(state, objects)``) looked up by name."""
+    """A per-tuple classifier (``holds(state, objects)``) looked up by name; saved as its name."""
 
     def __init__(self, name: str) -> None:
         self.name = name
 
     def holds(self, state: State, objs: tuple[Object, ...]) -> bool:
         return bool(SPECS[self.name][1](state, objs))
+
+    def save(self, path: Path) -> None:
+        Path(path).write_text(json.dumps({"threshold_classifier": self.name}))
+
+    @staticmethod
+    def load(path: Path) -> Threshold:
+        return Threshold(json.loads(Path(path).read_text())["threshold_classifier"])
 
 
 def threshold_pool() -> tuple[list[LearnedPredicate], dict]:

@@ -60,13 +60,13 @@ def test_interrupted_run_resumes_and_retrains_nothing_finished(tmp_path: Path) -
     assert metrics["selected_predicates"] == [*sel["basic"], *(d["name"] for d in sel["derived"])]
     assert metrics["selected_predicates"] and metrics["selection_curve"][0]["added"] is None
     assert (run / "model" / "domain.pddl").read_text() == model.domain_pddl()
-    stamp = (run / "model" / "model.pkl").stat().st_mtime_ns
+    stamp = (run / "model" / "model.json").stat().st_mtime_ns
 
     seen.clear()
     run_pipeline(run, cfg, given, invent=invent, progress=lambda s, m: seen.append((s, m)))
     assert calls["invent"] == 1
     assert not any(m.startswith(("inventing", "hill climbing", "operators and")) for _, m in seen)
-    assert (run / "model" / "model.pkl").stat().st_mtime_ns == stamp
+    assert (run / "model" / "model.json").stat().st_mtime_ns == stamp
     assert "stage selection finished" in (run / "log.txt").read_text()
 
 

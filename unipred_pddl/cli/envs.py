@@ -25,6 +25,16 @@ def _env(domain: str) -> Env:
         raise typer.Exit(2) from None
 
 
+def _writable(folder: Path) -> None:
+    from unipred_pddl.outputs import OutputError, check_writable
+
+    try:
+        check_writable(folder)
+    except OutputError as e:
+        print(f"error: {e}", file=sys.stderr)
+        raise typer.Exit(2) from None
+
+
 def _check_split(split: str) -> None:
     if split not in ("train", "test"):
         print(f"error: --split must be 'train' or 'test', got {split!r}", file=sys.stderr)
@@ -46,7 +56,11 @@ def demos_cmd(
     from envs2d.oracle import collect_demos
 
     _check_split(split)
+    if n < 1:
+        print(f"error: --n must be at least 1, got {n}", file=sys.stderr)
+        raise typer.Exit(2)
     env = _env(domain)
+    _writable(out)
     t0 = time.perf_counter()
     with Progress(TextColumn(f"[bold]{domain}[/] {split} demos"), BarColumn(), MofNCompleteColumn(),
                   TimeElapsedColumn(), transient=False) as bar:
@@ -74,9 +88,9 @@ def render_cmd(
 
     _check_split(split)
     env = _env(domain)
+    _writable(out.parent)
     rng = np.random.default_rng(seed)
     task = env.sample_task(split, rng)
-    out.parent.mkdir(parents=True, exist_ok=True)
     if not gif:
         env.render(task.init).save(out)
         print(f"wrote {out}")
@@ -88,6 +102,22 @@ def render_cmd(
     print(f"wrote {out} ({len(res.states)} frames; oracle {'solved' if res.solved else 'failed: ' + res.reason})")
 
 
+def envs_cmd() -> None:
+    """List the environments `--domain` accepts (a module:Class path works too)."""
+    from envs2d.registry import available_envs, make_env
+
+    for name in available_envs():
+        try:
+            env = make_env(name)
+        except Exception as e:  # an environment whose optional dependency is missing: say so, list the rest
+            print(f"{name}\tnot available: {type(e).__name__}: {e}")
+            continue
+        types = ", ".join(t.name for t in env.types)
+        ctrls = ", ".join(c.name for c in env.controllers)
+        print(f"{name}\ttypes: {types}\tcontrollers: {ctrls}")
+
+
 def register(app: typer.Typer) -> None:
+    app.command("envs")(envs_cmd)
     app.command("demos")(demos_cmd)
     app.command("render")(render_cmd)

@@ -170,14 +170,16 @@ def export_cmd(
     from unipred_pddl.errors import InputError
     from unipred_pddl.eval.learned import EVAL_OFFSET
     from unipred_pddl.learning.model import LearnedModel
+    from unipred_pddl.outputs import check_writable
 
     if not (run / "model" / "model.json").is_file():
         raise _err(f"{run}: no learned model (run `unipred learn --out {run}` first)")
     try:
+        check_writable(out)
         env = _env(LearnedModel.env_name_of(run / "model"))
         model = LearnedModel.load(run / "model", env.classifiers())
         model.check_env(env)
-    except InputError as e:
+    except (InputError, FileNotFoundError) as e:  # a truncated model folder is bad input too
         raise _err(str(e)) from None
     problems = []
     for k in range(tasks):

@@ -31,6 +31,7 @@ import numpy as np
 from unipred_pddl.errors import InputError
 from unipred_pddl.logic import Object, Type
 
+from ..outputs import write_text
 from .controllers import ControllerSpec
 from .state import Action, State, Trajectory
 
@@ -143,7 +144,8 @@ def save_dataset(ds: Dataset, folder: Path | str) -> Path:
         "meta": ds.meta,
         "trajectories": entries,
     }
-    (folder / MANIFEST).write_text(json.dumps(manifest, indent=1, default=_json_default) + "\n")
+    # the manifest last and atomically: a folder with a manifest is a complete dataset
+    write_text(folder / MANIFEST, json.dumps(manifest, indent=1, default=_json_default) + "\n")
     return folder
 
 

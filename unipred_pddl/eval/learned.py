@@ -17,7 +17,8 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from unipred_pddl.learning.bilevel import BilevelConfig, BilevelPlanner
-from unipred_pddl.learning.model import LearnedModel
+from unipred_pddl.learning.model import LearnedModel, ModelFolderError
+from unipred_pddl.outputs import check_writable, write_text
 
 if TYPE_CHECKING:
     from envs2d import Env
@@ -86,14 +87,16 @@ def evaluate_run(run_dir: Path | str, config: EvalConfig = EvalConfig(), env: En
     run_dir = Path(run_dir)
     model_dir = run_dir / "model"
     if not (model_dir / "model.json").is_file():
-        raise FileNotFoundError(f"{run_dir}: no learned model (expected {model_dir}/model.json; "
-                                "has `unipred learn` finished?)")
+        raise ModelFolderError(f"{run_dir}: no learned model (expected {model_dir}/model.json; "
+                               "has `unipred learn` finished?)")
+    check_writable(run_dir)  # before evaluating: the results must not be lost
     if env is None:
         from envs2d.registry import make_env
 
-        env = make_env(json.loads((model_dir / "model.json").read_text())["env"])
+        env = make_env(LearnedModel.env_name_of(model_dir))
     model = LearnedModel.load(model_dir, env.classifiers())
+    model.check_env(env)
     res = evaluate_model(model, env, config, progress)
-    (run_dir / f"eval_{config.split}.json").write_text(json.dumps(res, indent=1) + "\n")
-    (run_dir / f"eval_{config.split}.md").write_text(markdown_table(res))
+    write_text(run_dir / f"eval_{config.split}.json", json.dumps(res, indent=1) + "\n")
+    write_text(run_dir / f"eval_{config.split}.md", markdown_table(res))
     return res

@@ -12,10 +12,13 @@ when a figure is drawn.
 
 from __future__ import annotations
 
+import io
 import json
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
+
+from unipred_pddl.outputs import OutputError, check_writable, write_bytes
 
 
 def _read(path: Path) -> dict[str, Any]:
@@ -104,12 +107,19 @@ def plot_runs(runs: Sequence[Path | str], out: Path | str, labels: Sequence[str]
 
 def plot_cmd(runs: list[Path], out: Path | None = None, target: int | None = None) -> None:
     """Draw valid_predicates.png and selection_score.png (into OUT, default the first RUN)."""
+    import sys
+
+    import typer
+
     missing = [r for r in runs if not (r / "config.json").is_file()]
     if missing:
-        import typer
-
-        print(f"error: not a run folder (no config.json): {', '.join(map(str, missing))}")
+        print(f"error: not a run folder (no config.json): {', '.join(map(str, missing))}", file=sys.stderr)
         raise typer.Exit(2)
+    try:
+        check_writable(out or runs[0])
+    except OutputError as e:
+        print(f"error: {e}", file=sys.stderr)
+        raise typer.Exit(2) from None
     for f in plot_runs(runs, out or runs[0], target=target):
         print(f)
 
@@ -128,6 +138,7 @@ def _finish(fig: Any, ax: Any, legend: bool, empty: str, path: Path) -> Path:
     else:
         ax.text(0.5, 0.5, empty, ha="center", va="center", transform=ax.transAxes)
     fig.tight_layout()
-    fig.savefig(path, dpi=120)
+    buf = io.BytesIO()
+    fig.savefig(buf, dpi=120, format=path.suffix.lstrip(".") or "png")
     plt.close(fig)
-    return path
+    return write_bytes(path, buf.getvalue())

@@ -7,20 +7,20 @@ has already grounded the demonstrations), so tests and tools may build records w
 
 On disk (``save_predicates`` / ``load_predicates``) a folder holds ``predicates.json`` (signatures,
 hypotheses, losses, where each classifier lies) and one classifier file per predicate, written
-through the classifier's own ``save``/``load`` (state dicts, robust to code changes).
+through the classifier's own ``save``/``load`` (JSON and tensors, robust to code changes). Reading
+a folder runs no code it names: a classifier class must be registered
+(``register_classifier_class``; ``LearnedClassifier`` is), never imported by the name in the file.
 """
 
 from __future__ import annotations
 
-import importlib
 import json
 import math
 import os
-import pickle
 from collections.abc import Callable, Sequence
 from dataclasses import dataclass, replace
 from pathlib import Path
-from typing import Any
+from typing import Any, TypeVar
 
 from unipred_pddl.data import State
 from unipred_pddl.errors import InputError
@@ -30,6 +30,7 @@ from .effects import EffectHypothesis
 from .operators import StateGrounder, classifier_grounder
 
 PREDICATES_FILE = "predicates.json"
+C = TypeVar("C")
 
 
 class PredicateFolderError(InputError, ValueError):
@@ -98,7 +99,7 @@ def as_grounder(pred: Predicate, classifier: Any) -> StateGrounder:
 
 def save_predicates(preds: Sequence[LearnedPredicate], folder: Path | str) -> Path:
     """Write ``preds`` to ``folder``: ``predicates.json`` and one classifier file each (``<name>.pt``
-    through the classifier's ``save``; a classifier without one is pickled). A classifier file that
+    through the classifier's ``save``; its class must be registered). A classifier file that
     already exists is kept, so saving a growing pool after every iteration writes only what is new;
     ``predicates.json`` is replaced atomically."""
     folder = Path(folder)
@@ -109,14 +110,14 @@ def save_predicates(preds: Sequence[LearnedPredicate], folder: Path | str) -> Pa
         cls = type(clf)
         if clf is None:
             how: dict[str, str] = {"kind": "none"}
-        elif callable(getattr(clf, "save", None)) and callable(getattr(cls, "load", None)):
-            how = {"kind": "saved", "class": f"{cls.__module__}:{cls.__qualname__}", "file": f"{b.name}.pt"}
+        else:
+            key = _class_key(cls)
+            if _registered(key) is None:
+                raise TypeError(f"predicate {b.name}: classifier class {key} is not registered "
+                                "(register_classifier_class) and cannot be saved")
+            how = {"kind": "saved", "class": key, "file": f"{b.name}.pt"}
             if not (folder / how["file"]).exists():
                 clf.save(folder / how["file"])
-        else:
-            how = {"kind": "pickle", "file": f"{b.name}.pkl"}
-            with open(folder / how["file"], "wb") as fh:
-                pickle.dump(clf, fh, protocol=4)
         entries.append({"name": b.name, "parameters": [[v.name, list(v.types)] for v in b.predicate.parameters],
                         "hypothesis": b.hypothesis.to_json(), "val_loss": _num(b.val_loss),
                         "train_loss": _num(b.train_loss), "score": _num(b.score), "classifier": how})
@@ -148,15 +149,43 @@ def load_predicates(folder: Path | str) -> list[LearnedPredicate]:
     return out
 
 
+_CLASSIFIER_LOADERS: dict[str, Callable[[Path], Any]] = {}
+_BUILT_IN = "unipred_pddl.learning.classifiers:LearnedClassifier"
+
+
+def register_classifier_class(cls: type[C]) -> type[C]:
+    """Allow ``load_predicates`` to load classifiers of ``cls`` (which has ``save(path)`` and a
+    static ``load(path)``); usable as a class decorator."""
+    load = getattr(cls, "load", None)
+    if not (callable(getattr(cls, "save", None)) and callable(load)):
+        raise TypeError(f"{cls.__qualname__}: a classifier class needs save(path) and a static load(path)")
+    _CLASSIFIER_LOADERS[_class_key(cls)] = load
+    return cls
+
+
+def _class_key(cls: type) -> str:
+    return f"{cls.__module__}:{cls.__qualname__}"
+
+
+def _registered(key: str) -> Callable[[Path], Any] | None:
+    """The ``load`` of a registered classifier class (the built-in one is registered on first use)."""
+    if key == _BUILT_IN and key not in _CLASSIFIER_LOADERS:
+        from .classifiers import LearnedClassifier
+
+        _CLASSIFIER_LOADERS[key] = LearnedClassifier.load
+    return _CLASSIFIER_LOADERS.get(key)
+
+
 def _load_classifier(folder: Path, how: dict[str, str], where: str) -> Any:
+    if how.get("kind") == "none":
+        return None
+    load = _registered(str(how.get("class"))) if how.get("kind") == "saved" else None
+    if load is None:
+        raise PredicateFolderError(f"{where}: classifier of kind {how.get('kind')!r}, class {how.get('class')!r} "
+                                   "is not one this installation loads (only registered classifier classes are; "
+                                   "pickles never are)")
     try:
-        if how["kind"] == "none":
-            return None
-        if how["kind"] == "saved":
-            mod, _, qual = how["class"].partition(":")
-            return getattr(importlib.import_module(mod), qual).load(folder / how["file"])
-        with open(folder / how["file"], "rb") as fh:
-            return pickle.load(fh)
+        return load(folder / how["file"])
     except Exception as err:  # a file of another code version: say which one
         raise PredicateFolderError(f"{where}: cannot load its classifier {how.get('file')} "
                                    f"({type(err).__name__}: {err})") from None

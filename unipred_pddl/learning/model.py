@@ -6,19 +6,20 @@ the ``derived_aware=False`` ablation, the selected derived candidates from their
 are plain predicates there). Derived atoms of a derived-aware model are left to the planners'
 closure (``ground(state, closure=True)`` adds them, for inspection).
 
-On disk (``save``): ``model.json`` (readable summary: predicates, hypotheses, derived forms, operator
-names, samplers' weights), ``classifiers/`` (the basic predicates' classifiers through their own
-``save``/``load``), ``model.pkl`` (the core domain and signatures, pickled) and ``domain.pddl``.
-The given classifiers are not stored: ``load`` takes them from the environment.
+On disk (``save``, see ``model_io``): ``model.json`` (types, controllers, given predicates, basic
+predicates with their hypotheses, derived forms, operator names, samplers' weights, all as JSON),
+``classifiers/`` (the basic predicates' classifiers: JSON and weights) and ``domain.pddl``, which
+``load`` reads back as the model's planning domain. Nothing in a model folder is executed when it
+is read: a folder of an earlier version that holds a pickle (``model.pkl``) is refused. The given
+classifiers are not stored: ``load`` takes them from the caller (the environment).
 """
 
 from __future__ import annotations
 
 import json
 import math
-import pickle
 from collections.abc import Iterable, Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -37,15 +38,25 @@ from unipred_pddl.logic import (
     Universe,
     derived_closure,
 )
+from unipred_pddl.outputs import write_text
 
-from .derived_forms import DerivedForm
+from .derived_forms import DerivedForm, form_from_json
 from .learned_predicate import LearnedPredicate, load_predicates, save_predicates
+from .model_io import (
+    controller_from_json,
+    controller_to_json,
+    predicate_from_json,
+    predicate_to_json,
+    type_from_json,
+    type_to_json,
+    with_predicates,
+)
 from .naming import pddl_name
 from .operators import StateGrounder, classifier_grounder
 from .samplers import ParamSampler
 
 MODEL_FORMAT = "unipred-learned-model"
-MODEL_VERSION = 1
+MODEL_VERSION = 2  # 1: the domain and signatures pickled in model.pkl (refused, never unpickled)
 
 
 class ModelFolderError(InputError, ValueError):
@@ -148,14 +159,14 @@ class LearnedModel:
 
         out = Path(out_dir)
         out.mkdir(parents=True, exist_ok=True)
-        (out / "domain.pddl").write_text(self.domain_pddl())
+        write_text(out / "domain.pddl", self.domain_pddl())
         paths = [out / "domain.pddl"]
         if problems:
             (out / "problems").mkdir(exist_ok=True)
         for name, state, goal in problems:
             p = self.problem(state, goal, name)
             path = out / "problems" / f"{p.name}.pddl"
-            path.write_text(write_problem(p, self.domain))
+            write_text(path, write_problem(p, self.domain))
             paths.append(path)
         return paths
 
@@ -163,8 +174,11 @@ class LearnedModel:
     def summary(self) -> dict[str, Any]:
         return {
             "format": MODEL_FORMAT, "format_version": MODEL_VERSION, "env": self.env_name,
-            "derived_aware": self.derived_aware,
-            "given": [p.name for p in self.given],
+            "derived_aware": self.derived_aware, "domain_name": self.domain.name,
+            "requirements": list(self.domain.requirements),
+            "types": [type_to_json(t) for t in self.types],
+            "controllers": [controller_to_json(c) for c in self.controllers],
+            "given": [predicate_to_json(p) for p in self.given],
             "basic": [{"name": b.name, "types": list(b.predicate.types), "hypothesis": b.hypothesis.to_json(),
                        "val_loss": None if math.isnan(b.val_loss) else b.val_loss} for b in self.basics],
             "derived": [f.to_json() for f in self.derived],
@@ -176,14 +190,10 @@ class LearnedModel:
     def save(self, folder: Path | str) -> Path:
         folder = Path(folder)
         folder.mkdir(parents=True, exist_ok=True)
-        (folder / "model.json").write_text(json.dumps(self.summary(), indent=1, sort_keys=True) + "\n")
         save_predicates(self.basics, folder / "classifiers")
-        payload = {"env_name": self.env_name, "types": self.types, "controllers": self.controllers,
-                   "given": self.given, "derived": self.derived,
-                   "derived_aware": self.derived_aware, "domain": self.domain, "meta": self.meta}
-        with open(folder / "model.pkl", "wb") as fh:
-            pickle.dump(payload, fh, protocol=4)
-        (folder / "domain.pddl").write_text(self.domain_pddl())
+        write_text(folder / "domain.pddl", self.domain_pddl())
+        # model.json last: a folder with it is a complete model
+        write_text(folder / "model.json", json.dumps(self.summary(), indent=1, sort_keys=True) + "\n")
         return folder
 
     @staticmethod
@@ -191,28 +201,47 @@ class LearnedModel:
         """Read a saved model. The given predicates' classifiers are not stored with it: pass those
         of its environment (``env.classifiers()``) to ground states; without them the model can be
         inspected and exported, and grounding says what is missing."""
+        from unipred_pddl.pddl_io import PDDLError, parse_domain
+
         folder = Path(folder)
         js = folder / "model.json"
-        if not js.is_file() or not (folder / "model.pkl").is_file():
-            raise FileNotFoundError(f"{folder}: not a saved model (model.json / model.pkl missing)")
-        summary = json.loads(js.read_text())
-        if summary.get("format") != MODEL_FORMAT or summary.get("format_version") != MODEL_VERSION:
-            raise ModelFolderError(f"{js}: field 'format': expected {MODEL_FORMAT} version {MODEL_VERSION}")
+        if not js.is_file() or not (folder / "domain.pddl").is_file():
+            raise FileNotFoundError(f"{folder}: not a saved model (model.json / domain.pddl missing)")
         try:
-            with open(folder / "model.pkl", "rb") as fh:
-                d = pickle.load(fh)
-        except Exception as err:
-            raise ModelFolderError(f"{folder / 'model.pkl'}: cannot be read ({type(err).__name__}: {err}); "
-                             "was it written by another version? relearn the model") from None
+            summary = json.loads(js.read_text())
+        except (OSError, json.JSONDecodeError) as e:
+            raise ModelFolderError(f"{js}: cannot be read ({e})") from None
+        if summary.get("format") != MODEL_FORMAT:
+            raise ModelFolderError(f"{js}: field 'format': expected {MODEL_FORMAT!r}")
+        if summary.get("format_version") != MODEL_VERSION:
+            raise ModelFolderError(
+                f"{js}: a model of format version {summary.get('format_version')} (this version reads "
+                f"{MODEL_VERSION}); earlier versions stored the model as a pickle, which is never loaded "
+                "because unpickling runs code: relearn the model (the run folder resumes from its stages)")
         try:
-            d["basics"] = load_predicates(folder / "classifiers")
+            types = tuple(type_from_json(t) for t in summary["types"])
+            controllers = tuple(controller_from_json(c) for c in summary["controllers"])
+            given = tuple(predicate_from_json(p) for p in summary["given"])
+        except (KeyError, TypeError, ValueError) as e:
+            raise ModelFolderError(f"{js}: malformed signature ({type(e).__name__}: {e})") from None
+        try:
+            basics = load_predicates(folder / "classifiers")
         except FileNotFoundError:
-            raise ModelFolderError(f"{folder}: no classifiers/ folder (a model saved by an older version?); "
-                             "relearn the model") from None
-        by_name = {c.name: c for c in d["controllers"]}
+            raise ModelFolderError(f"{folder}: no classifiers/ folder; relearn the model") from None
+        bases = [*given, *(b.predicate for b in basics)]
+        derived = tuple(form_from_json(f, bases) for f in summary["derived"])
+        if not summary["derived_aware"]:
+            derived = tuple(f.as_basic() for f in derived)
+        table = {p.name: p for p in (*bases, *(f.predicate for f in derived))}
+        try:
+            parsed = parse_domain((folder / "domain.pddl").read_text(), str(folder / "domain.pddl"))
+        except PDDLError as e:
+            raise ModelFolderError(f"the model's domain cannot be read: {e}") from None
+        domain = replace(with_predicates(parsed, table), requirements=tuple(summary["requirements"]))
+        by_name = {c.name: c for c in controllers}
         samplers = {k: ParamSampler.from_json(v, by_name[k]) for k, v in summary["samplers"].items()}
-        return LearnedModel(d["env_name"], d["types"], d["controllers"], d["given"], d["basics"], d["derived"],
-                            d["derived_aware"], d["domain"], samplers, dict(given_classifiers or {}), d["meta"])
+        return LearnedModel(summary["env"], types, controllers, given, basics, derived, bool(summary["derived_aware"]),
+                            domain, samplers, dict(given_classifiers or {}), dict(summary.get("meta") or {}))
 
     @staticmethod
     def env_name_of(folder: Path | str) -> str:

@@ -6,9 +6,9 @@ Run folder layout::
     RUN/config.json           the LearnConfig (``learning.config``; a restarted run must use the same config)
     RUN/log.txt               one line per event, appended
     RUN/data/                 the demonstrations (dataset format), unless --data was given
-    RUN/stages/<stage>.json   a finished stage's summary; stages/<stage>.pkl its result
+    RUN/stages/<stage>.json   a finished stage's summary (JSON; the selection stage's is its result)
     RUN/stages/invention_pool the basic pool (classifiers saved through their own save/load)
-    RUN/model/                the LearnedModel (model.json, model.pkl, domain.pddl)
+    RUN/model/                the LearnedModel (model.json, classifiers/, domain.pddl: data, no code)
     RUN/metrics.json          classifier_trainings, tau_predinv_s, tau_predsel_s, tau_skill_s, ...
 
 A stage whose checkpoint exists is loaded, not recomputed, so an interrupted run resumes at the
@@ -24,7 +24,6 @@ from __future__ import annotations
 
 import json
 import math
-import pickle
 import time
 from collections.abc import Callable, Sequence
 from pathlib import Path
@@ -34,6 +33,7 @@ from unipred_pddl.data import Dataset, DemoSource, GivenDomain, load_dataset
 from unipred_pddl.data.validate import dataset_hash, validate_dataset
 from unipred_pddl.errors import InputError
 from unipred_pddl.logic import TypeHierarchy
+from unipred_pddl.outputs import check_writable, write_text
 
 from .config import LearnConfig, derive_seeds
 from .config_io import config_to_json
@@ -100,7 +100,7 @@ def learn_from_pool(dataset: Dataset, given: GivenDomain, pool: Sequence[Learned
 
 def _check_same_dataset(run: Run, data_dir: Path) -> None:
     """A resumed run must read the dataset it started with (its checkpoints were learned on it)."""
-    summary, _ = run.load_stage("data")
+    summary = run.load_stage("data")
     started = summary.get("dataset_hash")
     if started is None:  # a run folder of an earlier version: nothing to compare with
         return
@@ -118,7 +118,7 @@ class Run:
     def __init__(self, folder: Path | str, config: LearnConfig) -> None:
         self.folder = Path(folder)
         self.config = config
-        self.folder.mkdir(parents=True, exist_ok=True)
+        check_writable(self.folder)  # before any work: a read-only --out is reported at once
         (self.folder / "stages").mkdir(exist_ok=True)
         cfg_path = self.folder / "config.json"
         new = config.to_json()
@@ -134,7 +134,7 @@ class Run:
                 raise RunFolderError(f"{cfg_path}: the run was started with a different config "
                                  f"(fields {', '.join(diff)}); use a new --out folder")
         else:
-            cfg_path.write_text(json.dumps(new, indent=1, sort_keys=True) + "\n")
+            write_text(cfg_path, json.dumps(new, indent=1, sort_keys=True) + "\n")
 
     def log(self, msg: str) -> None:
         with open(self.folder / "log.txt", "a") as fh:
@@ -143,27 +143,19 @@ class Run:
     def done(self, stage: str) -> bool:
         return (self.folder / "stages" / f"{stage}.json").is_file()
 
-    def save_stage(self, stage: str, summary: dict[str, Any], result: Any = None) -> None:
-        if result is not None:
-            tmp = self.folder / "stages" / f"{stage}.pkl.tmp"
-            with open(tmp, "wb") as fh:
-                pickle.dump(result, fh, protocol=4)
-            tmp.replace(self.folder / "stages" / f"{stage}.pkl")
-        (self.folder / "stages" / f"{stage}.json").write_text(json.dumps(config_to_json(summary), indent=1) + "\n")
+    def save_stage(self, stage: str, summary: dict[str, Any]) -> None:
+        """Mark ``stage`` finished with its summary (JSON: a run folder holds data, never code)."""
+        write_text(self.folder / "stages" / f"{stage}.json", json.dumps(config_to_json(summary), indent=1) + "\n")
         self.log(f"stage {stage} finished")
 
-    def load_stage(self, stage: str) -> tuple[dict[str, Any], Any]:
-        summary = json.loads((self.folder / "stages" / f"{stage}.json").read_text())
-        pkl = self.folder / "stages" / f"{stage}.pkl"
-        result = None
-        if pkl.is_file():
-            try:
-                with open(pkl, "rb") as fh:
-                    result = pickle.load(fh)
-            except Exception as err:
-                raise RunFolderError(f"{pkl}: the checkpoint of stage {stage} cannot be read ({type(err).__name__}: "
-                                 f"{err}); delete {pkl.parent / stage}.* to recompute the stage") from None
-        return summary, result
+    def load_stage(self, stage: str) -> dict[str, Any]:
+        path = self.folder / "stages" / f"{stage}.json"
+        try:
+            summary: dict[str, Any] = json.loads(path.read_text())
+        except (OSError, json.JSONDecodeError) as err:
+            raise RunFolderError(f"{path}: the summary of stage {stage} cannot be read ({err}); delete it to "
+                                 "recompute the stage") from None
+        return summary
 
     @property
     def model_dir(self) -> Path:
@@ -174,7 +166,7 @@ class Run:
         return json.loads(p.read_text()) if p.is_file() else {}
 
     def write_metrics(self, m: dict[str, Any]) -> None:
-        (self.folder / "metrics.json").write_text(json.dumps(config_to_json(m), indent=1, sort_keys=True) + "\n")
+        write_text(self.folder / "metrics.json", json.dumps(config_to_json(m), indent=1, sort_keys=True) + "\n")
 
 
 Progress = Callable[[str, str], None]
@@ -252,12 +244,17 @@ def run_pipeline(folder: Path | str, config: LearnConfig, given: GivenDomain, de
         sel = select(ds, given, pool, config.selection,
                      lambda step, cand, j: say("selection", f"step {step}: {cand} J={j:.3f}"))
         tau = time.perf_counter() - t0
-        run.save_stage("selection", {**sel.to_json(), "seconds": tau}, sel)
+        run.save_stage("selection", {**sel.to_json(), "seconds": tau})
         metrics.update(tau_predsel_s=tau, selected_predicates=sel.selected, selection_J=sel.J,
                        selection_curve=[{"step": 0, "added": None, "J": sel.empty_J}]
                        + [{"step": s.step, "added": s.added, "J": s.J} for s in sel.curve])
         run.write_metrics(metrics)
-    _, sel = run.load_stage("selection")
+    try:
+        sel = SelectionResult.from_json(run.load_stage("selection"),
+                                        [*given.given_predicates, *(b.predicate for b in pool)])
+    except (KeyError, TypeError, ValueError) as e:
+        raise RunFolderError(f"{run.folder / 'stages' / 'selection.json'}: malformed ({type(e).__name__}: {e}); "
+                             "delete it to recompute the selection") from None
     say("selection", f"selected: {', '.join(sel.selected) or '(none)'}")
 
     # 4. operators + samplers

@@ -18,13 +18,14 @@ from __future__ import annotations
 
 import math
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
+from typing import Any
 
 from unipred_pddl.data import ControllerSpec
 from unipred_pddl.logic import Predicate, PredicateKind, Type
 
-from .derived_forms import DerivedForm, derived_forms
+from .derived_forms import DerivedForm, derived_forms, form_from_json
 from .domain_builder import SymbolicModel, assemble
 from .learned_predicate import LearnedPredicate
 from .operators import AbstractDemos
@@ -55,7 +56,7 @@ class SelectionStep:
     candidates: dict[str, float]
     seconds: float
 
-    def to_json(self) -> dict:
+    def to_json(self) -> dict[str, Any]:
         return {"step": self.step, "added": self.added, "J": self.J, "candidates": self.candidates,
                 "seconds": self.seconds}
 
@@ -76,11 +77,22 @@ class SelectionResult:
     def selected(self) -> list[str]:
         return [*self.basic, *(d.name for d in self.derived)]
 
-    def to_json(self) -> dict:
+    def to_json(self) -> dict[str, Any]:
         return {"basic": self.basic, "derived": [d.to_json() for d in self.derived], "J": self.J,
                 "empty_J": self.empty_J, "curve": [s.to_json() for s in self.curve],
                 "derived_aware": self.derived_aware, "evaluations": self.evaluations,
                 "stopped_because": self.stopped_because, "last_round": self.last_round}
+
+    @staticmethod
+    def from_json(d: Mapping[str, Any], bases: Sequence[Predicate]) -> SelectionResult:
+        """What ``to_json`` wrote; ``bases`` are the predicates derived forms may be built on (the
+        pool's and the given ones)."""
+        return SelectionResult(list(d["basic"]), [form_from_json(f, bases) for f in d["derived"]], float(d["J"]),
+                               float(d["empty_J"]),
+                               [SelectionStep(int(c["step"]), str(c["added"]), float(c["J"]), dict(c["candidates"]),
+                                              float(c["seconds"])) for c in d["curve"]],
+                               bool(d["derived_aware"]), int(d["evaluations"]), str(d["stopped_because"]),
+                               dict(d.get("last_round") or {}))
 
 
 class Selector:
