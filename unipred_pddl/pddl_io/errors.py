@@ -48,8 +48,16 @@ def quote(token: object) -> str:
 
 
 def did_you_mean(name: str, known: Iterable[str]) -> str:
-    """`` (did you mean 'x'?)`` for a close known name, else nothing."""
-    close = difflib.get_close_matches(name, list(known), n=1, cutoff=0.75)
+    """`` (did you mean 'x'?)`` for a close known name, else nothing.
+
+    ``difflib`` indexes every character of ``name``, which costs seconds for a multi-megabyte
+    token; a similarity ratio ``2 * matches / (len(a) + len(b))`` of 0.75 needs the lengths
+    within a factor 1.6 of each other, so names outside that range are not compared at all.
+    """
+    candidates = [k for k in known if 5 * len(k) >= 3 * len(name) and 5 * len(name) >= 3 * len(k)]
+    if not candidates:
+        return ""
+    close = difflib.get_close_matches(name, candidates, n=1, cutoff=0.75)
     return f" (did you mean '{close[0]}'?)" if close else ""
 
 

@@ -22,8 +22,9 @@ from __future__ import annotations
 import builtins
 import os
 import re
+from collections.abc import Iterator
 from dataclasses import dataclass
-from typing import Any
+from typing import Any, NoReturn
 
 from .errors import PDDLError, quote
 
@@ -123,14 +124,48 @@ def _lark_parser() -> Any:
 
 
 _PAREN_OR_COMMENT = re.compile(r"[()]|;[^\n]*")
+_OPEN_RUN, _CLOSE_RUN = re.compile(r"\(+"), re.compile(r"\)+")
+_COMMENT = re.compile(r";[^\n]*")
+
+# The error paths below are linear in the text, whatever it holds: they walk the parentheses in
+# runs (a run of k equal parentheses is one step, so a megabyte of '(' is a few steps) found with
+# ``str.find`` (memchr speed, so a megabyte-long word costs microseconds), and look at the text
+# between two runs at most once.
+
+
+def _paren_runs(text: str) -> Iterator[tuple[int, str, int]]:
+    """(offset, ``(`` or ``)``, length) of every run of equal parentheses outside comments, in order.
+
+    The next ``(``, ``)`` and ``;`` are remembered and searched again only once passed, so each
+    character is scanned at most once per kind."""
+    n = len(text)
+    find = text.find
+    next_open = next_close = next_comment = -1
+    pos = 0
+    while True:
+        if next_open < pos:
+            next_open = find("(", pos) % (n + 1)  # not found (-1) becomes n
+        if next_close < pos:
+            next_close = find(")", pos) % (n + 1)
+        if next_comment < pos:
+            next_comment = find(";", pos) % (n + 1)
+        if next_comment < next_open and next_comment < next_close:
+            pos = find("\n", next_comment) % (n + 1)
+            if pos == n:
+                return
+            continue
+        if next_open < next_close:
+            at, ch, run = next_open, "(", _OPEN_RUN.match(text, next_open)
+        elif next_close < n:
+            at, ch, run = next_close, ")", _CLOSE_RUN.match(text, next_close)
+        else:
+            return
+        pos = run.end() if run else at + 1  # the match cannot fail: text[at] == ch
+        yield at, ch, pos - at
 
 
 def _line_col(text: str, pos: int) -> tuple[int, int]:
     return text.count("\n", 0, pos) + 1, pos - (text.rfind("\n", 0, pos) + 1) + 1
-
-
-def _first_on_line(text: str, pos: int) -> bool:
-    return not text[text.rfind("\n", 0, pos) + 1:pos].strip()
 
 
 def _unclosed_paren(text: str) -> tuple[int, int, int | None]:
@@ -141,25 +176,39 @@ def _unclosed_paren(text: str) -> tuple[int, int, int | None]:
     so we also look for the first ``(`` that starts a line no deeper indented than an open
     line-starting ancestor (``(:action b`` inside action ``a``), and blame the innermost list
     open at that point.
+
+    Linear: each stack entry (a run of open ``(``) carries the deepest indentation of a
+    line-starting list open up to it, so "is some open ancestor indented at least as deep" is
+    one comparison; whether a ``(`` starts its line is decided from the text between it and the
+    previous run of parentheses alone (the previous run, if on the same line, is not blank).
     """
-    stack: list[tuple[int, int, bool]] = []  # (pos, visual column, starts its line)
-    suspect: tuple[int, int] | None = None  # (pos of the innermost open '(', pos of the hint)
-    for m in _PAREN_OR_COMMENT.finditer(text):
-        c = m.group()
-        if c == "(":
-            pos = m.start()
-            first = _first_on_line(text, pos)
-            col = len(text[text.rfind("\n", 0, pos) + 1:pos].expandtabs(8))  # visual indentation
-            if suspect is None and first and stack and any(f and acol >= col for _, acol, f in stack):
-                suspect = (stack[-1][0], pos)
-            stack.append((pos, col, first))
-        elif c == ")" and stack:
-            stack.pop()
-    if suspect is not None:
-        line, col = _line_col(text, suspect[0])
-        return line, col, _line_col(text, suspect[1])[0]
-    pos = stack[-1][0] if stack else len(text)
-    line, col = _line_col(text, pos)
+    stack: list[list[int]] = []  # [offset of the run's first '(', how many still open, deepest indentation or -1]
+    prev_end = 0  # where the previous run of parentheses ended
+    for at, ch, length in _paren_runs(text):
+        k = length
+        if ch == "(":
+            reach = stack[-1][2] if stack else -1
+            newline = text.rfind("\n", prev_end, at)
+            line_start = newline + 1 if newline >= 0 or prev_end == 0 else -1  # -1: after a run on this line
+            if line_start >= 0 and not text[line_start:at].strip():
+                indent = len(text[line_start:at].expandtabs(8))
+                if stack and reach >= indent:
+                    line, col = _line_col(text, stack[-1][0] + stack[-1][1] - 1)
+                    return line, col, _line_col(text, at)[0]
+                reach = max(reach, indent)
+            stack.append([at, k, reach])
+        else:
+            while k and stack:
+                top = stack[-1]
+                if top[1] <= k:
+                    k -= top[1]
+                    stack.pop()
+                else:
+                    top[1] -= k
+                    k = 0
+        prev_end = at + length
+    at = stack[-1][0] + stack[-1][1] - 1 if stack else len(text)
+    line, col = _line_col(text, at)
     return line, col, None
 
 
@@ -167,19 +216,38 @@ def _premature_end(text: str) -> tuple[int, int] | None:
     """The ``)`` that closes the first top-level list when more lists follow it (error path)."""
     depth = 0
     close: int | None = None
-    for m in _PAREN_OR_COMMENT.finditer(text):
-        c = m.group()
-        if c == "(":
+    for at, ch, k in _paren_runs(text):
+        if ch == "(":
             if depth == 0 and close is not None:
                 return _line_col(text, close)
-            depth += 1
-        elif c == ")":
-            depth -= 1
-            if depth == 0 and close is None:
-                close = m.start()
-            if depth < 0:
+            depth += k
+        else:
+            if k > depth:
                 return None
+            depth -= k
+            if depth == 0 and close is None:
+                close = at + k - 1
     return None
+
+
+def _first_unmatched_close(text: str) -> int | None:
+    """Offset of the first ``)`` that closes nothing, if any (error path)."""
+    depth = 0
+    for at, ch, k in _paren_runs(text):
+        if ch == "(":
+            depth += k
+        elif k > depth:
+            return at + depth
+        else:
+            depth -= k
+    return None
+
+
+def _balanced_counts(text: str) -> bool:
+    """Whether ``text`` has as many ``(`` as ``)`` outside comments (C-speed string methods only).
+    When it has not, reading must fail, and the error is found without building any list."""
+    code = _COMMENT.sub("", text) if ";" in text else text
+    return code.count("(") == code.count(")")
 
 
 _SCAN = re.compile(r"(\()|(\))|(;[^\n]*)|(\??[^\s();?]+|\?)|(\s+)")
@@ -194,6 +262,8 @@ def parse_sexprs(text: str, filename: str = "<string>") -> list[Expr]:
     parentheses do not balance."""
     original = text
     text = _prepare(text)
+    if not _balanced_counts(text):
+        _unbalanced(original, text, filename)
     top: list[Expr] = []
     stack: list[SList] = []
     line, line_start = 1, 0
@@ -227,7 +297,16 @@ def parse_sexprs(text: str, filename: str = "<string>") -> list[Expr]:
     return top
 
 
-def _unmatched_close(text: str, filename: str, line: int, col: int) -> None:
+def _unbalanced(original: str, prepared: str, filename: str) -> NoReturn:
+    """The error ``parse_sexprs`` would raise at the end of its scan, found by the run walk: the
+    first ``)`` that closes nothing, else the ``(`` left open."""
+    at = _first_unmatched_close(prepared)
+    if at is not None:
+        _unmatched_close(original, filename, *_line_col(prepared, at))
+    _unclosed(original, filename)
+
+
+def _unmatched_close(text: str, filename: str, line: int, col: int) -> NoReturn:
     early = _premature_end(text)
     if early is not None:
         raise PDDLError("unbalanced parentheses: the first top-level list ends at this ')' but "
@@ -235,7 +314,7 @@ def _unmatched_close(text: str, filename: str, line: int, col: int) -> None:
     raise PDDLError("unbalanced parentheses: this ')' has no matching '('", filename, line, col) from None
 
 
-def _unclosed(text: str, filename: str) -> None:
+def _unclosed(text: str, filename: str) -> NoReturn:
     line, col, before = _unclosed_paren(text)
     hint = f"a ')' is probably missing before line {before}" if before else "the file ends first"
     raise PDDLError(f"unbalanced parentheses: this '(' is never closed ({hint})",
