@@ -230,9 +230,10 @@ def test_a_plan_for_the_converted_learned_domain_is_valid_for_the_original() -> 
 # -- what one side cannot express -----------------------------------------------------------------------------
 
 def _features_without_library_gaps() -> str:
-    """features.pddl less its type with two parents and its type used as a predicate; the library
-    wants :numeric-fluents for the dist function."""
-    return (FEATURES.replace("amphibian - (either vehicle boat) ", "").replace(" (truck ?v)", "")
+    """features.pddl with one parent for its type with two (the problem still has an object of that
+    type) and without its type used as a predicate; the library wants :numeric-fluents for the dist
+    function."""
+    return (FEATURES.replace("amphibian - (either vehicle boat) ", "amphibian - boat ").replace(" (truck ?v)", "")
             .replace(":action-costs)", ":action-costs :numeric-fluents)"))
 
 

@@ -12,7 +12,7 @@ antecedent, or inside a ``forall`` body after NNF — quantifiers keep polarity)
 
 from __future__ import annotations
 
-from collections.abc import Iterable
+from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
 from typing import cast
 
@@ -21,18 +21,30 @@ from .formulas import Exists, Formula, Universe, atoms_with_polarity, evaluate, 
 from .predicates import Atom, GroundAtom, Predicate
 from .terms import Variable
 
+Source = tuple[str, int, int]
+"""Where an axiom was written: file, 1-based line and column."""
+
 
 class UnstratifiableAxiomsError(InputError, ValueError):
     """Axioms whose derived predicates depend negatively on themselves through a cycle (bad input
-    when the axioms come from a user's domain file)."""
+    when the axioms come from a user's domain file).
 
-    def __init__(self, cycle: list[str]) -> None:
-        self.cycle = cycle
-        super().__init__(
-            "the axioms are not stratifiable: "
-            + " -> ".join(cycle)
-            + " (a derived predicate depends on its own negation)"
-        )
+    ``cycle`` names the predicates around the cycle (first = last); ``axiom`` is an axiom on it
+    whose body uses the next predicate negatively, and ``source`` where that axiom was written,
+    when the caller of ``stratify`` knew (the PDDL reader passes its positions). ``reason`` is the
+    message without the location."""
+
+    def __init__(self, cycle: list[str], axiom: Axiom | None = None, source: Source | None = None) -> None:
+        self.cycle, self.axiom, self.source = cycle, axiom, source
+        self.reason = ("the axioms are not stratifiable: " + " -> ".join(cycle)
+                       + " (a derived predicate depends on its own negation"
+                       + (f"; this axiom of '{cycle[0]}' uses '{cycle[1]}' negatively" if axiom and len(cycle) > 1
+                          else "") + ")")
+        where = f"{source[0]}:{source[1]}:{source[2]}: error: " if source else ""
+        super().__init__(where + self.reason)
+
+    def __reduce__(self) -> tuple[type, tuple[list[str], Axiom | None, Source | None]]:
+        return (type(self), (self.cycle, self.axiom, self.source))
 
 
 @dataclass(frozen=True, slots=True)
@@ -66,8 +78,10 @@ class Axiom:
         return tuple(sorted((v for v in free_variables(self.body) if v not in head), key=lambda v: v.name))
 
 
-def stratify(axioms: Iterable[Axiom]) -> list[list[Predicate]]:
-    """Derived predicates grouped into strata, lowest first. Raises on a negative cycle."""
+def stratify(axioms: Iterable[Axiom], sources: Mapping[Axiom, Source] | None = None) -> list[list[Predicate]]:
+    """Derived predicates grouped into strata, lowest first. Raises ``UnstratifiableAxiomsError``
+    on a negative cycle, naming the cycle and an axiom on it; ``sources`` (a side table, so that
+    axioms keep their plain equality) says where each axiom was written, for the message."""
     axioms = list(axioms)
     derived = {ax.predicate for ax in axioms}
     # edges[p] = {(q, strict)}: p's stratum >= q's (+1 if strict)
@@ -90,13 +104,28 @@ def stratify(axioms: Iterable[Axiom]) -> list[list[Predicate]]:
         if not changed:
             break
     else:
-        raise UnstratifiableAxiomsError(_negative_cycle(edges))
+        raise _unstratifiable(axioms, edges, sources or {})
     if any(v > n for v in level.values()):
-        raise UnstratifiableAxiomsError(_negative_cycle(edges))
+        raise _unstratifiable(axioms, edges, sources or {})
     strata: dict[int, list[Predicate]] = {}
     for p in sorted(derived, key=lambda p: p.name):
         strata.setdefault(level[p], []).append(p)
     return [strata[k] for k in sorted(strata)]
+
+
+def _unstratifiable(axioms: list[Axiom], edges: dict[Predicate, set[tuple[Predicate, bool]]],
+                    sources: Mapping[Axiom, Source]) -> UnstratifiableAxiomsError:
+    """The error for a negative cycle: its predicates and the first axiom (with a known source, if
+    any has one) whose head starts the cycle and whose body uses the next predicate negatively."""
+    cycle = _negative_cycle(edges)
+    on_cycle = [ax for ax in axioms if len(cycle) > 1 and ax.predicate.name == cycle[0]
+                and any(not positive and atom.predicate.name == cycle[1]
+                        for atom, positive in atoms_with_polarity(ax.body))]
+    located = [ax for ax in on_cycle if ax in sources]
+    if not (located or on_cycle):
+        return UnstratifiableAxiomsError(cycle)
+    axiom = (located or on_cycle)[0]
+    return UnstratifiableAxiomsError(cycle, axiom, sources.get(axiom))
 
 
 def _negative_cycle(edges: dict[Predicate, set[tuple[Predicate, bool]]]) -> list[str]:

@@ -46,13 +46,12 @@ def read_problem_text(text: str, domain: Domain, filename: str) -> Problem:
 
 
 def _guard(fn: Callable[[], _T], filename: str) -> _T:
-    """Anything but a ``PDDLError`` escaping the translator is a bug; still, report it located."""
+    """Run a translator. Only what is about the input leaves as a ``PDDLError``: the translators
+    raise located ``PDDLError``s themselves, and input nested deeper than the interpreter's
+    recursion limit is reported as such. Any other exception (``ValueError``, ``KeyError``, ...)
+    is a bug of the translator and propagates unchanged, so the command line reports an internal
+    error instead of blaming the user's file."""
     try:
         return fn()
-    except PDDLError:
-        raise
     except RecursionError:
         raise PDDLError("input nested too deeply", filename, 1, 1) from None
-    except (ValueError, KeyError, TypeError, IndexError, AttributeError) as e:
-        # a bug of ours, not of the input; still reported the documented way
-        raise PDDLError(f"cannot read this file ({type(e).__name__}: {e})", filename, 1, 1) from None

@@ -146,8 +146,18 @@ class Reader:
     def object_name(self, x: Expr, within: SList) -> str:
         return self.name(x, "an object name", within)
 
-    def variables(self, x: SList, resolve_type: Callable[[Token], str]) -> tuple[Variable, ...]:
+    def variables(self, x: SList, resolve_type: Callable[[Token], str], unique: str = "") -> tuple[Variable, ...]:
+        """A typed variable list; with ``unique`` (what the variables are, for the message) a name
+        given twice is an error located at its second occurrence."""
         got = self.typed_list(x, "a variable", x, resolve_type, self.variable_name)
+        if unique:
+            first: dict[str, Expr] = {}
+            for node, name, _ in got:
+                if name in first:
+                    at = first[name]
+                    raise self.error(node, f"{unique} {name} is declared twice in this list "
+                                           f"(first at {at.line}:{at.column})")
+                first[name] = node
         return tuple(Variable(name, types) for _, name, types in got)
 
     def keyed_fields(self, items: Sequence[Expr], keys: tuple[str, ...], within: SList,

@@ -22,8 +22,9 @@ from ..logic import (
     TypeHierarchy,
     Variable,
 )
+from ..logic.axioms import UnstratifiableAxiomsError, stratify
 from ..logic.operators import Cost
-from .errors import did_you_mean, quote
+from .errors import PDDLError, did_you_mean, quote
 from .requirements import KNOWN, domain_needs, implied
 from .sexpr import Expr, SList, Token, parse_sexprs
 from .translate_base import MAX_DEPTH, Reader, has_control, read_header, rest_of, single_top
@@ -32,6 +33,7 @@ from .translate_formulas import Formulas
 _Clauses = dict[tuple[tuple[Variable, ...], Formula], tuple[dict[Atom, None], dict[Atom, None]]]
 _DOMAIN_SECTIONS = (":requirements", ":types", ":constants", ":predicates", ":functions", ":derived",
                     ":action")
+_SINGLE_SECTIONS = frozenset({":requirements", ":types", ":constants", ":predicates", ":functions"})
 _NUMERIC_EFFECTS = frozenset({"increase", "decrease", "assign", "scale-up", "scale-down"})
 _UNSUPPORTED_SECTIONS = {
     ":durative-action": "durative actions are not supported",
@@ -73,10 +75,15 @@ class DomainReader(Reader):
                 raise self.error(key, _UNSUPPORTED_SECTIONS[key])
             if not isinstance(key, Token) or key not in _DOMAIN_SECTIONS:
                 raise self.expected(key, _DOMAIN_SECTIONS, s)
+            if key in _SINGLE_SECTIONS and key in sections:
+                first = sections[str(key)][0]
+                raise self.error(key, f"{quote(key)} given twice (first at {first.line}:{first.column}); "
+                                      "Fast Downward rejects this too: merge the two sections")
             sections.setdefault(str(key), []).append(s)
 
         declared_reqs = self._requirements(sections.get(":requirements", []))
         self.types: dict[str, list[str]] = {}
+        self.type_parents: dict[str, None] = {}  # every type named as a parent in ':types'
         self.undeclared: dict[str, None] = {}
         self._types(sections.get(":types", []))
         self.constants = self._constants(sections.get(":constants", []))
@@ -100,10 +107,18 @@ class DomainReader(Reader):
             head = s[1] if len(s) > 1 else None
             if isinstance(head, SList) and head and isinstance(head[0], Token) and head[0] not in self.predicates:
                 pname = self.name(head[0], "a derived predicate name", head)
+                # A near miss of a declared predicate that no axiom defines is a misspelt head: that
+                # predicate would never hold, and the task would silently read as unsolvable.
+                hint = did_you_mean(pname, [p for p in self.predicates if p not in derived])
+                if hint:
+                    raise self.error(head[0], f"derived predicate {quote(pname)} is not declared in ':predicates'"
+                                              f"{hint}: declare it there, or fix the name")
                 self.warn(head, f"derived predicate {quote(pname)} is not declared in ':predicates'")
                 self.predicates[pname] = Predicate(pname, self.variables(rest_of(head), self.resolve_type),
                                                    PredicateKind.DERIVED)
-        axioms = tuple(ax for s in sections.get(":derived", []) for ax in self._axiom(s))
+        axiom_nodes = [(s, ax) for s in sections.get(":derived", []) for ax in self._axiom(s)]
+        axioms = tuple(ax for _, ax in axiom_nodes)
+        self._check_stratified(axiom_nodes)
         operators: list[Operator] = []
         seen_ops: set[str] = set()
         for s in sections.get(":action", []):
@@ -153,12 +168,35 @@ class DomainReader(Reader):
             self.undeclared[name] = None
         return name
 
+    def resolve_declared_type(self, tok: Token) -> str:
+        """A type that something must be able to have: an action parameter, an axiom head
+        parameter, a constant. It must appear in ``:types`` (as a type or as a parent there):
+        no object can have a type declared nowhere, so the action or axiom could never apply
+        and the task would silently read as unsolvable."""
+        name = str(tok)
+        if name != OBJECT_TYPE and name not in self.types and name not in self.type_parents:
+            known = [*self.types, *self.type_parents]
+            where = "':types'" if self.types else "':types' (the domain declares no types)"
+            raise self.error(tok, f"unknown type {quote(name)}: not declared in {where}{did_you_mean(name, known)}",
+                             tuple(sorted(known)) if len(known) <= 8 else ())
+        return self.resolve_type(tok)
+
     def _types(self, sections: list[SList]) -> None:
         names_first: list[tuple[Expr, str, tuple[str, ...]]] = []
         for s in sections:
             # parents are resolved after all names are known (forward references are fine)
             names_first += self.typed_list(s[1:], "a type name", s, lambda t: str(t), self._type_name)
-        for _, n, _ in names_first:
+        first_at: dict[str, Expr] = {}
+        for node, n, parents in names_first:
+            if n == OBJECT_TYPE and parents != (OBJECT_TYPE,):
+                raise self.error(node, f"'object' is the root type: it cannot be declared as a subtype of "
+                                       f"{' and '.join(quote(p) for p in parents)}")
+            if n in first_at:
+                first = first_at[n]
+                self.warn(node, f"type {quote(n)} is declared twice (first at {first.line}:{first.column}); "
+                                "read as a subtype of every parent given")
+            first_at[n] = first_at.get(n, node)
+            self.type_parents.update((p, None) for p in parents)
             if n != OBJECT_TYPE:
                 self.types.setdefault(n, [])
         for node, n, parents in names_first:
@@ -183,7 +221,7 @@ class DomainReader(Reader):
     def _constants(self, sections: list[SList]) -> dict[str, Object]:
         out: dict[str, Object] = {}
         for s in sections:
-            for node, n, types in self.typed_list(s[1:], "a constant name", s, self.resolve_type,
+            for node, n, types in self.typed_list(s[1:], "a constant name", s, self.resolve_declared_type,
                                                   self.object_name):
                 if n in out:
                     if out[n].types != types:
@@ -233,6 +271,16 @@ class DomainReader(Reader):
         return out
 
     # -- axioms and actions --------------------------------------------------------------
+    def _check_stratified(self, axiom_nodes: list[tuple[SList, Axiom]]) -> None:
+        """Fast Downward rejects axioms that are not stratifiable, and so do the planners here (when
+        grounding); checked now, the error can point at an axiom of the cycle."""
+        sources = {ax: (self.filename, s.line, s.column) for s, ax in reversed(axiom_nodes)}
+        try:
+            stratify([ax for _, ax in axiom_nodes], sources)
+        except UnstratifiableAxiomsError as e:
+            _, line, column = e.source or (self.filename, axiom_nodes[0][0].line, axiom_nodes[0][0].column)
+            raise PDDLError(e.reason, self.filename, line, column) from e
+
     def _formulas(self, free_ok: bool = False) -> Formulas:
         names = set(self.types) | set(self.undeclared) | {OBJECT_TYPE}
         return Formulas(self, self.predicates, names, self.constants, self.resolve_type, free_ok)
@@ -243,7 +291,7 @@ class DomainReader(Reader):
             raise self.expected(at, (), s, what="'(:derived (name ?x ...) formula)'" if at is None else "')'")
         head = self.slist(s[1], "an axiom head '(name ?x - type ...)'", s)
         pname = self.name(head[0] if head else None, "a derived predicate name", head)
-        params = self.variables(rest_of(head), self.resolve_type)
+        params = self.variables(rest_of(head), self.resolve_declared_type)
         pred = self.predicates[pname]  # declared, or added from the head before the bodies are read
         if len(params) != pred.arity:
             raise self.error(head[0], f"predicate {quote(pname)} takes {pred.arity} arguments, "
@@ -277,7 +325,7 @@ class DomainReader(Reader):
         params: tuple[Variable, ...] = ()
         if ":parameters" in fields:
             params = self.variables(self.slist(fields[":parameters"][1], "a parameter list '(?x - type ...)'",
-                                               s), self.resolve_type)
+                                               s), self.resolve_declared_type, unique="parameter")
         scope = {v.name: v for v in params}
         forms = self._formulas()
         pre: Formula = TRUE
@@ -320,7 +368,8 @@ class DomainReader(Reader):
             return
         if h == "forall":
             forms._arity(x, 2)
-            vs = self.variables(self.slist(x[1], "a variable list '(?x - type ...)'", x), self.resolve_type)
+            vs = self.variables(self.slist(x[1], "a variable list '(?x - type ...)'", x), self.resolve_type,
+                                unique="variable")
             inner = dict(scope)
             inner.update((v.name, v) for v in vs)
             self._effect(x[2], x, forms, inner, (*variables, *vs), cond, clauses, costs, depth + 1)

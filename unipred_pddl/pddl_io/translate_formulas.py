@@ -8,6 +8,7 @@ from ..logic import (
     OBJECT_TYPE,
     TRUE,
     And,
+    Domain,
     Equals,
     Exists,
     Forall,
@@ -29,13 +30,30 @@ from .translate_base import MAX_DEPTH, Reader, has_control
 _NUMERIC_COMPARISONS = frozenset({"<", ">", "<=", ">="})
 
 
+class TypeCheck:
+    """Whether an object may be the argument of a predicate: one of its types is (a subtype of)
+    one of the parameter's types (``either`` is a disjunction on both sides, the lenient reading).
+
+    Used for the problem's ``:init`` and ``:goal``, where VAL rejects a wrongly typed atom ("type
+    problem") while Fast Downward ignores predicate argument types altogether and so turns such an
+    initial fact into a fact no action ever reads, and such a goal into an unreachable one: a
+    silent "unsolvable" for what is a slip in the problem file."""
+
+    def __init__(self, domain: Domain) -> None:
+        self.hierarchy = domain.hierarchy
+
+    def fits(self, obj: Object, types: tuple[str, ...]) -> bool:
+        return OBJECT_TYPE in types or self.hierarchy.object_has_type(obj, types)
+
+
 class Formulas:
     """Formula and term translation against a fixed vocabulary."""
 
     def __init__(self, r: Reader, predicates: dict[str, Predicate], type_names: set[str],
                  objects: dict[str, Object], resolve_type: Callable[[Token], str],
-                 free_variables_ok: bool = False) -> None:
+                 free_variables_ok: bool = False, typed: TypeCheck | None = None) -> None:
         self.r = r
+        self.typed = typed
         self.resolve_type = resolve_type
         self.predicates = predicates
         self.type_names = type_names
@@ -67,7 +85,15 @@ class Formulas:
         if len(args) != pred.arity:
             raise self.r.error(x[0], f"predicate {quote(pred.name)} takes {pred.arity} argument"
                                      f"{'' if pred.arity == 1 else 's'}, got {len(args)}")
-        return tuple(self.term(a, scope, x) for a in args)
+        terms = tuple(self.term(a, scope, x) for a in args)
+        if self.typed is not None:
+            for i, (node, t, param) in enumerate(zip(args, terms, pred.parameters, strict=True)):
+                if isinstance(t, Object) and not self.typed.fits(t, param.types):
+                    wanted = " or ".join(quote(ty) for ty in param.types)
+                    has = " and ".join(quote(ty) for ty in t.types)
+                    raise self.r.error(node, f"wrong type: {quote(t.name)} is {has}, but argument {i + 1} of "
+                                             f"{quote(pred.name)} must be {wanted}", param.types)
+        return terms
 
     def formula(self, x: Expr | None, scope: dict[str, Variable], within: SList, depth: int = 0) -> Formula:
         if not isinstance(x, SList):
@@ -94,7 +120,7 @@ class Formulas:
         if h == "exists" or h == "forall":
             self._arity(x, 2)
             vs = self.r.slist(x[1], "a variable list '(?x - type ...)'", x)
-            variables = self.r.variables(vs, self.resolve_type)
+            variables = self.r.variables(vs, self.resolve_type, unique="variable")
             inner = dict(scope)
             inner.update((v.name, v) for v in variables)
             body = self.formula(x[2], inner, x, d)

@@ -18,7 +18,7 @@ from ..logic import (
 from .errors import did_you_mean, quote
 from .sexpr import Expr, SList, Token, parse_sexprs
 from .translate_base import Reader, has_control, read_header, single_top
-from .translate_formulas import Formulas
+from .translate_formulas import Formulas, TypeCheck
 
 _PROBLEM_SECTIONS = (":domain", ":requirements", ":objects", ":init", ":goal", ":metric")
 
@@ -63,17 +63,28 @@ class ProblemReader(Reader):
                 reqs.append(str(r))
         type_names = {t.name for t in domain.types} | {OBJECT_TYPE}
 
-        def resolve_type(tok: Token) -> str:
+        def resolve_type(tok: Token) -> str:  # a quantified variable's type in the goal
             if str(tok) not in type_names:
                 self.warn(tok, f"type {quote(tok)} is not declared in the domain; "
                                "read as a subtype of 'object'")
+            return str(tok)
+
+        declared = type_names
+
+        def resolve_object_type(tok: Token) -> str:
+            # Fast Downward's translator fails on an object of a type the domain does not mention
+            if str(tok) not in declared:
+                raise self.error(tok, f"unknown type {quote(tok)}: not declared in the domain's ':types'"
+                                      f"{did_you_mean(str(tok), declared)}",
+                                 tuple(sorted(declared)) if len(declared) <= 8 else ())
             return str(tok)
 
         objects: dict[str, Object] = {}
         constants = {c.name: c for c in domain.constants}
         if ":objects" in sections:
             s = sections[":objects"]
-            for node, n, types in self.typed_list(s[1:], "an object name", s, resolve_type, self.object_name):
+            for node, n, types in self.typed_list(s[1:], "an object name", s, resolve_object_type,
+                                                  self.object_name):
                 if n in objects:
                     if objects[n].types != types:
                         raise self.error(node, f"object {quote(n)} is declared twice with different types")
@@ -89,7 +100,7 @@ class ProblemReader(Reader):
         lookup = dict(constants)
         lookup.update(objects)
         preds = {p.name: p for p in domain.predicates}
-        forms = Formulas(self, preds, type_names, lookup, resolve_type)
+        forms = Formulas(self, preds, type_names, lookup, resolve_type, typed=TypeCheck(domain))
 
         init: set[GroundAtom] = set()
         numeric: list[tuple[FunctionTerm, int | float]] = []
