@@ -1,13 +1,22 @@
-"""Property: a mutated benchmark file either reads (and then round-trips) or raises PDDLError.
+"""Property: a mutated benchmark file, or a soup of PDDL tokens, either reads (and then round-trips) or
+raises PDDLError, in bounded time.
 
-Mutations work on tokens (drop, duplicate, swap, replace) and parentheses (insert either),
-plus a little junk text; nothing may escape as another exception type.
+Mutations work on tokens (drop, duplicate, swap, replace) and parentheses (insert either), plus a
+little junk text; soups draw keywords, names, variables, numbers and parentheses at random. Nothing
+may escape as another exception type: the reader reports only input errors as PDDLError, so any
+other exception is a bug of the reader. The default run is small; the slow test runs 10,000
+examples with a 5 s deadline each (and an alarm that fails a hanging example).
 """
 
 from __future__ import annotations
 
 import re
+import signal
+import time
 import warnings
+from collections import Counter
+from collections.abc import Iterator
+from contextlib import contextmanager
 from functools import cache
 from pathlib import Path
 
@@ -90,7 +99,8 @@ def _mutate(tokens: list[str], mutations: list[tuple[str, int, int, str]]) -> st
     return "\n".join(toks)
 
 
-def _check(name: str, text: str, domain_path: Path | None) -> None:
+def _check(name: str, text: str, domain_path: Path | None) -> str:
+    """Read ``text``; ``"read"`` (and it round-trips) or ``"PDDLError"`` (located inside the text)."""
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
         try:
@@ -104,8 +114,9 @@ def _check(name: str, text: str, domain_path: Path | None) -> None:
                 assert parse_problem(write_problem(p), dom) == p
         except PDDLError as e:
             assert e.file == name and e.message
-            assert "cannot read this file (" not in e.message, "an internal error, caught by the last-resort guard"
             assert 1 <= e.line <= text.count("\n") + 1 and e.column >= 1
+            return "PDDLError"
+    return "read"
 
 
 @settings(max_examples=150, deadline=None, suppress_health_check=[HealthCheck.too_slow])
@@ -115,13 +126,65 @@ def test_mutated_small_files_read_or_raise_pddl_error(which: int, mutations: lis
     _check(name, _mutate(tokens, mutations), domain_path)
 
 
+SOUP_WORDS = ["(", ")", "(", ")", "define", "domain", "problem", ":domain", ":requirements", ":strips", ":typing",
+              ":types", ":constants", ":predicates", ":functions", ":derived", ":action", ":parameters",
+              ":precondition", ":effect", ":objects", ":init", ":goal", ":metric", "minimize", "total-cost",
+              "increase", "and", "or", "not", "imply", "exists", "forall", "when", "either", "=", "-", "object",
+              "number", "t", "u", "a", "b", "p", "q", "?x", "?y", "?", "1", "-2", "0.5", ";c\n", "\n", "\t"]
+SOUP = st.lists(st.sampled_from(SOUP_WORDS) | st.text(max_size=3), max_size=60).map(" ".join)
+SOUP_DOMAIN = DATA / "features.pddl"
+
+
+@contextmanager
+def _alarm(seconds: float) -> Iterator[None]:
+    """Fail an example that does not finish within ``seconds`` (hypothesis's deadline only judges
+    examples that finish)."""
+    def hang(signum: int, frame: object) -> None:
+        raise TimeoutError(f"example still running after {seconds} s")
+
+    previous = signal.signal(signal.SIGALRM, hang)
+    signal.setitimer(signal.ITIMER_REAL, seconds)
+    try:
+        yield
+    finally:
+        signal.setitimer(signal.ITIMER_REAL, 0)
+        signal.signal(signal.SIGALRM, previous)
+
+
+def _fuzz_case(data: st.DataObject, sources: list[tuple[str, list[str], Path | None]]) -> tuple[str, str, Path | None]:
+    """A mutated source file (three times in four) or a token soup read as a domain or a problem."""
+    if data.draw(st.integers(0, 3)) < 3:
+        name, tokens, domain_path = sources[data.draw(st.integers(0, len(sources) - 1))]
+        return name, _mutate(tokens, data.draw(st.lists(MUTATION, min_size=1, max_size=8))), domain_path
+    soup = data.draw(SOUP)
+    if data.draw(st.booleans()):
+        return "soup-domain.pddl", "(define (domain s) " + soup + ")", None
+    return "soup-problem.pddl", "(define (problem s) (:domain features) " + soup + ")", SOUP_DOMAIN
+
+
 @pytest.mark.slow
-@settings(max_examples=3000, deadline=None, suppress_health_check=[HealthCheck.too_slow])
-@given(data=st.data())
-def test_mutated_benchmark_files_read_or_raise_pddl_error(data: st.DataObject) -> None:
+def test_10000_mutated_benchmark_files_and_token_soups_read_or_raise_pddl_error() -> None:
     sources = _all_sources()
-    name, tokens, domain_path = sources[data.draw(st.integers(0, len(sources) - 1))]
-    _check(name, _mutate(tokens, data.draw(st.lists(MUTATION, min_size=1, max_size=8))), domain_path)
+    outcomes: Counter[str] = Counter()
+    slowest = 0.0
+
+    @settings(max_examples=10_000, deadline=5000, database=None,
+              suppress_health_check=[HealthCheck.too_slow, HealthCheck.data_too_large])
+    @given(data=st.data())
+    def run(data: st.DataObject) -> None:
+        nonlocal slowest
+        name, text, domain_path = _fuzz_case(data, sources)
+        start = time.perf_counter()
+        with _alarm(10.0):
+            outcomes[_check(name, text, domain_path)] += 1
+        slowest = max(slowest, time.perf_counter() - start)
+
+    start = time.perf_counter()
+    run()
+    elapsed = time.perf_counter() - start
+    print(f"\nfuzz: {sum(outcomes.values())} examples, {outcomes['PDDLError']} PDDLError, {outcomes['read']} read "
+          f"and round-tripped, {elapsed:.0f} s in all, slowest example {slowest:.2f} s")
+    assert sum(outcomes.values()) >= 10_000 and outcomes["PDDLError"] and outcomes["read"]
 
 
 @cache

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import sys
 from pathlib import Path
 from typing import Any, Literal
@@ -113,11 +114,23 @@ def plan_cmd(domain: Path, problem: Path, planner: str = "gbfs", heuristic: str 
         out["validation"] = {"valid": report.valid, "message": str(report)}
     if as_json:
         out = {**out, "plan": [_fmt_step(s) for s in out["plan"]], "length": len(out["plan"])}
-        print(json.dumps(out, default=float))
+        print(json.dumps(_finite(out), default=lambda v: _finite(float(v)), allow_nan=False))
     else:
         _print_human(out)
     solved = out["status"] == "solved" and out.get("validation", {}).get("valid", True)
     return EXIT_OK if solved else EXIT_FAILED
+
+
+def _finite(x: Any) -> Any:
+    """``x`` made JSON: NaN and infinities (which ``json.dumps`` would print as the non-JSON
+    ``NaN``/``Infinity``) become ``null``, in nested dicts and lists too."""
+    if isinstance(x, dict):
+        return {k: _finite(v) for k, v in x.items()}
+    if isinstance(x, (list, tuple)):
+        return [_finite(v) for v in x]
+    if isinstance(x, float) and not math.isfinite(x):
+        return None
+    return x
 
 
 def _print_human(out: dict[str, Any]) -> None:
