@@ -27,8 +27,10 @@ Public API::
     problem_from_pddl_lib(lib_problem, domain): the ``pddl`` library's objects (``pddl_lib``;
     the library is imported on first use); PDDLLibUnsupported for what one side cannot express
 
-Any bad input raises ``PDDLError`` (never another exception type); lenient readings
-(missing requirements, undeclared types, ...) emit a ``PDDLWarning`` via ``warnings``.
+Any bad input raises ``PDDLError`` (never another exception type: any other exception is a bug
+of the reader, not the input's fault); lenient readings (missing requirements, undeclared types,
+...) emit a ``PDDLWarning`` via ``warnings``. Which input is an error and which a warning is
+listed in ``reader``.
 ``parse(write(x)) == x`` holds for every domain and problem the reader produces (see the normal
 forms in ``reader``).
 """
