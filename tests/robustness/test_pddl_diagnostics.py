@@ -232,3 +232,36 @@ def test_the_console_command_exits_2_with_the_location(tmp_path: Path, domain: s
                          timeout=60, cwd=REPO)
     assert run.returncode == EXIT_BAD_INPUT, run.stderr
     assert f"{where}: error: {words}" in run.stderr
+
+
+HUGE = "x" * 50_000_000
+TYPED = "(define (domain d) (:requirements :typing) (:types t) (:predicates (p ?a - t)))"
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize(("domain", "problem"), [
+    (f"(define (domain d) (:types t) (:predicates (p)) (:action a :parameters (?y - {HUGE}) :effect (p)))", None),
+    (f"(define (domain d) (:requirements :{HUGE}) (:predicates (p)))", None),
+    (f"(define (domain {HUGE}) (:predicates (p)))", None),
+    (f"(define (domain d) (:predicates ({HUGE})))", None),
+    (TYPED, f"(define (problem q) (:domain d) (:objects o - t) (:init (p {HUGE})) (:goal (p o)))"),
+    (TYPED, f"(define (problem q) (:domain d) (:objects o - {HUGE}) (:init) (:goal (p o)))"),
+    (TYPED, f"(define (problem q) (:domain d) (:objects o - t) (:init (p o)) (:goal (p o)) ({HUGE}))"),
+], ids=["parameter-type", "requirement", "domain-name", "predicate-name", "init-object", "object-type", "section"])
+def test_a_50_megabyte_token_anywhere_is_read_in_seconds(domain: str, problem: str | None) -> None:
+    """Every check on a name is a regex or a bounded comparison: a per-character Python loop, or a
+    similarity search over the token, took 5 to 25 s here."""
+    import warnings
+
+    from unipred_pddl.pddl_io import PDDLError, parse_domain, parse_problem
+
+    start = time.process_time()
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        try:
+            dom = parse_domain(domain)
+            if problem is not None:
+                parse_problem(problem, dom)
+        except PDDLError as e:
+            assert "xxxx..." in e.message or "end of" in e.message or "expected" in e.message
+    assert time.process_time() - start < 4.0

@@ -180,8 +180,13 @@ class Reader:
         return out
 
 
+_CONTROL = re.compile(r"[\x00-\x1f\x7f]")
+
+
 def has_control(s: str) -> bool:
-    return any(ord(c) < 32 or ord(c) == 127 for c in s)
+    """Whether ``s`` holds a control character (one regex search: a per-character Python loop
+    took seconds on a multi-megabyte token)."""
+    return _CONTROL.search(s) is not None
 
 
 def single_top(reader: Reader, exprs: list[Expr], kind: str, text: str) -> SList:
