@@ -146,8 +146,18 @@ class Reader:
     def object_name(self, x: Expr, within: SList) -> str:
         return self.name(x, "an object name", within)
 
-    def variables(self, x: SList, resolve_type: Callable[[Token], str]) -> tuple[Variable, ...]:
+    def variables(self, x: SList, resolve_type: Callable[[Token], str], unique: str = "") -> tuple[Variable, ...]:
+        """A typed variable list; with ``unique`` (what the variables are, for the message) a name
+        given twice is an error located at its second occurrence."""
         got = self.typed_list(x, "a variable", x, resolve_type, self.variable_name)
+        if unique:
+            first: dict[str, Expr] = {}
+            for node, name, _ in got:
+                if name in first:
+                    at = first[name]
+                    raise self.error(node, f"{unique} {name} is declared twice in this list "
+                                           f"(first at {at.line}:{at.column})")
+                first[name] = node
         return tuple(Variable(name, types) for _, name, types in got)
 
     def keyed_fields(self, items: Sequence[Expr], keys: tuple[str, ...], within: SList,
@@ -170,8 +180,13 @@ class Reader:
         return out
 
 
+_CONTROL = re.compile(r"[\x00-\x1f\x7f]")
+
+
 def has_control(s: str) -> bool:
-    return any(ord(c) < 32 or ord(c) == 127 for c in s)
+    """Whether ``s`` holds a control character (one regex search: a per-character Python loop
+    took seconds on a multi-megabyte token)."""
+    return _CONTROL.search(s) is not None
 
 
 def single_top(reader: Reader, exprs: list[Expr], kind: str, text: str) -> SList:
