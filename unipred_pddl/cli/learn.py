@@ -67,6 +67,16 @@ def learn_cmd(
     llm_base_url: Annotated[str | None, typer.Option(help="OpenAI-compatible endpoint (llm proposer)")] = None,
     llm_model: Annotated[str | None, typer.Option(help="model name at that endpoint")] = None,
     llm_api_key_env: Annotated[str | None, typer.Option(help="environment variable holding the API key")] = None,
+    llm_timeout: Annotated[float | None, typer.Option(
+        help="seconds one HTTP try may take, connect to last byte (default 120)")] = None,
+    llm_max_calls: Annotated[int | None, typer.Option(
+        help="HTTP tries this run may make, retries included (default 200; 0: no limit)")] = None,
+    llm_max_tokens: Annotated[int | None, typer.Option(
+        help="tokens this run may spend, prompts and answers (default 2000000; 0: no limit)")] = None,
+    llm_max_seconds: Annotated[float | None, typer.Option(
+        help="seconds this run may spend waiting for the LLM, backoff included (default 1800; 0: no limit)")] = None,
+    allow_empty_pool: Annotated[bool, typer.Option(
+        "--allow-empty-pool", help="build a model even when invention accepted no predicate")] = False,
     replay: Annotated[Path | None, typer.Option(
         help="replay the LLM transcript of this run folder, no network (give the run's --domain, --demos, "
              "--seed and llm flags)")] = None,
@@ -77,7 +87,7 @@ def learn_cmd(
     from envs2d.oracle import demo_source
     from unipred_pddl.errors import InputError
     from unipred_pddl.learning.config import DataConfig, EndpointConfig, LearnConfig, ProposerConfig
-    from unipred_pddl.learning.pipeline import run_pipeline
+    from unipred_pddl.learning.pipeline import EmptyPoolError, run_pipeline
     from unipred_pddl.learning.proposers.llm import LLMProposerConfig
     from unipred_pddl.learning.samplers import SamplerConfig
     from unipred_pddl.learning.selection import SelectionConfig
@@ -85,6 +95,8 @@ def learn_cmd(
 
     if data is not None and not (data / "manifest.json").is_file():
         raise _err(f"{data}: not a dataset folder (no manifest.json)")
+    _check_llm_limits({"--llm-timeout": (llm_timeout, True), "--llm-max-calls": (llm_max_calls, False),
+                       "--llm-max-tokens": (llm_max_tokens, False), "--llm-max-seconds": (llm_max_seconds, False)})
     env = _env(domain)
     if replay is not None:
         proposer = "replay"
@@ -97,7 +109,9 @@ def learn_cmd(
             name=proposer, transcript=str(replay) if replay is not None else None,
             llm=LLMProposerConfig(no_completion=no_completion, no_feedback=no_feedback, single_shot=single_shot,
                                   no_semantics=no_semantics),
-            endpoint=EndpointConfig(base_url=llm_base_url, model=llm_model, api_key_env=llm_api_key_env))
+            endpoint=EndpointConfig(base_url=llm_base_url, model=llm_model, api_key_env=llm_api_key_env,
+                                    timeout_s=llm_timeout, max_calls=llm_max_calls, max_total_tokens=llm_max_tokens,
+                                    max_seconds=llm_max_seconds))
     except InputError as e:
         raise _err(str(e)) from None
     cfg = LearnConfig(seed=seed, data=DataConfig(domain=domain, data=str(data) if data else None, demos=demos),
@@ -111,7 +125,10 @@ def learn_cmd(
                 console.log(f"[bold]{stage}[/bold] {msg}")
 
         try:
-            run_pipeline(out, cfg, env.given_domain(), demo_source(env), progress=progress)
+            run_pipeline(out, cfg, env.given_domain(), demo_source(env), progress=progress,
+                         allow_empty_pool=allow_empty_pool)
+        except EmptyPoolError as e:
+            raise _err(f"{e}\n{_empty_pool_hint(out, proposer)}", EXIT_FAILED) from None
         except (InputError, ReplayMiss) as e:  # a replay miss: the options or data differ from the recording
             raise _err(str(e)) from None
         except ModuleNotFoundError as e:
@@ -122,6 +139,22 @@ def learn_cmd(
     console.log(f"selected: {', '.join(metrics.get('selected_predicates', []))}")
     print(json.dumps({k: metrics[k] for k in ("classifier_trainings", "tau_predinv_s", "tau_predsel_s",
                                               "tau_skill_s", "selected_predicates") if k in metrics}))
+
+
+def _check_llm_limits(flags: dict[str, tuple[float | None, bool]]) -> None:
+    """Each given LLM limit is a finite number, above zero where ``True`` (a timeout), else at least zero."""
+    import math
+
+    for flag, (value, positive) in flags.items():
+        if value is not None and (not math.isfinite(value) or value < 0 or (positive and value == 0)):
+            raise _err(f"{flag}: expected a {'positive' if positive else 'non-negative'} finite number, got {value}")
+
+
+def _empty_pool_hint(out: Path, proposer: str) -> str:
+    kept = (f" (the answers already received stay in {out / 'stages' / 'invention_partial' / 'llm_calls.jsonl'} "
+            "and are not asked again)") if proposer == "llm" else ""
+    return (f"No model was built. Rerun the same command to resume{kept}, or add --allow-empty-pool to build a "
+            "model with the given predicates only.")
 
 
 def eval_cmd(

@@ -23,6 +23,7 @@ gives an equal config. Unknown keys are bad input, named with their path (``inve
 from __future__ import annotations
 
 import dataclasses
+import math
 from collections.abc import Mapping
 from dataclasses import dataclass, field, replace
 from typing import Any
@@ -51,17 +52,33 @@ class DataConfig:
 
 @dataclass(frozen=True)
 class EndpointConfig:
-    """An OpenAI-compatible endpoint for the llm proposer. ``None`` fields come from the environment
-    (``UNIPRED_LLM_BASE_URL``, ``UNIPRED_LLM_MODEL``) or the client's defaults. The API key itself is
-    never part of a config: ``api_key_env`` names the variable that holds it."""
+    """An OpenAI-compatible endpoint for the llm proposer and the run's LLM budget. ``None`` fields
+    come from the environment (``UNIPRED_LLM_BASE_URL``, ``UNIPRED_LLM_MODEL``) or the client's
+    defaults (``unipred_pddl.llm.LLMConfig``: 120 s per try, 200 tries, 2M tokens, 1800 s, 512 KiB).
+    The API key itself is never part of a config: ``api_key_env`` names the variable that holds it.
+    The budget is per ``unipred learn`` invocation: a resumed run starts a fresh one (answers already
+    in its transcript are reused without spending it)."""
 
-    base_url: str | None = None
-    model: str | None = None
-    api_key_env: str | None = None
-    temperature: float | None = None
-    timeout_s: float | None = None  # per HTTP request
-    max_calls: int | None = None  # per run, HTTP tries included
-    max_total_tokens: int | None = None  # per run
+    base_url: str | None = None  # e.g. http://127.0.0.1:8000/v1 (…/chat/completions is appended)
+    model: str | None = None  # the model name at that endpoint
+    api_key_env: str | None = None  # the environment variable holding the API key
+    temperature: float | None = None  # sampling temperature of every query
+    timeout_s: float | None = None  # one HTTP try, connect to the last byte of the body (> 0)
+    max_calls: int | None = None  # per run, HTTP tries included (0: no limit)
+    max_total_tokens: int | None = None  # per run, prompt and answer tokens (0: no limit)
+    max_seconds: float | None = None  # per run, time in HTTP tries and backoff waits (0: no limit)
+    max_response_bytes: int | None = None  # a larger response body is cut off unread: a bad answer (> 0)
+
+    def __post_init__(self) -> None:
+        positive = ("timeout_s", "max_response_bytes")
+        for name in (*positive, "temperature", "max_calls", "max_total_tokens", "max_seconds"):
+            v = getattr(self, name)
+            if v is None:
+                continue
+            if isinstance(v, bool) or not isinstance(v, (int, float)) or not math.isfinite(v) or v < 0 \
+                    or (v == 0 and name in positive):
+                need = "a positive" if name in positive else "a non-negative"
+                raise ConfigError(f"proposer.endpoint.{name}: expected {need} finite number, got {v!r}")
 
 
 @dataclass(frozen=True)

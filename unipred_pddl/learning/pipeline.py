@@ -31,7 +31,7 @@ from pathlib import Path
 from typing import Any
 
 from unipred_pddl.data import Dataset, DemoSource, GivenDomain, load_dataset
-from unipred_pddl.errors import InputError
+from unipred_pddl.errors import InputError, UnipredError
 from unipred_pddl.logic import TypeHierarchy
 
 from .config import LearnConfig, derive_seeds
@@ -49,6 +49,37 @@ STAGES = ("data", "invention", "selection", "skills")
 
 class RunFolderError(InputError, ValueError):
     """A run folder that does not fit the run (another config, a damaged checkpoint)."""
+
+
+class EmptyPoolError(UnipredError, RuntimeError):
+    """Invention ended without one accepted predicate, so a model would hold only the given ones.
+
+    Not bad input: the usual cause is an LLM endpoint that never answered (``stats`` holds the
+    invention metrics, the proposer's included). The invention stage is left unfinished, so the
+    same run resumes it; ``run_pipeline(..., allow_empty_pool=True)`` builds the model anyway."""
+
+    def __init__(self, message: str, stats: dict[str, Any]) -> None:
+        super().__init__(message)
+        self.stats = stats
+
+
+def empty_pool_reason(proposer: str, stats: dict[str, Any]) -> str:
+    """Why the pool is empty, from the invention metrics: every LLM call failed (with the first
+    error), the LLM answered but nothing was usable or accepted, or the proposer found nothing."""
+    trained = int(stats.get("classifier_trainings", 0))
+    if "llm_queries" in stats:
+        queries, errors = int(stats.get("llm_queries", 0)), int(stats.get("llm_errors", 0))
+        calls = int(stats.get("llm_calls", 0))
+        if queries and errors == queries:
+            return (f"every LLM call failed: {queries} queries, {calls} HTTP tries, no answer; the first error: "
+                    f"{stats.get('llm_first_error')}")
+        bad = int(stats.get("llm_bad_answers", 0))
+        first_bad = f"; the first bad answer: {stats.get('llm_first_bad_answer')}" if bad else ""
+        return (f"the {proposer} proposer accepted no predicate: {queries} queries, {errors} failed, {bad} bad "
+                f"answers, {trained} hypotheses trained; stopped: {stats.get('llm_stop_reason') or 'done'}"
+                f"{first_bad}")
+    return f"the {proposer} proposer accepted no predicate ({trained} hypotheses trained; stopped: " \
+           f"{stats.get('stop', 'done')})"
 
 
 # -- building a model from a basic pool (no disk) --------------------------------------------------------
@@ -170,7 +201,7 @@ Progress = Callable[[str, str], None]
 
 def run_pipeline(folder: Path | str, config: LearnConfig, given: GivenDomain, demos: DemoSource | None = None,
                  invent: Callable[..., tuple[list[LearnedPredicate], dict[str, Any]]] | None = None,
-                 progress: Progress | None = None) -> LearnedModel:
+                 progress: Progress | None = None, allow_empty_pool: bool = False) -> LearnedModel:
     """Run (or resume) every stage; returns the learned model.
 
     ``given`` is what learning may read of the domain; ``demos(split, n, seed)`` makes the
@@ -178,7 +209,8 @@ def run_pipeline(folder: Path | str, config: LearnConfig, given: GivenDomain, de
     ``config.seed`` (``LearnConfig.seeded``). ``invent(dataset, given, config, checkpoint_dir,
     progress) -> (pool, stats)`` replaces the invention stage (tests pass a hand-made pool); by
     default the invention loop of ``learning.invention`` runs with the configured proposer.
-    ``stats`` should hold ``classifier_trainings``.
+    ``stats`` should hold ``classifier_trainings``. An empty basic pool raises ``EmptyPoolError``
+    (the invention stage stays unfinished, a rerun resumes it) unless ``allow_empty_pool``.
     """
     config = config.seeded()
     run = Run(folder, config)
@@ -212,6 +244,12 @@ def run_pipeline(folder: Path | str, config: LearnConfig, given: GivenDomain, de
         ckpt.mkdir(exist_ok=True)
         fn = invent or run_for_pipeline
         pool, stats = fn(ds, given, config, ckpt, lambda msg: say("invention", msg))
+        if not pool:
+            why = f"invention ended with an empty basic pool: {empty_pool_reason(config.proposer.name, stats)}"
+            run.log(why)
+            if not allow_empty_pool:
+                raise EmptyPoolError(why, stats)
+            say("invention", f"{why} (allowed: the model holds only the given predicates)")
         tau = time.perf_counter() - t0 + float(stats.get("resumed_seconds", 0.0))
         save_predicates(pool, run.folder / "stages" / "invention_pool")
         run.save_stage("invention", {"pool": [{"name": b.name, "hypothesis": b.hypothesis.to_json(),

@@ -76,20 +76,33 @@ class Usage:
 
 @dataclass(frozen=True, slots=True)
 class ChatResponse:
+    """One answer. ``cut_off`` is set (to the reason) when the server sent more than the client's
+    ``max_response_bytes``: the body was not read to its end, ``text`` is empty and the answer counts
+    as a bad one. ``notes`` are remarks on fields of the response that were unusable and replaced
+    (a usage count that is not an integer, a finish reason that is not a string)."""
+
     text: str
     usage: Usage = Usage()
     model: str = ""
     finish_reason: str = ""  # "length" means the answer was cut off (truncated output)
     attempts: int = 1
+    cut_off: str = ""
+    notes: tuple[str, ...] = ()
 
     def to_json(self) -> dict[str, Any]:
-        return {"text": self.text, "usage": self.usage.to_json(), "model": self.model,
-                "finish_reason": self.finish_reason, "attempts": self.attempts}
+        d: dict[str, Any] = {"text": self.text, "usage": self.usage.to_json(), "model": self.model,
+                             "finish_reason": self.finish_reason, "attempts": self.attempts}
+        if self.cut_off:  # written only when set: transcripts of earlier versions read the same
+            d["cut_off"] = self.cut_off
+        if self.notes:
+            d["notes"] = list(self.notes)
+        return d
 
     @staticmethod
     def from_json(d: Mapping[str, Any]) -> ChatResponse:
         return ChatResponse(str(d.get("text", "")), Usage.from_json(d.get("usage", {})), str(d.get("model", "")),
-                            str(d.get("finish_reason", "")), int(d.get("attempts", 1)))
+                            str(d.get("finish_reason", "")), int(d.get("attempts", 1)), str(d.get("cut_off", "")),
+                            tuple(str(n) for n in d.get("notes", ())))
 
 
 def estimate_tokens(text: str) -> int:
@@ -99,7 +112,8 @@ def estimate_tokens(text: str) -> int:
 
 class LLMError(UnipredError, RuntimeError):
     """A chat call that gave no answer (after retries). ``kind`` says why: ``timeout``, ``http``,
-    ``connection``, ``bad_response``, ``budget``, ``replay_miss``."""
+    ``connection``, ``bad_response`` (a body that is no chat-completions answer), ``budget``,
+    ``replay_miss``."""
 
     kind = "error"
 
@@ -111,7 +125,7 @@ class LLMError(UnipredError, RuntimeError):
 
 
 class BudgetExhausted(LLMError):
-    """The run's call or token budget is spent (a limit the run was given, not an error in it)."""
+    """The run's call, token or time budget is spent (a limit the run was given, not an error in it)."""
 
     kind = "budget"
 
@@ -125,23 +139,30 @@ class ReplayMiss(LLMError, InputError):
 
 @dataclass
 class Budget:
-    """Per-run limits: HTTP attempts (every try counts, retries included) and tokens.
+    """Per-run limits: HTTP attempts (every try counts, retries included), tokens and seconds.
 
     ``None`` means unlimited. ``check`` raises ``BudgetExhausted`` before a request that would go
-    over; ``charge`` books what a request used.
+    over; ``charge_*`` book what a request used. ``seconds`` is the wall-clock time spent in HTTP
+    tries and in the waits between them (backoff), so a slow or dead server ends the run's LLM use
+    after ``max_seconds`` whatever the per-try timeout and retry count are.
     """
 
     max_calls: int | None = None
     max_tokens: int | None = None
+    max_seconds: float | None = None
     calls: int = 0
     prompt_tokens: int = 0
     completion_tokens: int = 0
     estimated_tokens: bool = False
     answers: int = 0  # calls that returned an answer
+    seconds: float = 0.0
 
     @property
     def tokens(self) -> int:
         return self.prompt_tokens + self.completion_tokens
+
+    def seconds_left(self) -> float | None:
+        return None if self.max_seconds is None else max(0.0, self.max_seconds - self.seconds)
 
     def check(self, prompt_estimate: int = 0) -> None:
         if self.max_calls is not None and self.calls >= self.max_calls:
@@ -149,9 +170,14 @@ class Budget:
         if self.max_tokens is not None and self.tokens + prompt_estimate > self.max_tokens:
             raise BudgetExhausted(f"LLM token budget spent ({self.tokens} used + about {prompt_estimate} for "
                                   f"the next prompt > {self.max_tokens})")
+        if self.max_seconds is not None and self.seconds >= self.max_seconds:
+            raise BudgetExhausted(f"LLM time budget spent ({self.seconds:.1f} s of {self.max_seconds:g} s)")
 
     def charge_attempt(self) -> None:
         self.calls += 1
+
+    def charge_seconds(self, seconds: float) -> None:
+        self.seconds += max(0.0, seconds)
 
     def charge_usage(self, usage: Usage) -> None:
         self.prompt_tokens += usage.prompt_tokens
@@ -163,7 +189,8 @@ class Budget:
         return {"llm_calls": self.calls, "llm_answers": self.answers, "llm_prompt_tokens": self.prompt_tokens,
                 "llm_completion_tokens": self.completion_tokens, "llm_tokens": self.tokens,
                 "llm_tokens_estimated": self.estimated_tokens, "llm_max_calls": self.max_calls,
-                "llm_max_tokens": self.max_tokens}
+                "llm_max_tokens": self.max_tokens, "llm_seconds": round(self.seconds, 3),
+                "llm_max_seconds": self.max_seconds}
 
 
 @runtime_checkable

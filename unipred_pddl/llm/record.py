@@ -9,6 +9,11 @@ info and query string, and every line is scrubbed of the key's text as a last gu
 ``ReplayClient`` answers a request by its content hash (repeats of the same request replay in
 recorded order) and raises the recorded error where the run got one, so a replayed run takes the
 same path as the recorded one. A request that was never recorded is a ``ReplayMiss`` naming it.
+
+An answer is recorded as received, which is at most the client's ``max_response_bytes``: a larger
+body was never read, and its row says so (``response.cut_off``, with an empty text), so a replay
+meets the same bad answer. Rows of earlier versions, without ``cut_off``, ``notes`` or the
+header's time and size limits, read with those fields empty.
 """
 
 from __future__ import annotations
@@ -22,6 +27,7 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
+from ..errors import InputError
 from .client import (
     Budget,
     BudgetExhausted,
@@ -33,6 +39,11 @@ from .client import (
 )
 
 REDACTED = "***REDACTED***"
+
+
+class TranscriptError(InputError, ValueError):
+    """A transcript line that is not what a recorder writes (a damaged or hand-edited file)."""
+
 FORMAT = "unipred-llm-transcript/1"
 
 
@@ -68,10 +79,12 @@ class Recorder:
             f.write(line + "\n")
 
     def header(self, model: str, temperature: float, max_tokens: int | None, endpoint: str,
-               max_calls: int | None, max_total_tokens: int | None) -> None:
+               max_calls: int | None, max_total_tokens: int | None, max_seconds: float | None = None,
+               max_response_bytes: int | None = None) -> None:
         self._write({"type": "header", "format": FORMAT, "model": model, "temperature": temperature,
                      "max_tokens": max_tokens, "endpoint": safe_endpoint(endpoint), "max_calls": max_calls,
-                     "max_total_tokens": max_total_tokens, "time": time.time()})
+                     "max_total_tokens": max_total_tokens, "max_seconds": max_seconds,
+                     "max_response_bytes": max_response_bytes, "time": time.time()})
 
     def call(self, request: ChatRequest, response: ChatResponse | None, error: LLMError | None,
              attempts: Sequence[Mapping[str, Any]], elapsed_s: float) -> None:
@@ -99,7 +112,13 @@ def read_transcript(path: Path | str) -> tuple[dict[str, Any], list[dict[str, An
         try:
             row = json.loads(line)
         except json.JSONDecodeError as e:
-            raise ValueError(f"{p}:{i}: not a JSON line ({e.msg})") from None
+            raise TranscriptError(f"{p}:{i}: not a JSON line ({e.msg})") from None
+        except RecursionError:
+            raise TranscriptError(f"{p}:{i}: JSON nested too deeply to be a transcript line") from None
+        if not isinstance(row, dict):
+            raise TranscriptError(f"{p}:{i}: not a transcript row (a JSON {type(row).__name__})")
+        if row.get("type") == "call" and not isinstance(row.get("digest"), str):
+            raise TranscriptError(f"{p}:{i}: a call row without its request digest")
         if row.get("type") == "header" and not header:
             header = row
         elif row.get("type") == "call":
@@ -117,7 +136,7 @@ class ReplayClient:
         self.model = model if model is not None else str(header.get("model", ""))
         self.temperature = temperature if temperature is not None else float(header.get("temperature", 0.2))
         self.max_tokens = max_tokens if max_tokens is not None else header.get("max_tokens")
-        self.budget = Budget(header.get("max_calls"), header.get("max_total_tokens"))
+        self.budget = Budget(header.get("max_calls"), header.get("max_total_tokens"), header.get("max_seconds"))
         self._queue: dict[str, deque[dict[str, Any]]] = {}
         for row in calls:
             self._queue.setdefault(row["digest"], deque()).append(row)
@@ -125,7 +144,8 @@ class ReplayClient:
         self._recorder = recorder
         if recorder is not None:
             recorder.header(self.model, self.temperature, self.max_tokens, f"replay:{self.path.name}",
-                            self.budget.max_calls, self.budget.max_tokens)
+                            self.budget.max_calls, self.budget.max_tokens, self.budget.max_seconds,
+                            header.get("max_response_bytes"))
 
     def request(self, messages: Sequence[ChatMessage]) -> ChatRequest:
         return ChatRequest(self.model, tuple(messages), self.temperature, self.max_tokens)
@@ -142,10 +162,12 @@ class ReplayClient:
                              f"seed and proposer options as the recorded run.")
         row = q.popleft()
         attempts = row.get("attempts", [])
-        for _ in attempts:  # every HTTP try of the recorded call (none for a budget refusal)
+        for a in attempts:  # every HTTP try of the recorded call (none for a budget refusal)
             self.budget.charge_attempt()
+            if isinstance(a, dict):
+                self.budget.charge_seconds(_number(a.get("s")) + _number(a.get("wait_s")))
         if row.get("ok"):
-            resp = ChatResponse.from_json(row["response"])
+            resp = _response(row, self.path)
             self.budget.charge_usage(resp.usage)
             if self._recorder is not None:
                 self._recorder.call(req, resp, None, attempts, 0.0)
@@ -167,6 +189,7 @@ class CachingClient:
         self.inner = inner
         self.model = inner.model
         self.budget: Budget = inner.budget
+        self.path = Path(transcript)
         _, calls = read_transcript(transcript)
         self._queue: dict[str, deque[dict[str, Any]]] = {}
         for row in calls:
@@ -179,5 +202,18 @@ class CachingClient:
         q = self._queue.get(req.digest)
         if q:
             self.hits += 1
-            return ChatResponse.from_json(q.popleft()["response"])
+            return _response(q.popleft(), self.path)
         return self.inner.complete(messages)
+
+
+def _number(x: Any) -> float:
+    return float(x) if isinstance(x, (int, float)) and not isinstance(x, bool) else 0.0
+
+
+def _response(row: Mapping[str, Any], path: Path) -> ChatResponse:
+    """The recorded answer of a call row; a ``TranscriptError`` naming the row when it is damaged."""
+    try:
+        return ChatResponse.from_json(row["response"])
+    except (KeyError, TypeError, ValueError, AttributeError) as e:
+        raise TranscriptError(f"{path}: call {row.get('seq')} holds no readable answer "
+                              f"({type(e).__name__}: {e})") from None

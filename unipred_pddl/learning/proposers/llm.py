@@ -10,11 +10,14 @@
    predicates are accepted, ``max_iterations`` refinement queries were made, or the LLM budget is
    spent (``single_shot``: no refinement at all).
 
-A bad answer (no PDDL, truncated beyond repair, wrong arities, unknown types, changed actions) is
-logged with its reason and the loop goes on; an LLM error (timeout after retries, HTTP errors) is
-logged too. Nothing trained is ever lost: the history and the accepted pool belong to the
-invention loop, the proposer only adds proposals. The one error that ends the loop is a replay's
-``ReplayMiss`` (a question the recorded run never asked): past it the run is no longer a replay.
+A bad answer (no PDDL, truncated beyond repair, wrong arities, unknown types, changed actions, a
+body over the client's size cap, text the readers refuse) is logged with its reason and the loop
+goes on; an LLM error (timeout after retries, HTTP errors, a body that is no chat-completions
+answer) is logged too, and ``max_consecutive_errors`` of them in a row end the proposer (a dead
+endpoint is not asked for the rest of the run). Nothing trained is ever lost: the history and the
+accepted pool belong to the invention loop, the proposer only adds proposals. The one error that
+ends the loop is a replay's ``ReplayMiss`` (a question the recorded run never asked): past it the
+run is no longer a replay.
 
 Everything the proposer does is written to ``<log_dir>/llm_log.jsonl`` (one line per query: the
 kind, the predicate, the outcome, the reason of a rejection, the proposed hypotheses).
@@ -29,7 +32,8 @@ from pathlib import Path
 from typing import Any
 
 from unipred_pddl.data import Dataset, Trajectory
-from unipred_pddl.llm import BudgetExhausted, ChatClient, ChatMessage, LLMError, ReplayMiss
+from unipred_pddl.errors import UnipredError
+from unipred_pddl.llm import BudgetExhausted, ChatClient, ChatMessage, ChatResponse, LLMError, ReplayMiss
 from unipred_pddl.llm.prompts import (
     Demo,
     PromptDomain,
@@ -59,6 +63,7 @@ class LLMProposerConfig:
     max_iterations: int = 12  # refinement (and cold-start) queries in all
     completion_attempts: int = 2  # completion queries before giving up on the warm start
     accept_score: float = 70.0  # the score of the acceptance threshold (for the prompt's wording)
+    max_consecutive_errors: int = 3  # LLM calls in a row that failed (after retries) ending the proposer (0: never)
 
     def to_json(self) -> dict[str, Any]:
         from ..config_io import config_to_json
@@ -164,6 +169,7 @@ class LLMProposer:
         self._completion_tries = 0
         self._iterations = 0
         self._cold_failures = 0
+        self._errors_in_a_row = 0
         self._exhausted = False
         self._stopped = ""
         self._proposed: set[str] = set()
@@ -178,12 +184,13 @@ class LLMProposer:
         return self._names.get(h.key)
 
     def metrics(self) -> dict[str, Any]:
-        bad = sum(1 for e in self.events if e.get("outcome") == "bad_answer")
-        errs = sum(1 for e in self.events if e.get("outcome") == "llm_error")
+        bad = [e for e in self.events if e.get("outcome") == "bad_answer"]
+        errs = [e for e in self.events if e.get("outcome") == "llm_error"]
         queries = sum(1 for e in self.events if e.get("kind") != "stop")
         return {"llm_proposer": self.name, **self.client.budget.to_json(), "llm_queries": queries,
-                "llm_bad_answers": bad, "llm_errors": errs, "llm_seed_predicates": len(self._families),
-                "llm_stop_reason": self._stopped}
+                "llm_bad_answers": len(bad), "llm_errors": len(errs), "llm_seed_predicates": len(self._families),
+                "llm_stop_reason": self._stopped, "llm_first_error": errs[0].get("reason") if errs else None,
+                "llm_first_bad_answer": bad[0].get("reason") if bad else None}
 
     def propose(self, context: ProposerContext, history: History) -> list[EffectHypothesis]:
         if self._dom is None:
@@ -315,6 +322,8 @@ class LLMProposer:
         return fresh
 
     def _ask(self, kind: str, msgs: list[ChatMessage], family: str | None, parse: Any) -> ParseResult | None:
+        """One query: the answer parsed, or ``None`` (an LLM error, a cut-off body or an answer the
+        readers refuse; the event says why). Only a ``ReplayMiss`` leaves the proposer."""
         ev: dict[str, Any] = {"query": len(self.events) + 1, "kind": kind, "predicate": family,
                               "iteration": self._iterations}
         self.events.append(ev)
@@ -332,15 +341,32 @@ class LLMProposer:
             return None
         except LLMError as e:
             ev.update(outcome="llm_error", error_kind=e.kind, reason=str(e))
+            self._errors_in_a_row += 1
+            limit = self.config.max_consecutive_errors
+            if limit and self._errors_in_a_row >= limit:
+                self._exhausted = True
+                self._stopped = f"{self._errors_in_a_row} LLM calls in a row failed; the last: {e}"
             self._flush_last()
             return None
-        res: ParseResult = parse(resp.text)
-        ev.update(finish_reason=resp.finish_reason, tokens=resp.usage.total_tokens, repairs=res.repairs,
-                  problems=res.problems, notes=res.notes)
+        self._errors_in_a_row = 0
+        ev.update(finish_reason=resp.finish_reason, tokens=resp.usage.total_tokens)
+        if resp.notes:
+            ev["response_notes"] = list(resp.notes)
+        if resp.cut_off:
+            ev.update(outcome="bad_answer", reason=resp.cut_off)
+            self._flush_last()
+            return None
+        try:
+            res: ParseResult = parse(resp.text)
+        except (UnipredError, RecursionError) as e:  # the readers bound their depth; this is the last guard
+            ev.update(outcome="bad_answer", reason=f"the answer cannot be read ({type(e).__name__}: {e})"[:2000])
+            self._flush_last()
+            return None
+        ev.update(repairs=res.repairs, problems=res.problems, notes=res.notes)
         if res.ok:
             ev["outcome"] = "ok"
         else:
-            ev.update(outcome="bad_answer", reason=res.reason())
+            ev.update(outcome="bad_answer", reason=res.reason() + _finish_note(resp))
         return res  # written by _register, once the proposals are known
 
     def _stop(self, why: str) -> list[EffectHypothesis]:
@@ -359,10 +385,20 @@ class LLMProposer:
             f.write(json.dumps(self.events[-1], sort_keys=True, default=str) + "\n")
 
 
+def _finish_note(resp: ChatResponse) -> str:
+    """Why the model stopped, when that explains a bad answer (it ran into ``max_tokens``, a filter)."""
+    if resp.finish_reason in ("", "stop"):
+        return ""
+    if resp.finish_reason == "length":
+        return " (finish_reason 'length': the answer hit the max_tokens limit and was cut off)"
+    return f" (finish_reason {resp.finish_reason[:40]!r})"
+
+
 # -- construction by name (``invention.make_proposer``) -------------------------------------------
 
 _CLIENT_KEYS = ("base_url", "model", "temperature", "api_key_env", "timeout_s", "max_retries", "backoff_s",
-                "max_backoff_s", "max_tokens", "max_calls", "max_total_tokens")
+                "max_backoff_s", "max_tokens", "max_calls", "max_total_tokens", "max_seconds", "max_response_bytes")
+_UNLIMITED_AT_ZERO = ("max_calls", "max_total_tokens", "max_seconds")  # 0 in a config: no limit
 
 
 def split_options(options: Mapping[str, Any]) -> tuple[dict[str, Any], LLMProposerConfig, dict[str, Any]]:
@@ -394,6 +430,7 @@ def make_proposer(options: Mapping[str, Any] | None = None) -> LLMProposer:
     from unipred_pddl.llm import TRANSCRIPT_NAME, CachingClient, LLMConfig, OpenAICompatibleClient, Recorder
 
     client_opts, cfg, rest = split_options(options or {})
+    client_opts = {k: None if k in _UNLIMITED_AT_ZERO and v == 0 else v for k, v in client_opts.items()}
     llm_cfg = LLMConfig.from_env(**client_opts)
     if llm_cfg is None:
         raise ValueError("no LLM endpoint configured: pass base_url (and model) in the proposer options or set "
