@@ -252,7 +252,12 @@ def _read_capped(resp: Any, cap: int) -> tuple[bytes, bool]:
         chunks.append(chunk)
         total += len(chunk)
     data = b"".join(chunks)
-    return (data[:cap], True) if len(data) > cap else (data, False)
+    if len(data) > cap:
+        return data[:cap], True
+    missing = getattr(resp, "length", None)  # bytes of a declared Content-Length that never came
+    if isinstance(missing, int) and missing > 0:
+        raise http.client.IncompleteRead(data, missing)
+    return data, False
 
 
 def _preview(raw: bytes, limit: int = 200) -> str:
