@@ -203,6 +203,14 @@ def test_usage_counts_that_are_not_integers_are_estimated_with_a_note(usage: dic
     assert c.budget.tokens == r.usage.total_tokens
 
 
+def test_text_that_is_not_valid_unicode_is_replaced_and_recorded(tmp_path: Path) -> None:
+    raw = b'{"choices": [{"message": {"content": "a\\ud800b"}, "finish_reason": "stop"}], "model": "\\udfff"}'
+    with FakeChatServer([Reply(raw=raw)]) as srv:
+        r = client(srv.url, tmp_path).complete(MSG)
+    assert r.text == "a?b" and r.model == "?" and "not valid Unicode" in r.notes[0]
+    assert ReplayClient(tmp_path / "llm_calls.jsonl").complete(MSG).text == "a?b"
+
+
 def test_odd_but_usable_fields_are_read() -> None:
     parts = {"role": "assistant", "content": [{"type": "text", "text": "one "}, "two"]}
     with FakeChatServer([Reply(message=parts, usage={"prompt_tokens": 5.0, "completion_tokens": 2}),

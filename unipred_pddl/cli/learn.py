@@ -1,7 +1,7 @@
 """``unipred learn``, ``unipred eval`` and ``unipred export``: the learning pipeline from the shell.
 
 torch, numpy and the environments are imported inside the commands (start-up stays light).
-Exit codes: 0 done, 1 failed (e.g. a stage raised), 2 bad input.
+Exit codes: 0 done, 1 failed (a stage raised, invention accepted no predicate), 2 bad input.
 """
 
 from __future__ import annotations

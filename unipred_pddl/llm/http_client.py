@@ -294,6 +294,11 @@ def _content_text(message: Any) -> str | None:
     return None
 
 
+def _utf8(text: str) -> str:
+    """``text`` with what UTF-8 cannot encode (lone surrogates) replaced by ``?``."""
+    return text.encode("utf-8", "replace").decode("utf-8")
+
+
 def _token_count(usage: Mapping[str, Any], key: str, notes: list[str]) -> int | None:
     """``usage[key]`` when it is a believable token count; else ``None`` (with a note when it was
     there but unusable)."""
@@ -466,6 +471,10 @@ class OpenAICompatibleClient:
         if finish is not None and not isinstance(finish, str):
             notes.append(f"finish_reason is {finish!r:.40}, not a string: ignored")
             finish = None
+        clean = _utf8(text)
+        if clean != text:  # JSON may escape lone surrogates, which no UTF-8 file can hold
+            notes.append("the answer holds characters that are not valid Unicode: replaced by '?'")
+            text = clean
         u = d.get("usage")
         prompt = completion = None
         if isinstance(u, dict):
@@ -479,5 +488,5 @@ class OpenAICompatibleClient:
                           estimate_tokens(text) if completion is None else completion, True)
         self.budget.charge_usage(usage)
         model = d.get("model")
-        return ChatResponse(text, usage, model if isinstance(model, str) else "", finish or "", attempts,
-                            notes=tuple(notes))
+        return ChatResponse(text, usage, _utf8(model)[:200] if isinstance(model, str) else "",
+                            _utf8(finish or "")[:100], attempts, notes=tuple(notes))
