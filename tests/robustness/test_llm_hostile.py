@@ -277,6 +277,18 @@ def test_the_proposer_logs_every_misbehaviour_and_replays_it(tmp_path: Path) -> 
     assert again.metrics()["llm_calls"] == metrics["llm_calls"]
 
 
+def test_a_resumed_run_reuses_the_recorded_deep_answer_without_asking_again(tmp_path: Path) -> None:
+    options = {"model": "hostile-test", "log_dir": str(tmp_path), "completion_attempts": 1, "max_iterations": 0,
+               "max_retries": 0}
+    with FakeChatServer([Reply(DEEP_DOMAIN)], fallback=Reply("must not be asked", status=400)) as srv:
+        first = make_proposer({**options, "base_url": srv.url})
+        assert first.propose(CTX, History()) == [] and len(srv.requests) == 1
+        resumed = make_proposer({**options, "base_url": srv.url})  # the same run folder: its transcript is read
+        assert resumed.propose(CTX, History()) == []
+        assert len(srv.requests) == 1  # answered from the transcript
+    assert events(resumed) == events(first) and "nests deeper than 200 levels" in events(first)[0][1]
+
+
 def test_errors_in_a_row_end_the_proposer(tmp_path: Path) -> None:
     c = client(f"http://127.0.0.1:{free_port()}/v1")
     p = proposer(c, tmp_path, completion_attempts=10, max_iterations=50, max_consecutive_errors=3)
