@@ -339,6 +339,22 @@ def test_a_transcript_of_an_earlier_version_replays(tmp_path: Path) -> None:
     assert rp.budget.max_seconds is None and rp.budget.seconds == 0.25 and rp.budget.calls == 1
 
 
+def test_an_empty_pool_from_any_proposer_ends_invention_with_its_reason(tmp_path: Path) -> None:
+    from envs2d import make_env
+    from envs2d.oracle import demo_source
+    from unipred_pddl.learning.config import DataConfig, LearnConfig
+    from unipred_pddl.learning.pipeline import EmptyPoolError, run_pipeline
+
+    env = make_env("table_clean")
+    cfg = LearnConfig(data=DataConfig(domain="table_clean", demos=2))
+    stats = {"classifier_trainings": 4, "stop": "proposer exhausted"}
+    with pytest.raises(EmptyPoolError, match=r"empty basic pool: the offline proposer accepted no predicate "
+                                             r"\(4 hypotheses trained; stopped: proposer exhausted\)") as e:
+        run_pipeline(tmp_path / "run", cfg, env.given_domain(), demo_source(env), invent=lambda *a: ([], stats))
+    assert e.value.stats == stats and not (tmp_path / "run" / "stages" / "invention.json").exists()
+    assert "empty basic pool" in (tmp_path / "run" / "log.txt").read_text()
+
+
 # -- unipred learn ------------------------------------------------------------------------------------------
 
 def learn(out: Path, url: str, *extra: str) -> Any:
