@@ -22,17 +22,19 @@ if TYPE_CHECKING:
 
 def learn(config: LearnConfig, out: Path | str, env: Env | None = None,
           progress: Callable[[str, str], None] | None = None,
-          invent: Callable[..., tuple[list[LearnedPredicate], dict[str, Any]]] | None = None) -> LearnedModel:
+          invent: Callable[..., tuple[list[LearnedPredicate], dict[str, Any]]] | None = None,
+          allow_empty_pool: bool = False) -> LearnedModel:
     """Learn a model into the run folder ``out`` (``RUN/model``, ``RUN/metrics.json``, ...).
 
     ``env`` defaults to the registered environment ``config.data.domain``; its oracle makes the
-    demonstrations unless ``config.data.data`` names a dataset folder."""
+    demonstrations unless ``config.data.data`` names a dataset folder. An empty basic pool raises
+    ``learning.pipeline.EmptyPoolError`` unless ``allow_empty_pool``."""
     from envs2d.oracle import demo_source
     from envs2d.registry import make_env
     from unipred_pddl.learning.pipeline import run_pipeline
 
     env = env if env is not None else make_env(config.data.domain)
-    return run_pipeline(out, config, env.given_domain(), demo_source(env), invent, progress)
+    return run_pipeline(out, config, env.given_domain(), demo_source(env), invent, progress, allow_empty_pool)
 
 
 def load_model(run: Path | str, env: Env | None = None) -> LearnedModel:
