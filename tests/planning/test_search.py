@@ -94,7 +94,7 @@ def test_budgets_and_unsolvable() -> None:
     res = plan(table_clean_task(4), "astar", "blind", node_limit=3)
     assert res.status == "budget-exhausted" and "node limit" in res.reason and res.plan is None
     res = plan(table_clean_task(4), "astar", "blind", time_limit=0.0)
-    assert res.status == "budget-exhausted" and "time limit" in res.reason
+    assert res.status == "timeout" and "time limit 0 s reached during grounding" in res.reason
     # the goal needs a toy on the shelf and the shelf clear at once: unsolvable
     from planning_domains import clear, on
 

@@ -13,6 +13,12 @@ Pipeline:
    becomes an *auxiliary derived atom* with one zero-cost rule per disjunct (Lloyd-Topor), so
    search, heuristics and validation only ever see conjunctive masks and ground rules.
 
+Nothing is ever multiplied out into a disjunctive normal form, neither in the lifted rules of
+step 2 (nested disjunctions become auxiliary relations) nor in the ground formulas of step 4, so
+grounding stays polynomial in the size of the conditions. Every step reads the clock of the
+:class:`~.deadline.Deadline` it is given at a cheap stride and raises ``DeadlineExceeded``
+(naming the step) once it passed.
+
 States are Python ints: bit ``i`` is atom ``i`` of :attr:`GroundTask.atom_names`. A state always
 holds its derived closure (see :mod:`.closure`).
 """
@@ -45,6 +51,7 @@ from ..logic import (
 )
 from .bitset import bits
 from .closure import DerivedClosure, Stratum
+from .deadline import CHECK_STRIDE, Deadline
 from .reachability import Fixpoint, Rule, RuleBuilder
 
 # Ground formulas (NNF): ("T",) true, ("F",) false, ("L", atom, positive), ("A", parts), ("O", parts)
@@ -186,14 +193,17 @@ class GroundTask:
 # --------------------------------------------------------------------------- grounding
 
 
-def ground(task: Task) -> GroundTask:
-    """Compile ``task``; raises ``UnstratifiableAxiomsError`` for axioms with a negative cycle."""
-    return _Grounder(task).run()
+def ground(task: Task, deadline: Deadline | None = None) -> GroundTask:
+    """Compile ``task``; raises ``UnstratifiableAxiomsError`` for axioms with a negative cycle and
+    ``DeadlineExceeded`` once ``deadline`` passed."""
+    return _Grounder(task, deadline).run()
 
 
 class _Grounder:
-    def __init__(self, task: Task) -> None:
+    def __init__(self, task: Task, deadline: Deadline | None = None) -> None:
         self.task = task
+        self.deadline = deadline if deadline is not None else Deadline.unlimited()
+        self.steps = 0  # instantiation steps, for the deadline stride
         self.domain = task.domain
         self.universe = task.universe
         self.hierarchy = task.domain.hierarchy
@@ -234,7 +244,9 @@ class _Grounder:
         goal = self.instantiate(self.task.goal, {})
         goal_masks = self.compile(goal, self.n_strata - 1)
         for st in self.strata:
+            self.deadline.check("grounding (axiom compilation)")
             st.finalize()
+        self.deadline.check("grounding (axiom compilation)")
         derived_mask = ((1 << len(self.atom_names)) - 1) & ~basic_mask
         closure = DerivedClosure(self.strata, basic_mask)
         init = 0
@@ -288,9 +300,14 @@ class _Grounder:
             if name in self.static:
                 self.static_facts.add((name, *tup))
             initial.append((name, tup))
-        fp = Fixpoint(rules, projections)
+        fp = Fixpoint(rules, projections, self.deadline)
         fp.run(sorted(initial))
         return fp
+
+    def _tick(self, phase: str) -> None:
+        self.steps += 1
+        if not self.steps & (CHECK_STRIDE - 1):
+            self.deadline.check(phase)
 
     # ---------------------------------------------------------------- instantiation
     def instantiate(self, f: Formula, env: dict[Variable, Object], negate: bool = False) -> GFormula:
@@ -334,6 +351,7 @@ class _Grounder:
             saved = {v: env[v] for v in f.variables if v in env}
             try:
                 for b in self.universe.bindings(f.variables):
+                    self._tick("grounding (quantifier expansion)")
                     env.update(b)
                     g = self.instantiate(f.body, env, negate)
                     if (conj and g is G_FALSE) or (not conj and g is G_TRUE):
@@ -399,6 +417,7 @@ class _Grounder:
             stratum = self.stratum_of[ax.predicate.name]
             done: set[tuple[int, tuple[str, ...]]] = set()
             for rule, b in recorded:
+                self._tick("grounding (axiom instantiation)")
                 sig = (id(rule), b)
                 if sig in done:
                     continue
@@ -428,6 +447,7 @@ class _Grounder:
             flat = _flat_literals(op.precondition, op.parameters)
             simple = _simple_effects(op)
             for b in sorted(fp.facts.get(("op", i), ())):
+                self._tick("grounding (operator instantiation)")
                 env = {v: self.objects[o] for v, o in zip(op.parameters, b, strict=True)}
                 pre = self._flat_masks(flat, b) if flat is not None else \
                     self.compile(self.instantiate(op.precondition, env), last)
@@ -442,6 +462,7 @@ class _Grounder:
                 conds: list[CondEffect] = []
                 for e in op.effects:
                     for eb in self.universe.bindings(e.variables) if e.variables else [{}]:
+                        self._tick("grounding (operator instantiation)")
                         env2 = {**env, **eb}
                         cond = self.instantiate(e.condition, env2) if e.condition != And(()) else G_TRUE
                         cm = self.compile(cond, last)

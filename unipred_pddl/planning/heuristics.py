@@ -26,6 +26,9 @@ distinct operators (preferred operators: those of the relaxed plan applicable in
 Goal-count counts unsatisfied goal literals (an auxiliary goal atom for a disjunction counts 1).
 ``hadd+hff`` returns hAdd and exposes both values (one exploration) for searches that keep one
 open list per value. Only rules backward-relevant to the goal are kept (values are unchanged).
+
+Setting up the relaxation is linear in the ground task; it reads the clock of the deadline it
+is given every ``CHECK_STRIDE`` operators (``DeadlineExceeded``: "during heuristic set-up").
 """
 
 from __future__ import annotations
@@ -36,6 +39,7 @@ from collections.abc import Callable
 from typing import cast
 
 from .bitset import bits
+from .deadline import CHECK_STRIDE, Deadline
 from .grounding import GroundTask
 
 INF = math.inf
@@ -57,8 +61,9 @@ class GoalCount:
 class RelaxedExploration:
     """Shared machinery of hAdd and hFF: facts, rules, per-state exploration."""
 
-    def __init__(self, gt: GroundTask, cost_type: str = "unit") -> None:
+    def __init__(self, gt: GroundTask, cost_type: str = "unit", deadline: Deadline | None = None) -> None:
         self.gt = gt
+        deadline = deadline if deadline is not None else Deadline.unlimited()
         n = gt.n_atoms
         ops = gt.operators
         strata_rules: list[tuple[int, int, int, bool]] = []  # head, pos, neg, head-on-cycle
@@ -103,6 +108,8 @@ class RelaxedExploration:
 
         self.op_cost: list[float] = []
         for i, op in enumerate(ops):
+            if not i & (CHECK_STRIDE - 1):
+                deadline.check("heuristic set-up")
             c = 1.0 if cost_type == "unit" else (op.cost + 1.0 if cost_type == "plusone" else float(op.cost))
             self.op_cost.append(c)
             p = lits(op.pre_pos, op.pre_neg)
@@ -156,6 +163,7 @@ class RelaxedExploration:
         cost.append(0.0)
         opid.append(-1)
         self.n_facts = n_facts
+        deadline.check("heuristic set-up")
         pre, eff, cost, opid = _relevant_rules(n_facts, self.goal_fact, pre, eff, cost, opid)
         self.hmax = False  # True: max instead of sum over preconditions (facts pop in cost order)
         self.int_costs = all(float(c).is_integer() for c in cost)
@@ -333,8 +341,8 @@ class HAdd:
 
     name = "hadd"
 
-    def __init__(self, gt: GroundTask, cost_type: str = "unit") -> None:
-        self.rx = RelaxedExploration(gt, cost_type)
+    def __init__(self, gt: GroundTask, cost_type: str = "unit", deadline: Deadline | None = None) -> None:
+        self.rx = RelaxedExploration(gt, cost_type, deadline)
         self.gt = gt
         self.preferred: list[int] = []
 
@@ -369,8 +377,8 @@ class HMax:
 
     name = "hmax"
 
-    def __init__(self, gt: GroundTask, cost_type: str = "unit") -> None:
-        self.rx = RelaxedExploration(gt, cost_type)
+    def __init__(self, gt: GroundTask, cost_type: str = "unit", deadline: Deadline | None = None) -> None:
+        self.rx = RelaxedExploration(gt, cost_type, deadline)
         self.rx.hmax = True
 
     def __call__(self, s: int) -> float:
@@ -402,8 +410,8 @@ class HAddFF(HAdd):
 
     name = "hadd+hff"
 
-    def __init__(self, gt: GroundTask, cost_type: str = "unit") -> None:
-        super().__init__(gt, cost_type)
+    def __init__(self, gt: GroundTask, cost_type: str = "unit", deadline: Deadline | None = None) -> None:
+        super().__init__(gt, cost_type, deadline)
         self.values: tuple[float, ...] = (INF, INF)
 
     def __call__(self, s: int) -> float:
@@ -421,20 +429,21 @@ class HAddFF(HAdd):
 
 HEURISTICS: dict[str, Callable[..., Callable[[int], float]]] = {
     "hadd+hff": HAddFF,
-    "blind": lambda gt, cost_type="unit": Blind(gt),
-    "goalcount": lambda gt, cost_type="unit": GoalCount(gt),
+    "blind": lambda gt, cost_type="unit", deadline=None: Blind(gt),
+    "goalcount": lambda gt, cost_type="unit", deadline=None: GoalCount(gt),
     "hadd": HAdd,
     "hff": HFF,
     "hmax": HMax,
 }
 
 
-def make_heuristic(name: str, gt: GroundTask, cost_type: str = "unit") -> Callable[[int], float]:
+def make_heuristic(name: str, gt: GroundTask, cost_type: str = "unit",
+                   deadline: Deadline | None = None) -> Callable[[int], float]:
     try:
         factory = HEURISTICS[name]
     except KeyError:
         raise ValueError(f"unknown heuristic {name!r}; choose one of {', '.join(HEURISTICS)}") from None
-    return factory(gt, cost_type)
+    return factory(gt, cost_type, deadline)
 
 
 def _relevant_rules(

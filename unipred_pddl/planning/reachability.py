@@ -3,16 +3,28 @@
 This is the grounding front end (the same idea as Fast Downward's translator): instead of
 enumerating every typed parameter tuple of an operator, we compute which atoms and operator
 instances are reachable when delete effects and negative conditions are ignored. Every
-condition is put into negation normal form and split into its disjunctive normal form (capped);
-each disjunct becomes a rule whose positive atoms are joined against the facts derived so far.
-Negative literals over static predicates prune; other negative literals, ``forall`` parts and
-over-large disjunctions are ignored (they only make the rule fire more often, so the result is
-an over-approximation of every reachable state, which is what makes pruning with it sound).
+condition is put into negation normal form; each disjunct of its *top-level* disjunction
+becomes a rule whose positive atoms are joined against the facts derived so far. Negative
+literals over static predicates prune; other negative literals and ``forall`` parts are ignored
+(they only make the rule fire more often, so the result is an over-approximation of every
+reachable state, which is what makes pruning with it sound).
+
+Disjunctions *inside* a conjunction are never multiplied out into a disjunctive normal form
+(that is exponential: ``(and (or a b) (or c d) ...)``). Each becomes an auxiliary relation over
+its free variables (Lloyd-Topor, the way Fast Downward's ``normalize.py`` replaces a ``forall``
+by a new axiom), defined by one rule per disjunct, and the enclosing rule joins that relation
+like any atom. So a condition of size n gives O(n) rules. The rules of the auxiliary relation
+carry the enclosing rule's own literals and the auxiliary atoms of the disjunctions before it
+as context: they bind the same variables a DNF disjunct would, so the relation holds only the
+bindings the enclosing rule can use (not, say, every object for a variable that one disjunct
+does not mention), and the fixpoint computes exactly what the DNF rules computed.
 
 Rules are evaluated one new fact at a time: a new fact is unified with every body atom of its
 predicate and the rest of the body is joined against all facts known so far (hash indexes on
-the bound argument positions). A derivation is found at the latest when its last body fact is
-processed, so the fixpoint is complete.
+the bound argument positions; atoms without variables are membership checks, done first). A
+derivation is found at the latest when its last body fact is processed, so the fixpoint is
+complete. The fixpoint reads the clock every ``CHECK_STRIDE`` join steps and raises
+``DeadlineExceeded`` once its deadline passed.
 """
 
 from __future__ import annotations
@@ -36,14 +48,14 @@ from ..logic import (
     Term,
     Universe,
     Variable,
+    free_variables,
     substitute,
 )
+from .deadline import CHECK_STRIDE, Deadline
 
 # A term in a rule: an int is a rule-variable index, a str is a constant (object name).
 Spec = int | str
 RelKey = Hashable
-
-DNF_CAP = 64
 
 
 @dataclass
@@ -59,13 +71,31 @@ class Rule:
     literals: tuple[Formula, ...] = ()  # the disjunct, for instantiation of recorded bindings
     record: bool = False
     tag: Hashable = None
+    # filled by _plan(): body atoms without variables (membership checks) and, per seed atom,
+    # the join order of the atoms with variables
+    ground_atoms: list[tuple[RelKey, tuple[str, ...]]] = field(default_factory=list)
     plans: list[list[tuple[int, tuple[int, ...], tuple[tuple[int, int], ...]]]] = field(default_factory=list)
     unbound: list[int] = field(default_factory=list)
 
 
-# --------------------------------------------------------------------------- DNF of conditions
+# --------------------------------------------------------------------------- conjunctive forms of conditions
 
 Literal = Formula  # Atom | Not(Atom) | Equals | Not(Equals) | IsOfType | Not(IsOfType) | opaque
+
+
+@dataclass
+class Conjunct:
+    """One top-level disjunct of a condition: literals, fresh existential variables, and the
+    disjunctions nested in it (each with its own disjuncts), which become auxiliary relations.
+
+    A nested disjunction and a ``forall`` appear in ``literals`` as one opaque literal (the
+    sub-formula, instantiated exactly when grounding); ``nested`` pairs the opaque literal of a
+    disjunction with its disjuncts.
+    """
+
+    literals: list[Literal] = field(default_factory=list)
+    evars: list[Variable] = field(default_factory=list)
+    nested: list[tuple[Literal, list[Conjunct]]] = field(default_factory=list)
 
 
 class _Fresh:
@@ -77,42 +107,42 @@ class _Fresh:
         return Variable(f"?_{v.name[1:]}_{self.n}", v.types)
 
 
-def dnf(f: Formula, fresh: _Fresh, negate: bool = False) -> list[tuple[list[Literal], list[Variable]]]:
-    """Disjuncts (literals, fresh existential variables) of ``f`` in NNF; capped at ``DNF_CAP``.
+def conjuncts(f: Formula, fresh: _Fresh, negate: bool = False) -> list[Conjunct]:
+    """The top-level disjuncts of ``f`` in NNF (``[]``: false); linear in the size of ``f``.
 
-    A ``forall`` (and an ``or`` whose expansion would exceed the cap) is kept as one opaque
+    Disjunctions are split only at the top (through ``or`` and ``exists``); one inside a
+    conjunction stays a nested disjunction of its parent conjunct. A ``forall`` is one opaque
     literal: true for reachability, instantiated exactly later.
     """
     if isinstance(f, (Atom, GroundAtom, Equals, IsOfType)):
-        return [([Not(f) if negate else f], [])]
+        return [Conjunct([Not(f) if negate else f])]
     if isinstance(f, Not):
-        return dnf(f.body, fresh, not negate)
+        return conjuncts(f.body, fresh, not negate)
     if isinstance(f, Imply):
-        return dnf(Or((Not(f.antecedent), f.consequent)), fresh, negate)
+        return conjuncts(Or((Not(f.antecedent), f.consequent)), fresh, negate)
     conj = isinstance(f, And) != negate
     if isinstance(f, (And, Or)):
-        if conj:
-            out: list[tuple[list[Literal], list[Variable]]] = [([], [])]
-            for p in f.parts:
-                sub = dnf(p, fresh, negate)
-                if len(out) * len(sub) > DNF_CAP:
-                    out = [([*lits, _opaque(p, negate)], vs) for lits, vs in out]
-                    continue
-                out = [(a + b, va + vb) for a, va in out for b, vb in sub]
-            return out
-        out = []
+        if not conj:
+            return [c for p in f.parts for c in conjuncts(p, fresh, negate)]
+        out = Conjunct()
         for p in f.parts:
-            out.extend(dnf(p, fresh, negate))
-        if len(out) > DNF_CAP:
-            return [([_opaque(f, negate)], [])]
-        return out
+            sub = conjuncts(p, fresh, negate)
+            if len(sub) == 1:
+                out.literals += sub[0].literals
+                out.evars += sub[0].evars
+                out.nested += sub[0].nested
+            else:
+                lit = _opaque(p, negate)
+                out.literals.append(lit)
+                out.nested.append((lit, sub))
+        return [out]
     if isinstance(f, (Forall, Exists)):
         existential = isinstance(f, Exists) != negate
         if not existential:
-            return [([_opaque(f, negate)], [])]
+            return [Conjunct([_opaque(f, negate)])]
         new = [fresh.var(v) for v in f.variables]
         body = substitute(f.body, dict(zip(f.variables, new, strict=True)))
-        return [(lits, new + vs) for lits, vs in dnf(body, fresh, negate)]
+        return [Conjunct(c.literals, new + c.evars, c.nested) for c in conjuncts(body, fresh, negate)]
     raise TypeError(f"not a formula: {f!r}")
 
 
@@ -136,6 +166,7 @@ class RuleBuilder:
         self.static = static_preds
         self.fresh = _Fresh()
         self._type_objs: dict[tuple[str, ...], frozenset[str]] = {}
+        self.n_aux = 0
 
     def objs_of(self, types: tuple[str, ...]) -> frozenset[str]:
         got = self._type_objs.get(types)
@@ -154,56 +185,110 @@ class RuleBuilder:
         record: bool = False,
         tag: Hashable = None,
     ) -> list[Rule]:
+        """Rules deriving ``head_rel(head_terms)`` from ``condition`` (and ``extra_atoms``), plus
+        the rules of the auxiliary relations of its nested disjunctions."""
+        out: list[Rule] = []
         variables = list(dict.fromkeys(variables))
         extra = list(extra_atoms)
-        out = []
-        for lits, evars in dnf(condition, self.fresh):
-            vs = variables + [v for v in evars if v not in variables]
-            idx = {v: i for i, v in enumerate(vs)}
-            domains = [self.objs_of(v.types) for v in vs]
-
-            def spec(t: Term, idx: dict[Variable, int] = idx) -> Spec:
-                if isinstance(t, Variable):
-                    if t not in idx:
-                        raise ValueError(f"free variable {t.name} in a condition")
-                    return idx[t]
-                return t.name
-
-            rule = Rule(head_rel, tuple(spec(t) for t in head_terms), tuple(vs), domains,
-                        [(rel, tuple(spec(t) for t in ts)) for rel, ts in extra],
-                        literals=tuple(lits), record=record, tag=tag)
-            ok = True
-            for lit in lits:
-                neg = isinstance(lit, Not)
-                g = lit.body if isinstance(lit, Not) else lit
-                if isinstance(g, (Atom, GroundAtom)):
-                    terms = g.terms if isinstance(g, Atom) else g.objects
-                    a = (g.predicate.name, tuple(spec(t) for t in terms))
-                    if not neg:
-                        rule.atoms.append(a)
-                    elif g.predicate.name in self.static:
-                        rule.neg_static.append(a)
-                elif isinstance(g, Equals):
-                    (rule.neqs if neg else rule.eqs).append((spec(g.left), spec(g.right)))
-                elif isinstance(g, IsOfType) and not neg:
-                    s = spec(g.term)
-                    allowed = self.objs_of((g.type_name,))
-                    if isinstance(s, int):
-                        rule.domains[s] = rule.domains[s] & allowed
-                    elif s not in allowed:
-                        ok = False
-            if ok:
-                _plan(rule)
-                out.append(rule)
+        for c in conjuncts(condition, self.fresh):
+            self._conjunct_rules(head_rel, head_terms, variables, c, extra, record, tag, out)
         return out
+
+    def _conjunct_rules(
+        self,
+        head_rel: RelKey,
+        head_terms: tuple[Term, ...],
+        variables: list[Variable],
+        c: Conjunct,
+        extra: list[tuple[RelKey, tuple[Variable, ...]]],
+        record: bool,
+        tag: Hashable,
+        out: list[Rule],
+    ) -> None:
+        vs = variables + [v for v in dict.fromkeys(c.evars) if v not in variables]
+        nested_ids = {id(lit) for lit, _ in c.nested}
+        plain = [lit for lit in c.literals if id(lit) not in nested_ids]
+        aux_atoms: list[tuple[RelKey, tuple[Variable, ...]]] = []
+        for lit, subs in c.nested:
+            # aux(free vars) <- context & disjunct, for each disjunct; context = this conjunct's
+            # own literals, the extra atoms and the auxiliary atoms of the disjunctions before it
+            self.n_aux += 1
+            aux_rel: RelKey = ("or", self.n_aux)
+            aux_vars = tuple(sorted(free_variables(lit), key=lambda v: v.name))
+            context = [*extra, *aux_atoms]
+            for sub in subs:
+                merged = Conjunct(plain + sub.literals, sub.evars, sub.nested)
+                self._conjunct_rules(aux_rel, aux_vars, vs, merged, context, False, None, out)
+            aux_atoms.append((aux_rel, aux_vars))
+        out.append(self._rule(head_rel, head_terms, vs, c.literals, [*extra, *aux_atoms], record, tag))
+
+    def _rule(
+        self,
+        head_rel: RelKey,
+        head_terms: tuple[Term, ...],
+        vs: list[Variable],
+        lits: list[Literal],
+        extra: list[tuple[RelKey, tuple[Variable, ...]]],
+        record: bool,
+        tag: Hashable,
+    ) -> Rule:
+        idx = {v: i for i, v in enumerate(vs)}
+        domains = [self.objs_of(v.types) for v in vs]
+
+        def spec(t: Term) -> Spec:
+            if isinstance(t, Variable):
+                if t not in idx:
+                    raise ValueError(f"free variable {t.name} in a condition")
+                return idx[t]
+            return t.name
+
+        rule = Rule(head_rel, tuple(spec(t) for t in head_terms), tuple(vs), domains,
+                    [(rel, tuple(spec(t) for t in ts)) for rel, ts in extra],
+                    literals=tuple(lits), record=record, tag=tag)
+        ok = True
+        for lit in lits:
+            neg = isinstance(lit, Not)
+            g = lit.body if isinstance(lit, Not) else lit
+            if isinstance(g, (Atom, GroundAtom)):
+                terms = g.terms if isinstance(g, Atom) else g.objects
+                a = (g.predicate.name, tuple(spec(t) for t in terms))
+                if not neg:
+                    rule.atoms.append(a)
+                elif g.predicate.name in self.static:
+                    rule.neg_static.append(a)
+            elif isinstance(g, Equals):
+                (rule.neqs if neg else rule.eqs).append((spec(g.left), spec(g.right)))
+            elif isinstance(g, IsOfType) and not neg:
+                s = spec(g.term)
+                allowed = self.objs_of((g.type_name,))
+                if isinstance(s, int):
+                    rule.domains[s] = rule.domains[s] & allowed
+                elif s not in allowed:
+                    ok = False
+        if not ok:  # a type test on a constant that fails: the rule never fires
+            rule.atoms.append((("never",), ()))
+        _plan(rule)
+        return rule
 
 
 def _plan(rule: Rule) -> None:
-    """Join orders: for each seed atom, the others greedily by number of bound variables."""
-    n = len(rule.atoms)
-    for seed in range(n):
-        bound = {s for s in rule.atoms[seed][1] if isinstance(s, int)}
-        rest = [i for i in range(n) if i != seed]
+    """Join orders: atoms without variables are membership checks (done first, whatever the
+    seed); for each seed atom, the atoms with variables follow greedily by number of bound
+    variables. Linear in the number of variable-free atoms (a propositional rule of n atoms costs
+    O(n), not O(n^3))."""
+    var_atoms = [i for i, (_, specs) in enumerate(rule.atoms) if any(isinstance(s, int) for s in specs)]
+    with_vars = set(var_atoms)
+    rule.ground_atoms = [(rel, tuple(str(s) for s in specs)) for i, (rel, specs) in enumerate(rule.atoms)
+                         if i not in with_vars]
+    shared: list[tuple[int, tuple[int, ...], tuple[tuple[int, int], ...]]] | None = None
+    for seed in range(len(rule.atoms)):
+        seed_specs = rule.atoms[seed][1]
+        seed_has_vars = any(isinstance(s, int) for s in seed_specs)
+        if not seed_has_vars and shared is not None:
+            rule.plans.append(shared)  # every variable-free seed binds nothing: one order serves all
+            continue
+        bound = {s for s in seed_specs if isinstance(s, int)}
+        rest = [i for i in var_atoms if i != seed]
         order = []
         while rest:
             best = max(rest, key=lambda i: (sum(1 for s in rule.atoms[i][1]
@@ -220,6 +305,8 @@ def _plan(rule: Rule) -> None:
             # repeated free variable inside one atom: check equality after binding
             order.append((best, bpos, tuple(free)))
             bound |= {s for s in specs if isinstance(s, int)}
+        if not seed_has_vars:
+            shared = order
         rule.plans.append(order)
     bound_all = {s for _, specs in rule.atoms for s in specs if isinstance(s, int)}
     rule.unbound = [i for i in range(len(rule.variables)) if i not in bound_all]
@@ -232,8 +319,11 @@ class Fixpoint:
     """Facts per relation, hash indexes, and the worklist evaluation of rules."""
 
     def __init__(self, rules: list[Rule],
-                 projections: dict[RelKey, list[tuple[RelKey, tuple[Spec, ...]]]] | None = None) -> None:
+                 projections: dict[RelKey, list[tuple[RelKey, tuple[Spec, ...]]]] | None = None,
+                 deadline: Deadline | None = None) -> None:
         self.rules = rules
+        self.deadline = deadline if deadline is not None else Deadline.unlimited()
+        self.steps = 0  # join steps, for the deadline stride
         # rel -> heads derived from each of its facts alone (e.g. an operator's plain add effects)
         self.projections = projections or {}
         self.facts: dict[RelKey, set[tuple[str, ...]]] = {}  # processed facts (what joins see)
@@ -288,15 +378,23 @@ class Fixpoint:
             if not r.atoms:
                 self._finish(r, [None] * len(r.variables))
         q = self.queue
+        facts = self.facts
         while q:
+            self._tick()
             rel, tup = q.pop()
             self._process(rel, tup)
             for hrel, specs in self.projections.get(rel, ()):
                 self.add(hrel, tuple(tup[x] if isinstance(x, int) else x for x in specs))
             for rule, pos in self.watch.get(rel, ()):
                 b: list[str | None] = [None] * len(rule.variables)
-                if self._unify(rule, rule.atoms[pos][1], tup, b):
+                if self._unify(rule, rule.atoms[pos][1], tup, b) and \
+                        all(t in facts.get(r, ()) for r, t in rule.ground_atoms):
                     self._join(rule, rule.plans[pos], 0, b)
+
+    def _tick(self) -> None:
+        self.steps += 1
+        if not self.steps & (CHECK_STRIDE - 1):
+            self.deadline.check("grounding (reachability)")
 
     @staticmethod
     def _unify(rule: Rule, specs: tuple[Spec, ...], tup: tuple[str, ...], b: list[str | None]) -> bool:
@@ -329,6 +427,7 @@ class Fixpoint:
             return
         domains = rule.domains
         for tup in cands:
+            self._tick()
             ok = True
             for p, v in free:
                 o = tup[p]
@@ -374,6 +473,7 @@ class Fixpoint:
         free = [i for i in range(len(b)) if b[i] is None]
         if free:
             for combo in product(*(sorted(rule.domains[i]) for i in free)):
+                self._tick()
                 for i, o in zip(free, combo, strict=True):
                     b[i] = o
                 self._emit(rule, b, pending)

@@ -3,6 +3,12 @@
 Every generated state is the derived closure of its basic atoms (``GroundTask.successor``), so
 preconditions, goals and heuristics always see up-to-date derived atoms. Ties are broken first in,
 first out (successors in the fixed order of ``GroundTask.applicable``), so runs are deterministic.
+
+One :class:`~.deadline.Deadline` covers grounding, heuristic set-up and search. The searches read
+the clock before every expansion and before every heuristic evaluation (one hAdd evaluation on a
+large task costs milliseconds, and one expansion can generate thousands of successors), so they
+stop within one evaluation of the limit; the result is then ``timeout`` with the phase in its
+reason. A node limit gives ``budget-exhausted``.
 """
 
 from __future__ import annotations
@@ -15,10 +21,11 @@ from dataclasses import dataclass, field
 from typing import Literal, Protocol, runtime_checkable
 
 from ..logic import Task
+from .deadline import Deadline, DeadlineExceeded
 from .grounding import GroundTask, ground
 from .heuristics import HAdd, make_heuristic
 
-Status = Literal["solved", "unsolvable", "budget-exhausted"]
+Status = Literal["solved", "unsolvable", "budget-exhausted", "timeout"]
 
 
 @dataclass(frozen=True, slots=True)
@@ -82,8 +89,13 @@ def plan(
     node_limit: int | None = None,
     preferred: bool = True,
     lazy: bool = True,
+    deadline: Deadline | None = None,
 ) -> PlanResult:
-    """Ground ``task`` and search it; the time limit covers grounding and search.
+    """Ground ``task`` and search it; the time limit covers grounding, heuristic set-up and search.
+
+    ``deadline`` (one started by the caller, e.g. before reading the files) replaces
+    ``time_limit``. When it passes, the result is ``timeout`` and its reason names the phase
+    ("time limit 5 s reached during grounding (reachability)").
 
     The default is lazy GBFS alternating hAdd and hFF open lists (both from one relaxed
     exploration) with preferred operators. On the 90 small benchmark pairs, 20 s limit each:
@@ -91,29 +103,44 @@ def plan(
     p02 and optical-telegraphs p03); ``hadd+hff`` also solves optical-telegraphs p04/p05 and
     termes p03, which ``hadd`` does not within 60 s.
     """
+    if deadline is None:
+        deadline = Deadline(time_limit)
     t0 = time.perf_counter()
-    gt = ground(task)
+    try:
+        gt = ground(task, deadline)
+    except DeadlineExceeded as e:
+        stats = SearchStats(ground_seconds=time.perf_counter() - t0, total_seconds=time.perf_counter() - t0)
+        return PlanResult("timeout", None, None, stats, str(e))
     t1 = time.perf_counter()
-    remaining = None if time_limit is None else max(0.0, time_limit - (t1 - t0))
-    res = search_ground(gt, SearchConfig(search, heuristic, remaining, node_limit, preferred, lazy))
+    config = SearchConfig(search, heuristic, deadline.remaining(), node_limit, preferred, lazy)
+    res = search_ground(gt, config, deadline)
     res.stats.ground_seconds = t1 - t0
     res.stats.total_seconds = time.perf_counter() - t0
     return res
 
 
-def search_ground(gt: GroundTask, config: SearchConfig = SearchConfig()) -> PlanResult:
+def search_ground(gt: GroundTask, config: SearchConfig = SearchConfig(),
+                  deadline: Deadline | None = None) -> PlanResult:
+    """Search a grounded task; ``deadline`` (else one of ``config.time_limit`` from now) covers the
+    heuristic's set-up and the search."""
     t0 = time.perf_counter()
+    if deadline is None:
+        deadline = Deadline(config.time_limit)
     stats = SearchStats(atoms=gt.stats.reachable_atoms, operators=len(gt.operators),
                         axiom_rules=gt.stats.axiom_rules)
-    cost_type = "cost" if config.search == "astar" and gt.uses_costs else "unit"
-    h = make_heuristic(config.heuristic, gt, cost_type)
-    deadline = None if config.time_limit is None else t0 + config.time_limit
-    if config.search == "gbfs":
-        res = (_lazy_gbfs if config.lazy else _gbfs)(gt, h, config, stats, deadline)
-    elif config.search == "astar":
-        res = _astar(gt, h, config, stats, deadline)
-    else:
+    if config.search not in ("gbfs", "astar"):
         raise ValueError(f"unknown search {config.search!r}; choose gbfs or astar")
+    cost_type = "cost" if config.search == "astar" and gt.uses_costs else "unit"
+    try:
+        deadline.check("heuristic set-up")
+        h = make_heuristic(config.heuristic, gt, cost_type, deadline)
+        deadline.check("heuristic set-up")
+        if config.search == "gbfs":
+            res = (_lazy_gbfs if config.lazy else _gbfs)(gt, h, config, stats, deadline)
+        else:
+            res = _astar(gt, h, config, stats, deadline)
+    except DeadlineExceeded as e:
+        res = PlanResult("timeout", None, None, stats, str(e))
     stats.search_seconds = time.perf_counter() - t0
     stats.total_seconds = stats.search_seconds
     return res
@@ -134,11 +161,12 @@ def _extract(
     return tuple(PlanStep(ops[o].name, ops[o].objects) for o in steps), sum(ops[o].cost for o in steps)
 
 
-def _budget(stats: SearchStats, config: SearchConfig, deadline: float | None) -> str | None:
+def _budget(stats: SearchStats, config: SearchConfig, deadline: Deadline) -> str | None:
+    """Why the search must stop before the next expansion (node limit), or None; raises
+    ``DeadlineExceeded`` once the deadline passed."""
+    deadline.check("search")
     if config.node_limit is not None and stats.expanded >= config.node_limit:
         return f"node limit {config.node_limit} reached"
-    if deadline is not None and stats.expanded % 64 == 0 and time.perf_counter() > deadline:
-        return f"time limit {config.time_limit:.1f} s reached"
     return None
 
 
@@ -151,7 +179,7 @@ class MultiValued(Protocol):
 
 
 def _gbfs(gt: GroundTask, h: Callable[[int], float], config: SearchConfig, stats: SearchStats,
-          deadline: float | None) -> PlanResult:
+          deadline: Deadline) -> PlanResult:
     """Eager GBFS: successors are evaluated when generated; the goal test is on generation."""
     ops = gt.operators
     op_pos = {id(op): i for i, op in enumerate(ops)}
@@ -194,6 +222,7 @@ def _gbfs(gt: GroundTask, h: Callable[[int], float], config: SearchConfig, stats
             if gt.is_goal(t):
                 steps, cost = _extract(gt, parents, t)
                 return PlanResult("solved", steps, cost, stats)
+            deadline.check("search")
             ht = h(t)
             stats.evaluated += 1
             if ht == math.inf:
@@ -237,7 +266,7 @@ class _Alternation:
 
 
 def _lazy_gbfs(gt: GroundTask, h: Callable[[int], float], config: SearchConfig, stats: SearchStats,
-               deadline: float | None) -> PlanResult:
+               deadline: Deadline) -> PlanResult:
     """Lazy GBFS: successors enter the open lists with their parent's value and are generated and
     evaluated only when popped; preferred successors go first and into boosted preferred lists.
     A heuristic with several ``values`` (``hadd+hff``) gets one regular and one preferred list
@@ -308,7 +337,7 @@ def _lazy_gbfs(gt: GroundTask, h: Callable[[int], float], config: SearchConfig, 
 
 
 def _astar(gt: GroundTask, h: Callable[[int], float], config: SearchConfig, stats: SearchStats,
-           deadline: float | None) -> PlanResult:
+           deadline: Deadline) -> PlanResult:
     ops = gt.operators
     op_pos = {id(op): i for i, op in enumerate(ops)}
     s0 = gt.init
@@ -349,6 +378,7 @@ def _astar(gt: GroundTask, h: Callable[[int], float], config: SearchConfig, stat
             parents[t] = (s, op_pos[id(op)])
             ht = hval.get(t)
             if ht is None:
+                deadline.check("search")
                 ht = h(t)
                 stats.evaluated += 1
                 hval[t] = ht
