@@ -2,20 +2,32 @@
 
 Exit codes (``unipred_pddl.errors``): 0 solved (or plan valid); 1 not solved / timeout (or plan
 invalid), a planner that is not installed, or an internal error; 2 bad input (``InputError``: a
-PDDL file, an unknown planner or heuristic). Parsed with argparse, not typer: this is the path
-users time against Fast Downward, and nothing here imports typer, torch, numpy or
-unified-planning unless the chosen planner needs it.
+PDDL file, an unknown planner, engine or heuristic, a ``--timeout`` that is not a positive number
+of seconds). Parsed with argparse, not typer: this is the path users time against Fast Downward,
+and nothing here imports typer, torch, numpy or unified-planning unless the chosen planner needs it.
+
+``--timeout`` is one deadline for the whole command (Fast Downward's ``--overall-time-limit``):
+it starts before the files are read, the reader is checked before and after it runs, and the
+same :class:`~unipred_pddl.planning.deadline.Deadline` goes down into grounding, heuristic set-up
+and search (built-in planners), into Fast Downward's driver as its remaining time, with a kill
+of its process group if it overruns (``fd``), and around a child process that runs the
+unified-planning engine and is killed at the deadline (``up:<engine>``). On expiry the status is
+``timeout`` with the phase in the message, exit 1.
 """
 
 from __future__ import annotations
 
 import argparse
 import json
+import math
 import sys
 from pathlib import Path
-from typing import Any, Literal
+from typing import TYPE_CHECKING, Any, Literal
 
 from ..errors import EXIT_BAD_INPUT, EXIT_FAILED, EXIT_OK, InputError, ToolMissingError
+
+if TYPE_CHECKING:
+    from ..planning.deadline import Deadline
 
 
 class _Exit(Exception):
@@ -40,6 +52,38 @@ def _input_message(err: InputError) -> str:
     return str(err) if isinstance(err, PDDLError) else f"error: {err}"
 
 
+def parse_timeout(text: str) -> float | None:
+    """``--timeout``: a positive number of seconds, or ``inf``/``none`` for no limit (``None``).
+    Zero, negative, NaN and non-numbers are bad input (``InputError`` naming the flag)."""
+    word = text.strip().lower()
+    if word in ("inf", "infinity", "none"):
+        return None
+    try:
+        value = float(word)
+    except ValueError:
+        value = math.nan
+        if word not in ("nan", "-nan", "+nan"):
+            raise InputError(f"--timeout: expected a positive number of seconds (or inf), got {text!r}") from None
+    if math.isnan(value) or value <= 0:
+        raise InputError(f"--timeout: expected a positive number of seconds (or inf), got {text!r}")
+    return None if math.isinf(value) else value
+
+
+def _check_planner(planner: str, heuristic: str) -> None:
+    """Reject an unknown planner, heuristic or unified-planning engine before reading the files."""
+    if planner in ("gbfs", "astar"):
+        from ..planning.heuristics import HEURISTICS
+
+        if heuristic not in HEURISTICS:
+            raise InputError(f"unknown heuristic {heuristic!r}: use {', '.join(HEURISTICS)}")
+    elif planner.startswith("up:"):
+        from ..planning.up_bridge import check_engine
+
+        check_engine(planner[3:])
+    elif planner != "fd":
+        raise InputError(f"unknown planner {planner!r}: use gbfs, astar, fd or up:<engine>")
+
+
 def _read(domain: Path, problem: Path, as_json: bool) -> Any:
     import warnings
 
@@ -60,34 +104,24 @@ def _read(domain: Path, problem: Path, as_json: bool) -> Any:
 
 
 def _run_planner(task: Any, domain: Path, problem: Path, planner: str, heuristic: str,
-                 timeout: float) -> dict[str, Any]:
+                 deadline: Deadline) -> dict[str, Any]:
     """One result shape for every planner: status, plan (list of steps), cost, stats."""
     if planner in ("gbfs", "astar"):
-        from ..planning.heuristics import HEURISTICS
         from ..planning.search import plan
 
-        if heuristic not in HEURISTICS:
-            raise InputError(f"unknown heuristic {heuristic!r}: use {', '.join(HEURISTICS)}")
         search: Literal["gbfs", "astar"] = "astar" if planner == "astar" else "gbfs"
-        res = plan(task, search=search, heuristic=heuristic, time_limit=timeout)
+        res = plan(task, search=search, heuristic=heuristic, deadline=deadline)
         steps = [(s.operator, tuple(s.objects)) for s in (res.plan or ())]
         return {"status": res.status, "planner": planner, "heuristic": heuristic, "plan": steps,
                 "cost": res.cost, "stats": res.stats.as_dict(), "message": res.reason}
     if planner == "fd":
         from ..planning.fd import solve_files
 
-        ext = solve_files(domain, problem, timeout=timeout)
-    elif planner.startswith("up:"):
-        from ..logic.inline import RecursiveAxiomsError
-        from ..planning.up_bridge import UnsupportedForUP, solve_with_up
+        ext = solve_files(domain, problem, deadline=deadline)
+    else:  # up:<engine>, checked by _check_planner
+        from ..planning.up_bridge import solve_with_up_bounded
 
-        try:
-            ext = solve_with_up(task, planner[3:], timeout=timeout)
-        except (UnsupportedForUP, RecursiveAxiomsError) as e:  # the task, not the input, is out of UP's reach
-            return {"status": "unsupported", "planner": planner, "plan": [], "cost": None,
-                    "stats": {}, "message": str(e)}
-    else:
-        raise InputError(f"unknown planner {planner!r}: use gbfs, astar, fd or up:<engine>")
+        ext = solve_with_up_bounded(task, planner[3:], deadline)
     return {"status": ext.status, "planner": ext.planner, "plan": list(ext.plan), "cost": ext.cost,
             "stats": {**ext.stats, "total_seconds": ext.seconds}, "message": ext.message}
 
@@ -97,15 +131,28 @@ def _fmt_step(step: tuple[str, tuple[str, ...]]) -> str:
 
 
 def plan_cmd(domain: Path, problem: Path, planner: str = "gbfs", heuristic: str = "hadd+hff",
-             timeout: float = 60.0, validate: bool = False, as_json: bool = False) -> int:
-    """Plan a PDDL task and print the plan and statistics."""
-    task = _read(domain, problem, as_json)
+             timeout: float | str | None = 60.0, validate: bool = False, as_json: bool = False) -> int:
+    """Plan a PDDL task and print the plan and statistics; ``timeout`` (seconds, ``None`` = no
+    limit) covers the whole command."""
+    from ..planning.deadline import Deadline
+
     try:
-        out = _run_planner(task, domain, problem, planner, heuristic, timeout)
-    except InputError as e:  # a flag, or e.g. unstratifiable axioms or a cost found while grounding
+        limit = parse_timeout(timeout) if isinstance(timeout, str) else timeout
+        if limit is not None:
+            limit = parse_timeout(repr(float(limit)))
+        deadline = Deadline(limit)
+        _check_planner(planner, heuristic)
+    except InputError as e:
         raise _fail(_input_message(e), as_json) from None
-    except ToolMissingError as e:  # e.g. Fast Downward not installed: not the user's input
+    except ToolMissingError as e:  # e.g. unified-planning not installed: not the user's input
         raise _fail(f"error: {e}", as_json, EXIT_FAILED, "error") from None
+    phase = "planner start-up" if deadline.expired() else "reading"  # e.g. importing unified-planning
+    task = _read(domain, problem, as_json)
+    if deadline.expired():
+        out: dict[str, Any] = {"status": "timeout", "planner": planner, "plan": [], "cost": None, "stats": {},
+                               "message": str(deadline.exceeded(phase))}
+    else:
+        out = _plan_read_task(task, domain, problem, planner, heuristic, deadline, as_json)
     if validate and out["status"] == "solved":
         from ..planning.validate import validate_plan
 
@@ -118,6 +165,16 @@ def plan_cmd(domain: Path, problem: Path, planner: str = "gbfs", heuristic: str 
         _print_human(out)
     solved = out["status"] == "solved" and out.get("validation", {}).get("valid", True)
     return EXIT_OK if solved else EXIT_FAILED
+
+
+def _plan_read_task(task: Any, domain: Path, problem: Path, planner: str, heuristic: str, deadline: Deadline,
+                    as_json: bool) -> dict[str, Any]:
+    try:
+        return _run_planner(task, domain, problem, planner, heuristic, deadline)
+    except InputError as e:  # a flag, or e.g. unstratifiable axioms or a cost found while grounding
+        raise _fail(_input_message(e), as_json) from None
+    except ToolMissingError as e:  # e.g. Fast Downward not installed: not the user's input
+        raise _fail(f"error: {e}", as_json, EXIT_FAILED, "error") from None
 
 
 def _print_human(out: dict[str, Any]) -> None:
@@ -170,7 +227,9 @@ def _parser(command: str) -> argparse.ArgumentParser:
         ap.add_argument("--planner", default="gbfs", help="gbfs | astar | fd | up:<engine> (default gbfs)")
         ap.add_argument("--heuristic", default="hadd+hff",
                         help="hadd+hff | hff | hadd | hmax | goalcount | blind (built-in; default hadd+hff)")
-        ap.add_argument("--timeout", type=float, default=60.0, help="time limit in seconds (default 60)")
+        ap.add_argument("--timeout", default="60",
+                        help="one time limit in seconds for the whole command (reading, grounding, search); "
+                             "a positive number, or inf for none (default 60); 0, negative or nan is an error")
         ap.add_argument("--validate", action="store_true", help="check the plan with our validator")
     else:
         ap = argparse.ArgumentParser(prog="unipred validate",

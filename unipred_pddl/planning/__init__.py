@@ -34,7 +34,8 @@ _EXPORTS = {
 }
 
 __all__ = [
-    "Deadline", "DeadlineExceeded", "GroundOperator", "GroundTask", "GroundingError", "PlanResult", "PlanStep", "SearchConfig",
+    "Deadline", "DeadlineExceeded", "GroundOperator", "GroundTask", "GroundingError", "PlanResult", "PlanStep",
+    "SearchConfig",
     "SearchStats", "ValNotInstalledError", "ValReport", "ValidationReport", "ground", "make_heuristic",
     "plan", "run_val", "search_ground", "val_binary", "validate_plan",
 ]

@@ -37,7 +37,7 @@ class DeadlineExceeded(UnipredError):
 class Deadline:
     """A time limit in seconds from now (``None``: no limit); :meth:`check` raises once it passed."""
 
-    __slots__ = ("limit", "start", "_end")
+    __slots__ = ("_end", "limit", "start")
 
     def __init__(self, limit: float | None) -> None:
         if limit is not None and (math.isnan(limit) or limit < 0):

@@ -3,13 +3,21 @@
 We call FD's own driver on PDDL files rather than going through unified-planning, because
 unified-planning 1.3.0 has no derived predicates, while FD's translator handles axioms. The
 default search, ``lazy_greedy([ff()])``, accepts axioms; lmcut-based configurations reject them.
+
+A time limit (or a :class:`~.deadline.Deadline` shared with the caller) is passed to the driver
+as ``--overall-time-limit`` (whole seconds, rounded down, at least 1), and the driver runs in its
+own process group, which is killed when the deadline passes before it exits: the driver's limit
+counts CPU time of its components, our deadline wall-clock time of the whole call.
 """
 
 from __future__ import annotations
 
+import contextlib
 import importlib.util
+import math
 import os
 import re
+import signal
 import subprocess
 import sys
 import tempfile
@@ -19,6 +27,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING
 
 from ..errors import ToolMissingError
+from .deadline import Deadline
 
 if TYPE_CHECKING:
     from ..logic import Task
@@ -110,8 +119,14 @@ def solve_files(
     alias: str | None = None,
     timeout: float | None = 60.0,
     keep_dir: str | os.PathLike[str] | None = None,
+    deadline: Deadline | None = None,
 ) -> ExternalPlanResult:
-    """Run FD's driver on two PDDL files; ``alias`` (e.g. ``lama-first``) overrides ``search``."""
+    """Run FD's driver on two PDDL files; ``alias`` (e.g. ``lama-first``) overrides ``search``.
+
+    ``deadline`` (else one of ``timeout`` seconds from now) bounds the call: FD gets the time
+    that remains, and is killed with its process group if it is still running at the deadline."""
+    if deadline is None:
+        deadline = Deadline(timeout)
     driver = driver_path()
     start = time.perf_counter()
     with tempfile.TemporaryDirectory(prefix="unipred-fd-") as tmp:
@@ -119,31 +134,45 @@ def solve_files(
         work.mkdir(parents=True, exist_ok=True)
         plan_file = work / "plan.txt"
         cmd = [sys.executable, str(driver)]
-        if timeout is not None:
-            cmd += ["--overall-time-limit", str(max(1, int(timeout + 0.999)))]
+        remaining = deadline.remaining()
+        if remaining is not None:
+            cmd += ["--overall-time-limit", str(max(1, math.floor(remaining)))]
         cmd += ["--plan-file", str(plan_file), "--sas-file", str(work / "output.sas")]
         if alias:
             cmd += ["--alias", alias]
         cmd += [str(Path(domain_file).resolve()), str(Path(problem_file).resolve())]
         if not alias:
             cmd += ["--search", search or DEFAULT_SEARCH]
-        try:
-            proc = subprocess.run(
-                cmd, cwd=work, capture_output=True, text=True,
-                timeout=None if timeout is None else timeout + 10,
-            )
-        except subprocess.TimeoutExpired:
-            return ExternalPlanResult("timeout", seconds=time.perf_counter() - start,
-                                      message="Fast Downward did not stop at its time limit")
+        returncode, log = _run_bounded(cmd, work, deadline)
         seconds = time.perf_counter() - start
-        status = _STATUS_BY_CODE.get(proc.returncode, "error")
-        log = proc.stdout + proc.stderr
+        if returncode is None:
+            return ExternalPlanResult("timeout", seconds=seconds,
+                                      message=str(deadline.exceeded("Fast Downward (killed)")))
+        status = _STATUS_BY_CODE.get(returncode, "error")
+        if status == "timeout":
+            return ExternalPlanResult(status, seconds=seconds, message=str(deadline.exceeded("Fast Downward")),
+                                      stats=_stats_from_log(log))
         stats = _stats_from_log(log)
         if status == "solved" and plan_file.exists():
             steps, cost = parse_plan_names(plan_file.read_text())
             return ExternalPlanResult("solved", steps, cost if cost is not None else float(len(steps)),
                                       seconds, stats=stats)
         return ExternalPlanResult(status, seconds=seconds, message=_last_error(log), stats=stats)
+
+
+def _run_bounded(cmd: list[str], cwd: Path, deadline: Deadline) -> tuple[int | None, str]:
+    """Run ``cmd`` in a new process group; its exit code and output, or ``None`` when the deadline
+    passed first (then the whole group, the driver's translator and search included, is killed)."""
+    with subprocess.Popen(cmd, cwd=cwd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True,
+                          start_new_session=True) as proc:
+        try:
+            out, _ = proc.communicate(timeout=deadline.remaining())
+        except subprocess.TimeoutExpired:
+            with contextlib.suppress(ProcessLookupError):
+                os.killpg(proc.pid, signal.SIGKILL)
+            proc.communicate()
+            return None, ""
+        return proc.returncode, out
 
 
 def _stats_from_log(log: str) -> dict[str, float]:

@@ -4,14 +4,24 @@ unified-planning 1.3.0 has no derived predicates, so derived atoms are inlined i
 preconditions, effect conditions and goals (``logic.inline``); recursive axioms cannot be
 inlined and raise a clear error. UP is imported only when this module is used (its import
 alone costs about a second).
+
+Deadlines: UP's ``solve(timeout=)`` is advisory (an engine may ignore it, and translating the
+task to UP is not covered), and a Python thread cannot be stopped. So
+:func:`solve_with_up_bounded` runs translation and engine in a forked child process in its own
+process group, waits for its answer until the deadline, and kills the group (the engine's own
+subprocesses included) if it is not done.
 """
 
 from __future__ import annotations
 
+import contextlib
+import os
+import signal
 import time
+import traceback
 from typing import Any
 
-from ..errors import InputError
+from ..errors import InputError, ToolMissingError
 from ..logic import (
     OBJECT_TYPE,
     And,
@@ -31,6 +41,7 @@ from ..logic import (
     Variable,
 )
 from ..logic.inline import inline_derived
+from .deadline import Deadline
 from .fd import ExternalPlanResult
 
 
@@ -226,10 +237,100 @@ def to_up_problem(task: Task) -> Any:
     return UPTranslation(task).problem
 
 
+class UnifiedPlanningNotFound(ToolMissingError, RuntimeError):
+    """The ``unified-planning`` package is not installed (or cannot be imported)."""
+
+
+class UnknownEngineError(InputError, ValueError):
+    """``up:<engine>`` names no installed one-shot planner engine of unified-planning."""
+
+
 def installed_engines() -> list[str]:
     from unified_planning.shortcuts import get_environment
 
     return list(get_environment().factory.engines)
+
+
+def oneshot_planners() -> list[str]:
+    """Names of the installed unified-planning engines that can be used as ``up:<name>``."""
+    try:
+        from unified_planning.shortcuts import get_environment
+    except ImportError as e:
+        raise UnifiedPlanningNotFound(f"unified-planning cannot be imported ({e}): install it to use up:<engine>") \
+            from None
+    factory = get_environment().factory
+    names = []
+    for name in factory.engines:
+        try:
+            if factory.engine(name).is_oneshot_planner():
+                names.append(name)
+        except Exception:  # an engine plug-in that fails to load is not one we can offer
+            continue
+    return names
+
+
+def check_engine(engine: str) -> None:
+    """Raise ``UnknownEngineError`` listing the installed one-shot planners unless ``engine`` is one."""
+    names = oneshot_planners()
+    if engine in names:
+        return
+    listed = ", ".join(f"up:{n}" for n in names) if names else "none installed"
+    what = "--planner up: needs an engine name" if not engine else f"unknown unified-planning engine {engine!r}"
+    raise UnknownEngineError(f"{what}; installed one-shot planners: {listed}")
+
+
+def solve_with_up_bounded(task: Task, engine: str, deadline: Deadline) -> ExternalPlanResult:
+    """:func:`solve_with_up` in a forked child process that is killed at ``deadline``.
+
+    Tasks UP cannot represent give status ``unsupported``; an exception in the child gives
+    ``error`` with its last line.
+    """
+    import multiprocessing
+
+    from ..logic.inline import RecursiveAxiomsError
+
+    start = time.perf_counter()
+    planner = f"up:{engine}"
+    ctx = multiprocessing.get_context("fork")
+    receive, send = ctx.Pipe(duplex=False)
+
+    def child() -> None:
+        os.setsid()  # own process group: the kill below also reaches the engine's subprocesses
+        try:
+            remaining = deadline.remaining()
+            send.send(("ok", solve_with_up(task, engine, timeout=remaining)))
+        except (UnsupportedForUP, RecursiveAxiomsError) as e:  # the task is out of UP's reach
+            send.send(("unsupported", str(e)))
+        except BaseException as e:
+            send.send(("error", f"{type(e).__name__}: {e}\n{traceback.format_exc(limit=3)}"))
+
+    proc = ctx.Process(target=child, daemon=True)
+    proc.start()
+    send.close()
+    try:
+        got = receive.poll(deadline.remaining())
+        answer = receive.recv() if got else None
+    except EOFError:  # the child died without an answer
+        answer = ("error", f"the unified-planning child process exited with code {proc.exitcode}")
+    finally:
+        if proc.is_alive() and proc.pid is not None:
+            with contextlib.suppress(ProcessLookupError):
+                os.killpg(proc.pid, signal.SIGKILL)
+        proc.join()
+        receive.close()
+    seconds = time.perf_counter() - start
+    if answer is None:
+        return ExternalPlanResult("timeout", seconds=seconds, planner=planner,
+                                  message=str(deadline.exceeded(f"{planner} (killed)")))
+    kind, value = answer
+    if kind == "ok":
+        assert isinstance(value, ExternalPlanResult)
+        if value.status == "timeout":
+            return ExternalPlanResult("timeout", seconds=seconds, planner=planner,
+                                      message=str(deadline.exceeded(planner)))
+        return value
+    return ExternalPlanResult("unsupported" if kind == "unsupported" else "error", seconds=seconds,
+                              planner=planner, message=str(value).strip().splitlines()[0] if value else "")
 
 
 def solve_with_up(
