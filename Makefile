@@ -7,7 +7,7 @@ PYTEST_WORKERS ?= 2
 # what mypy checks (configuration: [tool.mypy] in pyproject.toml)
 TYPED := unipred_pddl envs2d domains_pddl examples
 
-.PHONY: demo demo-pddl test test-all lint typecheck bench-pddl bench-planner bench-learn bench-proposers clean
+.PHONY: demo demo-pddl test test-all lint typecheck bench-pddl bench-planner bench-deadlines bench-learn bench-proposers clean
 
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PY) -m venv $(VENV)
@@ -48,6 +48,10 @@ bench-pddl: $(STAMP)
 
 bench-planner: $(STAMP)
 	$(BIN)/python -m unipred_pddl.eval.bench_planner
+
+# unipred plan --timeout 5 with every planner on ten hard tasks: wall time max and median.
+bench-deadlines: $(STAMP)
+	$(BIN)/python -m unipred_pddl.eval.bench_deadlines
 
 bench-learn: $(STAMP)
 	$(BIN)/python -m unipred_pddl.eval.bench_learn

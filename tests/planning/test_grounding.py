@@ -188,3 +188,29 @@ def test_incremental_successor_closure_equals_full_closure(pair_id: str) -> None
         for op in succ:
             assert gt.successor(s, op) == gt.close(op.apply_basic(s))
         s = gt.successor(s, rng.choice(succ))
+
+
+NESTED_OR_DOMAIN = """(define (domain nested-or) (:requirements :adl)
+  (:predicates (at ?a ?b) (p ?x) (q ?x) (r ?x ?y) (s ?y) (done ?a ?b))
+  (:action go :parameters (?a ?b)
+    :precondition (and (at ?a ?b) (or (p ?a) (q ?b)) (or (r ?a ?b) (and (s ?b) (not (p ?b)))))
+    :effect (done ?a ?b)))
+"""
+
+
+@pytest.mark.parametrize(("init", "expected"), [
+    ("(at o1 o2) (p o3) (s o2)", set()),  # neither (p o1) nor (q o2)
+    ("(at o1 o2) (q o2) (s o2)", {"(go o1 o2)"}),  # second disjunction through (s o2)
+    ("(at o1 o2) (at o3 o4) (p o1) (p o3) (r o3 o4)", {"(go o3 o4)"}),  # (go o1 o2) lacks (r o1 o2) / (s o2)
+])
+def test_nested_disjunctions_ground_exactly_the_reachable_instances(init: str, expected: set[str]) -> None:
+    """Each nested disjunction is an auxiliary relation over its free variables whose rules carry
+    the enclosing literals as context: the operator instances are those of a DNF split, no more
+    (a disjunct that mentions only ?a must not enumerate every ?b)."""
+    from unipred_pddl.pddl_io import parse_domain, parse_problem
+
+    domain = parse_domain(NESTED_OR_DOMAIN)
+    problem = parse_problem("(define (problem n) (:domain nested-or) (:objects o1 o2 o3 o4)"
+                            f" (:init {init}) (:goal (done o1 o2)))", domain)
+    gt = ground(Task(domain, problem))
+    assert {op.label for op in gt.operators} == expected

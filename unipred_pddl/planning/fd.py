@@ -5,9 +5,11 @@ unified-planning 1.3.0 has no derived predicates, while FD's translator handles 
 default search, ``lazy_greedy([ff()])``, accepts axioms; lmcut-based configurations reject them.
 
 A time limit (or a :class:`~.deadline.Deadline` shared with the caller) is passed to the driver
-as ``--overall-time-limit`` (whole seconds, rounded down, at least 1), and the driver runs in its
-own process group, which is killed when the deadline passes before it exits: the driver's limit
-counts CPU time of its components, our deadline wall-clock time of the whole call.
+as ``--overall-time-limit`` (whole seconds, rounded up: the driver turns what is left of it into
+CPU limits of its components, and a component whose limit rounds to 0 s dies at once), and the
+driver runs in its own process group, which is killed when the deadline passes before it exits:
+the driver's limit counts CPU time, our deadline wall-clock time of the whole call. A component
+killed by its CPU limit (SIGXCPU) is reported as ``timeout``.
 """
 
 from __future__ import annotations
@@ -136,7 +138,7 @@ def solve_files(
         cmd = [sys.executable, str(driver)]
         remaining = deadline.remaining()
         if remaining is not None:
-            cmd += ["--overall-time-limit", str(max(1, math.floor(remaining)))]
+            cmd += ["--overall-time-limit", str(max(1, math.ceil(remaining)))]
         cmd += ["--plan-file", str(plan_file), "--sas-file", str(work / "output.sas")]
         if alias:
             cmd += ["--alias", alias]
@@ -149,6 +151,8 @@ def solve_files(
             return ExternalPlanResult("timeout", seconds=seconds,
                                       message=str(deadline.exceeded("Fast Downward (killed)")))
         status = _STATUS_BY_CODE.get(returncode, "error")
+        if status == "error" and re.search(rf"exit code: -{signal.SIGXCPU.value}\b", log):
+            status = "timeout"  # a component ran out of its share of the CPU limit
         if status == "timeout":
             return ExternalPlanResult(status, seconds=seconds, message=str(deadline.exceeded("Fast Downward")),
                                       stats=_stats_from_log(log))

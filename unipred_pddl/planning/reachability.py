@@ -9,15 +9,17 @@ literals over static predicates prune; other negative literals and ``forall`` pa
 (they only make the rule fire more often, so the result is an over-approximation of every
 reachable state, which is what makes pruning with it sound).
 
-Disjunctions *inside* a conjunction are never multiplied out into a disjunctive normal form
-(that is exponential: ``(and (or a b) (or c d) ...)``). Each becomes an auxiliary relation over
-its free variables (Lloyd-Topor, the way Fast Downward's ``normalize.py`` replaces a ``forall``
-by a new axiom), defined by one rule per disjunct, and the enclosing rule joins that relation
-like any atom. So a condition of size n gives O(n) rules. The rules of the auxiliary relation
-carry the enclosing rule's own literals and the auxiliary atoms of the disjunctions before it
-as context: they bind the same variables a DNF disjunct would, so the relation holds only the
-bindings the enclosing rule can use (not, say, every object for a variable that one disjunct
-does not mention), and the fixpoint computes exactly what the DNF rules computed.
+Disjunctions *inside* a conjunction are never multiplied out into a full disjunctive normal form
+(that is exponential: ``(and (or a b) (or c d) ...)``). A product of at most ``MULTIPLY_CAP``
+disjuncts is split into rules (cheap to instantiate); past that, each further disjunction becomes
+an auxiliary relation over its free variables (Lloyd-Topor, the way Fast Downward's
+``normalize.py`` replaces a ``forall`` by a new axiom), defined by one rule per disjunct, and the
+enclosing rule joins that relation like any atom. So a condition of size n gives O(n) rules.
+The rules of the auxiliary relation carry the enclosing rule's own literals and the auxiliary
+atoms of the disjunctions before it as context: they bind the same variables a DNF disjunct
+would, so the relation holds only the bindings the enclosing rule can use (not, say, every
+object for a variable that one disjunct does not mention), and the fixpoint computes exactly
+what the DNF rules computed.
 
 Rules are evaluated one new fact at a time: a new fact is unified with every body atom of its
 predicate and the rest of the body is joined against all facts known so far (hash indexes on
@@ -56,6 +58,13 @@ from .deadline import CHECK_STRIDE, Deadline
 # A term in a rule: an int is a rule-variable index, a str is a constant (object name).
 Spec = int | str
 RelKey = Hashable
+
+MULTIPLY_CAP = 16
+"""Disjunctions inside a conjunction are multiplied out while a condition has at most this many
+top-level disjuncts (a constant factor, no blow-up); beyond that they become auxiliary relations.
+Small products keep the instantiation of recorded axiom bindings cheap: a disjunct whose
+existential variables the fixpoint bound is instantiated once per binding, while a nested
+``exists`` is expanded over every object."""
 
 
 @dataclass
@@ -108,11 +117,13 @@ class _Fresh:
 
 
 def conjuncts(f: Formula, fresh: _Fresh, negate: bool = False) -> list[Conjunct]:
-    """The top-level disjuncts of ``f`` in NNF (``[]``: false); linear in the size of ``f``.
+    """The top-level disjuncts of ``f`` in NNF (``[]``: false); at most ``MULTIPLY_CAP`` times
+    the size of ``f``.
 
-    Disjunctions are split only at the top (through ``or`` and ``exists``); one inside a
-    conjunction stays a nested disjunction of its parent conjunct. A ``forall`` is one opaque
-    literal: true for reachability, instantiated exactly later.
+    Disjunctions are split at the top (through ``or`` and ``exists``); one inside a conjunction is
+    multiplied out while the product stays within ``MULTIPLY_CAP`` disjuncts, else it stays a
+    nested disjunction of its parent conjunct. A ``forall`` is one opaque literal: true for
+    reachability, instantiated exactly later.
     """
     if isinstance(f, (Atom, GroundAtom, Equals, IsOfType)):
         return [Conjunct([Not(f) if negate else f])]
@@ -124,18 +135,18 @@ def conjuncts(f: Formula, fresh: _Fresh, negate: bool = False) -> list[Conjunct]
     if isinstance(f, (And, Or)):
         if not conj:
             return [c for p in f.parts for c in conjuncts(p, fresh, negate)]
-        out = Conjunct()
+        outs = [Conjunct()]
         for p in f.parts:
             sub = conjuncts(p, fresh, negate)
-            if len(sub) == 1:
-                out.literals += sub[0].literals
-                out.evars += sub[0].evars
-                out.nested += sub[0].nested
+            if len(outs) * len(sub) <= MULTIPLY_CAP:
+                outs = [Conjunct(o.literals + s.literals, o.evars + s.evars, o.nested + s.nested)
+                        for o in outs for s in sub]
             else:
                 lit = _opaque(p, negate)
-                out.literals.append(lit)
-                out.nested.append((lit, sub))
-        return [out]
+                for o in outs:
+                    o.literals.append(lit)
+                    o.nested.append((lit, sub))
+        return outs
     if isinstance(f, (Forall, Exists)):
         existential = isinstance(f, Exists) != negate
         if not existential:
