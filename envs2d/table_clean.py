@@ -61,7 +61,7 @@ from .world import FeatureDicts, World, feature_dicts, object_features, state_fr
 if TYPE_CHECKING:
     from PIL import Image
 
-    from .render import Canvas
+    from .render import Canvas, Label, LegendEntry, SceneFigure
 
 TABLE = Rect.from_corners(0.0, 0.0, 10.0, 6.0)
 BASE = (5.0, -1.5)
@@ -412,6 +412,13 @@ class TableCleanEnv(InPlaceEnv):
     def render(self, state: State) -> Image.Image:
         return draw_scene(state).image
 
+    def figure_scene(self, state: State) -> SceneFigure:
+        """The scene drawn larger for a figure, with the objects to label and the legend."""
+        from .render import SceneFigure
+
+        cv = draw_scene(state, width=FIGURE_WIDTH)
+        return SceneFigure(cv.image, scene_labels(state, cv), scene_legend())
+
     # -- oracle ---------------------------------------------------------------------------------
     def oracle(self) -> Oracle:
         return Oracle(self.oracle_pddl_path, ORACLE_CLASSIFIERS, ORACLE_SAMPLERS)
@@ -630,6 +637,38 @@ def draw_scene(state: State, rng: np.random.Generator | None = None, width: int 
     return cv
 
 
+FIGURE_WIDTH = 760
+
+
+def scene_labels(state: State, cv: Canvas, zoom: int = 1) -> list[Label]:
+    """One label per object at its picture box (scaled by ``zoom``): small objects first, so they
+    get the spots nearest to them; the table and the box may carry theirs inside."""
+    from .render import Label
+
+    order = {"toy": 0, "towel": 1, "robot": 2, "box": 3, "table": 4}
+    labels = []
+    for o in sorted(state.objects, key=lambda o: (order.get(o.type, 5), o.name)):
+        left, top, right, bottom = cv.bbox_px(object_rect(state, o))
+        text = o.name
+        if o.type == "robot":
+            text += " (closed)" if state.get(o, "grip") > 0.5 else ""
+        labels.append(Label(text, (left * zoom, top * zoom, right * zoom, bottom * zoom),
+                            background=o.type in ("table", "box")))
+    return labels
+
+
+def scene_legend() -> list[LegendEntry]:
+    from .render import LegendEntry
+
+    return [LegendEntry("table", (181, 136, 90), (90, 60, 30)), LegendEntry("box", (120, 90, 50)),
+            LegendEntry("towel", (70, 120, 220), (30, 50, 120)),
+            LegendEntry("toy (colours tell toys apart)", TOY_COLORS[0], shape="circle"),
+            LegendEntry("dirt spot", (95, 70, 40), (95, 70, 40), shape="circle"),
+            LegendEntry("gripper open", (250, 250, 250), shape="ring"),
+            LegendEntry("gripper closed", (40, 40, 40), shape="ring"),
+            LegendEntry("robot base and arm", (80, 80, 90)), LegendEntry("shelf", (170, 170, 160))]
+
+
 class TableCleanImageEnv(TableCleanEnv):
     """Image observations: a noisy, cluttered render plus per-object crops from the known boxes.
 
@@ -694,6 +733,19 @@ class TableCleanImageEnv(TableCleanEnv):
         if state.image is not None:
             return PILImage.fromarray(state.image)
         return self._picture(state)[0]
+
+    def figure_scene(self, state: State) -> SceneFigure:
+        """The very picture the crops are cut from, enlarged (pixels kept), labelled on the copy."""
+        from PIL import Image as PILImage
+
+        from .render import SceneFigure
+
+        img, cv = self._picture(state)
+        zoom = max(1, FIGURE_WIDTH // img.size[0])
+        big = img.resize((img.size[0] * zoom, img.size[1] * zoom), PILImage.Resampling.NEAREST)
+        note = (f"the noisy observation picture ({img.size[0]} px wide, shown x{zoom}): crops are cut from it; "
+                "stray shapes are clutter")
+        return SceneFigure(big, scene_labels(state, cv, zoom), scene_legend(), note)
 
 
 def _img_in_box(state: State, objs: tuple[Object, ...]) -> bool:
