@@ -30,6 +30,8 @@ from .world import FeatureDicts, World, object_features, state_from_dicts
 if TYPE_CHECKING:
     from PIL import Image
 
+    from .render import Canvas, SceneFigure
+
 TABLE_X = (0.0, 16.0)
 SIZE = 1.0
 GRASP_TOL = 0.25
@@ -222,21 +224,38 @@ class BlocksEnv(InPlaceEnv):
             arm["x"], arm["y"] = x, w[block.name]["y"] + SIZE / 2
 
     def render(self, state: State) -> Image.Image:
+        return self._draw(state, 420).image
+
+    @staticmethod
+    def _draw(state: State, width: int) -> Canvas:
         from .render import Canvas
 
-        cv = Canvas(Rect.from_corners(-1.5, -3.2, 17.5, 7.5), 420, (225, 232, 240))
+        cv = Canvas(Rect.from_corners(-1.5, -3.2, 17.5, 7.5), width, (225, 232, 240))
         cv.rect(8.0, -0.4, 16.0, 0.8, (150, 110, 70))
         for o in state.objects_of_type("block"):
             v = object_features(state, o)
             r, g, b = (int(255 * c) for c in colorsys.hsv_to_rgb(v["hue"], 0.6, 0.9))
             cv.rect(v["x"], v["y"], SIZE, SIZE, (r, g, b), (20, 20, 20), 2, angle=v["theta"])
-            cv.text(v["x"] - 0.2, v["y"] + 0.2, o.name)
         for o in state.objects_of_type("robot"):
             v = object_features(state, o)
             cv.line([(v["x"], 7.5), (v["x"], v["y"] + 0.1)], (60, 60, 60), 0.08)
             col = (40, 40, 40) if v["grip"] > 0.5 else (200, 200, 200)
             cv.rect(v["x"], v["y"] + 0.1, 1.2, 0.2, col, (0, 0, 0))
-        return cv.image
+        return cv
+
+    def figure_scene(self, state: State) -> SceneFigure:
+        """The scene drawn larger for a figure, with a label per block and the gripper, and a legend."""
+        from .render import Label, LegendEntry, SceneFigure
+
+        cv = self._draw(state, 760)
+        labels = [Label(o.name, cv.bbox_px(Rect(state.get(o, "x"), state.get(o, "y"), SIZE, SIZE)))
+                  for o in state.objects_of_type("block")]
+        for o in state.objects_of_type("robot"):
+            labels.append(Label(o.name, cv.bbox_px(Rect(state.get(o, "x"), state.get(o, "y") + 0.1, 1.2, 0.2))))
+        legend = [LegendEntry("block (colour: its hue feature)", (230, 120, 92), (20, 20, 20)),
+                  LegendEntry("gripper open", (200, 200, 200)), LegendEntry("gripper closed", (40, 40, 40)),
+                  LegendEntry("table", (150, 110, 70))]
+        return SceneFigure(cv.image, labels, legend)
 
     def oracle(self) -> Oracle:
         return Oracle(self.oracle_pddl_path, ORACLE_CLASSIFIERS, ORACLE_SAMPLERS)

@@ -21,7 +21,7 @@ from __future__ import annotations
 from collections.abc import Mapping, Sequence
 from dataclasses import replace
 from functools import partial
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 from PIL import Image, ImageDraw
@@ -31,6 +31,9 @@ from unipred_pddl.logic import Object, PredicateKind, Type
 
 from .base import Classifier, ControllerHandler, Env, EnvTask, Oracle, Sampler, feature_flag, predicate
 from .geometry import Rect, is_clear, static_space
+
+if TYPE_CHECKING:
+    from .render import SceneFigure
 
 TABLE_W, TABLE_H = 24.0, 10.0
 BOX_Y = 7.3
@@ -299,6 +302,39 @@ class PackingEnv(Env):
             x, y = state.get(r, "x"), state.get(r, "y")
             draw.ellipse(box_px(Rect(x, y, 0.3, 0.3)), outline=(0, 0, 0), width=2)
         return img
+
+    def figure_scene(self, state: State, scale: int = 36) -> SceneFigure:
+        """The scene at a readable ``scale`` with every item, box and region labelled (a region by its
+        side, free width and whether it is wide or narrow) and a legend; a copy, never a crop."""
+        from .render import Label, LegendEntry, SceneFigure
+
+        img = self.render(state, scale=scale)
+
+        def px(r: Rect) -> tuple[int, int, int, int]:
+            x0, y0, x1, y1 = r.bounds()
+            return (int(x0 * scale), int((TABLE_H - y1) * scale), int(np.ceil(x1 * scale)),
+                    int(np.ceil((TABLE_H - y0) * scale)))
+
+        labels = []
+        for it in state.objects_of_type("item"):
+            w, _ = self._size(state, it.name)
+            labels.append(Label(f"{it.name} {w:.1f}", px(self._item_rect(state, it))))
+        for r in state.objects_of_type("robot"):
+            labels.append(Label(r.name, px(Rect(state.get(r, "x"), state.get(r, "y"), 0.3, 0.3))))
+        for b in state.objects_of_type("box"):
+            interior = self._interior(state, b)
+            div = state.get(b, "divider")
+            for side, width in zip(("left", "right"), self.region_widths(state, b), strict=True):
+                kind = "wide" if width >= WIDE else "narrow" if width < NARROW else "medium"
+                x0 = interior.x0 if side == "left" else div + DIVIDER / 2
+                region = Rect.from_corners(x0, interior.y0, x0 + max(width, 0.0), interior.y1)
+                labels.append(Label(f"{side} {width:.1f} {kind}", px(region), (90, 60, 30), background=True))
+            labels.append(Label(b.name, px(Rect.from_corners(*interior.bounds(WALL))), background=True))
+        legend = [LegendEntry("box wall", (90, 60, 30)), LegendEntry("divider", (40, 40, 40)),
+                  LegendEntry("item (name, width)", (200, 60, 60), (20, 20, 20)),
+                  LegendEntry("robot", None, (0, 0, 0), "ring")]
+        note = f"region: free width beside the divider; wide >= {WIDE} takes any item, narrow < {NARROW} none"
+        return SceneFigure(img, labels, legend, note)
 
     # -- oracle -------------------------------------------------------------------------------
     def oracle(self) -> Oracle:

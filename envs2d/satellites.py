@@ -32,6 +32,8 @@ from .world import FeatureDicts, World, feature_dicts, state_from_dicts
 if TYPE_CHECKING:
     from PIL import Image
 
+    from .render import Canvas, SceneFigure
+
 WORLD = 10.0
 SAT_R, TGT_R = 0.35, 0.3
 VIEW_MIN, VIEW_MAX, FOV = 0.8, 3.0, 0.12
@@ -198,29 +200,68 @@ class SatellitesEnv(InPlaceEnv):
         w[s]["x"], w[s]["y"] = float(p[0]), float(p[1])
 
     def render(self, state: State) -> Image.Image:
-        from .render import Canvas
+        return _draw(state, 360).image
 
-        cv = Canvas(Rect.from_corners(0.0, 0.0, WORLD, WORLD), 360, (15, 18, 40))
+    def figure_scene(self, state: State) -> SceneFigure:
+        """The scene drawn larger, each object labelled with its name and state, and a legend.
+
+        A target's label lists its chemicals and readings (``t1 X; read C``), a satellite's what it
+        shoots and whether it is calibrated (``s0 X,Y calibrated``)."""
+        from .render import Label, LegendEntry, SceneFigure
+
+        cv = _draw(state, 640)
         w = feature_dicts(state)
-        inst_col = {"camera": (250, 220, 60), "infrared": (240, 90, 60), "geiger": (90, 230, 120)}
-        for o in state.objects_of_type("target"):
-            v = w[o.name]
-            col = (150 + 100 * int(v["has_chem_x"] > 0.5), 150, 150 + 100 * int(v["has_chem_y"] > 0.5))
-            cv.circle(v["x"], v["y"], TGT_R, col, (255, 255, 255))
-            reads = "".join(k[0].upper() for k in INSTRUMENTS if v[f"{k}_read"] > 0.5)
-            cv.text(v["x"] + 0.35, v["y"] + 0.35, f"{o.name} {reads}", (230, 230, 230))
+        labels = []
+        target_by_id = {round(w[t.name]["id"]): t.name for t in state.objects_of_type("target")}
         for o in state.objects_of_type("satellite"):
             v = w[o.name]
-            inst = next(k for k in INSTRUMENTS if v[f"has_{k}"] > 0.5)
-            cv.circle(v["x"], v["y"], SAT_R, inst_col[inst], (255, 255, 255) if v["calibrated"] > 0.5 else None, 2)
-            hx, hy = v["x"] + 0.6 * np.cos(v["theta"]), v["y"] + 0.6 * np.sin(v["theta"])
-            cv.line([(v["x"], v["y"]), (hx, hy)], (220, 220, 220), 0.06)
-            chem = ("X" if v["shoots_x"] > 0.5 else "") + ("Y" if v["shoots_y"] > 0.5 else "")
-            cv.text(v["x"] - 0.4, v["y"] - 0.75, f"{o.name} {chem}", (200, 200, 255))
-        return cv.image
+            chem = ",".join(c.upper() for c in ("x", "y") if v[f"shoots_{c}"] > 0.5)
+            calib = target_by_id.get(round(v["calib_id"]), "?")
+            text = " ".join(p for p in (o.name, f"shoots {chem}" if chem else "", f"calib {calib}",
+                                        "(calibrated)" if v["calibrated"] > 0.5 else "") if p)
+            reach = 2 * max(SAT_R, 0.6)  # the heading line sticks out of the disc: keep it clear
+            labels.append(Label(text, cv.bbox_px(Rect(v["x"], v["y"], reach, reach)), (30, 30, 90)))
+        for o in state.objects_of_type("target"):
+            v = w[o.name]
+            chem = ",".join(c.upper() for c in ("x", "y") if v[f"has_chem_{c}"] > 0.5)
+            reads = ",".join(k[0].upper() for k in INSTRUMENTS if v[f"{k}_read"] > 0.5)
+            text = o.name + (f" chem {chem}" if chem else "") + (f"; read {reads}" if reads else "")
+            labels.append(Label(text, cv.bbox_px(Rect(v["x"], v["y"], 2 * TGT_R, 2 * TGT_R))))
+        legend = [LegendEntry(f"satellite with {k}", c, shape="circle") for k, c in INST_COLOURS.items()]
+        legend += [LegendEntry("calibrated (white ring)", (15, 18, 40), (255, 255, 255), "ring"),
+                   LegendEntry("heading", (220, 220, 220), shape="line"),
+                   LegendEntry("target: no chemical", (150, 150, 150), shape="circle"),
+                   LegendEntry("chem X", (250, 150, 150), shape="circle"),
+                   LegendEntry("chem Y", (150, 150, 250), shape="circle"),
+                   LegendEntry("X and Y", (250, 150, 250), shape="circle")]
+        note = "readings: C camera, I infrared, G geiger"
+        return SceneFigure(cv.image, labels, legend, note)
 
     def oracle(self) -> Oracle:
         return Oracle(self.oracle_pddl_path, ORACLE_CLASSIFIERS, ORACLE_SAMPLERS)
+
+
+INST_COLOURS = {"camera": (250, 220, 60), "infrared": (240, 90, 60), "geiger": (90, 230, 120)}
+
+
+def _draw(state: State, width: int) -> Canvas:
+    """The plain scene: targets (coloured by their chemicals), satellites (by instrument) and headings."""
+    from .render import Canvas
+
+    cv = Canvas(Rect.from_corners(0.0, 0.0, WORLD, WORLD), width, (15, 18, 40))
+    w = feature_dicts(state)
+    for o in state.objects_of_type("target"):
+        v = w[o.name]
+        col = (150 + 100 * int(v["has_chem_x"] > 0.5), 150, 150 + 100 * int(v["has_chem_y"] > 0.5))
+        cv.circle(v["x"], v["y"], TGT_R, col, (255, 255, 255))
+    for o in state.objects_of_type("satellite"):
+        v = w[o.name]
+        inst = next(k for k in INSTRUMENTS if v[f"has_{k}"] > 0.5)
+        cv.circle(v["x"], v["y"], SAT_R, INST_COLOURS[inst], (255, 255, 255) if v["calibrated"] > 0.5 else None,
+                  max(2, round(cv.scale * 0.05)))
+        hx, hy = v["x"] + 0.6 * np.cos(v["theta"]), v["y"] + 0.6 * np.sin(v["theta"])
+        cv.line([(v["x"], v["y"]), (hx, hy)], (220, 220, 220), 0.06)
+    return cv
 
 
 def _cls_calib(state: State, objs: tuple[Object, ...]) -> bool:

@@ -40,6 +40,8 @@ from .geometry import Rect, is_clear, static_space
 if TYPE_CHECKING:
     import pymunk
 
+    from .render import SceneFigure
+
 ITEMS = ("bolt", "screw", "nail")
 TOOLS = ("wrench", "screwdriver", "hammer")
 TOOL_FOR = {"bolt": "wrench", "screw": "screwdriver", "nail": "hammer"}
@@ -79,6 +81,11 @@ GOALS = tuple(predicate(f"{i}-fastened", i, "contraption", kind=PredicateKind.GO
 
 
 # -- geometry ----------------------------------------------------------------------------------
+TOOL_COLOURS: dict[str, tuple[int, int, int]] = {
+    "contraption": (150, 110, 70), "bolt": (90, 90, 200), "screw": (60, 150, 60), "nail": (120, 120, 120),
+    "wrench": (200, 80, 60), "screwdriver": (220, 170, 40), "hammer": (110, 60, 140), "robot": (30, 30, 30)}
+
+
 def shape_rects(kind: str, width: float = 0.0) -> tuple[Rect, ...]:
     """Rectangles of an object in its own frame. For tools the first rectangle is the handle."""
     if kind == "robot":
@@ -353,31 +360,57 @@ class ToolsEnv(Env):
 
     # -- pictures -----------------------------------------------------------------------------
     def render(self, state: State, scale: int = 30) -> Image.Image:
+        return self._draw(state, scale)[0]
+
+    def figure_scene(self, state: State) -> SceneFigure:
+        """The table drawn larger for a figure, a label per object (fastened items say so), a legend."""
+        from .render import Label, LegendEntry, SceneFigure
+
+        img, boxes = self._draw(state, 40)
+        order = {"contraption": 2, "robot": 1}
+        labels = []
+        for o in sorted(state.objects, key=lambda o: (order.get(o.type, 0), o.name)):
+            text = o.name
+            if o.type in ITEMS and state.get(o, "fastened") > 0.5:
+                text += " (fastened)"
+            labels.append(Label(text, boxes[o.name], background=o.type == "contraption"))
+        present = {o.type for o in state.objects}
+        legend = [LegendEntry(t, c, None if t == "robot" else (20, 20, 20)) for t, c in TOOL_COLOURS.items()
+                  if t in present]
+        legend.append(LegendEntry("fastened", (250, 250, 250), (20, 20, 20), "circle"))
+        return SceneFigure(img, labels, legend)
+
+    def _draw(self, state: State, scale: int) -> tuple[Image.Image, dict[str, tuple[int, int, int, int]]]:
+        """The plain table picture at ``scale`` px per unit, and each object's pixel box."""
         img = Image.new("RGB", (int(TABLE_W * scale), int(TABLE_H * scale)), (235, 228, 214))
         draw = ImageDraw.Draw(img)
-        colours = {"contraption": (150, 110, 70), "bolt": (90, 90, 200), "screw": (60, 150, 60),
-                   "nail": (120, 120, 120), "wrench": (200, 80, 60), "screwdriver": (220, 170, 40),
-                   "hammer": (110, 60, 140), "robot": (30, 30, 30)}
         order = sorted(state.objects, key=lambda o: (o.type != "contraption", o.type == "robot",
                                                      o.type in TOOLS and state.get(o, "held") > 0.5))
+        boxes: dict[str, tuple[int, int, int, int]] = {}
         for o in order:
             x, y = state.get(o, "x"), state.get(o, "y")
             rects = state.hidden.get("rects", {}).get(o.name)
-            fill = colours[o.type]
+            fill = TOOL_COLOURS[o.type]
             if rects is None:  # an observed state: draw the point set
-                for px, py in state.points[o.name]:
+                pts = state.points[o.name]
+                for px, py in pts:
                     draw.ellipse([px * scale - 2, (TABLE_H - py) * scale - 2,
                                   px * scale + 2, (TABLE_H - py) * scale + 2], fill=fill)
+                xs, ys = pts[:, 0] * scale, (TABLE_H - pts[:, 1]) * scale
+                boxes[o.name] = (int(xs.min()) - 2, int(ys.min()) - 2, int(xs.max()) + 3, int(ys.max()) + 3)
                 continue
+            drawn = []
             for r in _world_rects(rects, x, y):
                 box = [r.x0 * scale, (TABLE_H - r.cy - r.height / 2) * scale,
                        r.x1 * scale, (TABLE_H - r.cy + r.height / 2) * scale]
                 draw.rectangle(box, fill=fill, outline=(20, 20, 20) if o.type != "robot" else None)
+                drawn.append(box)
+            boxes[o.name] = (int(min(b[0] for b in drawn)), int(min(b[1] for b in drawn)),
+                             int(max(b[2] for b in drawn)) + 1, int(max(b[3] for b in drawn)) + 1)
             if o.type in ITEMS and state.get(o, "fastened") > 0.5:
                 sx, sy = x * scale, (TABLE_H - y) * scale
                 draw.ellipse([sx - 4, sy - 4, sx + 4, sy + 4], fill=(250, 250, 250))
-            draw.text(((x + 0.3) * scale, (TABLE_H - y) * scale), o.name, fill=(0, 0, 0))
-        return img
+        return img, boxes
 
     # -- oracle -------------------------------------------------------------------------------
     def oracle(self) -> Oracle:
