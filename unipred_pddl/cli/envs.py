@@ -85,20 +85,21 @@ def render_cmd(
     import numpy as np
 
     from envs2d.oracle import OracleSolver
+    from envs2d.render import rollout_frames, save_gif, task_figure, task_title
 
     _check_split(split)
     env = _env(domain)
     _writable(out.parent)
     rng = np.random.default_rng(seed)
     task = env.sample_task(split, rng)
+
+    title = task_title(env, task, seed)
     if not gif:
-        env.render(task.init).save(out)
+        task_figure(env, task, title=title).save(out, optimize=True)
         print(f"wrote {out}")
         return
-    from envs2d.render import save_gif
-
     res = OracleSolver(env).solve(task, rng)
-    save_gif([env.render(s) for s in res.states], out)
+    save_gif(rollout_frames(env, task, res.states, res.actions, title), out)
     print(f"wrote {out} ({len(res.states)} frames; oracle {'solved' if res.solved else 'failed: ' + res.reason})")
 
 
