@@ -3,7 +3,9 @@
 - ``valid_predicates.png``: cumulative accepted (valid) predicates per invention iteration (the
   paper's learning-dynamics figure; one line per run, so proposers can be compared);
 - ``selection_score.png``: the hill-climbing score J per selection step (the paper's
-  hill-climbing figure).
+  hill-climbing figure), each step marked with the predicate it added (a short key, listed beside).
+
+Iteration and step axes have integer ticks; a run with one iteration still gets a readable frame.
 
 The numbers come from the run folder: ``stages/invention.json`` (``stats.accepted_per_iteration``)
 or the invention checkpoint, and ``metrics.json`` (``selection_curve``). matplotlib is imported only
@@ -54,17 +56,101 @@ def selection_curve(run: Path | str) -> list[tuple[int, float, str | None]]:
 
 
 def _label(run: Path) -> str:
+    """The run's folder name with its domain and proposer, which tell runs apart in a legend."""
     cfg = _read(run / "config.json")
-    if not cfg:
-        return run.name
-    parts = [str(cfg[k]) for k in ("domain", "proposer") if cfg.get(k)]
-    return " / ".join(parts) or run.name
+    data, proposer = cfg.get("data"), cfg.get("proposer")
+    domain = data.get("domain") if isinstance(data, dict) else cfg.get("domain")
+    kind = proposer.get("name") if isinstance(proposer, dict) else proposer
+    parts = [str(x) for x in (domain, kind) if x]
+    return f"{run.name} ({', '.join(parts)})" if parts else run.name
+
+
+def short_name(name: str, width: int = 34) -> str:
+    """``name`` cut to ``width`` characters, keeping its start and end (``after-pick-…-in-box``)."""
+    if len(name) <= width:
+        return name
+    keep = width - 1
+    return f"{name[:keep - keep // 3]}…{name[len(name) - keep // 3:]}"
+
+
+def _integer_axes(ax: Any, xs: Sequence[int], ys: Sequence[float] | None = None, *, integer_y: bool = False) -> None:
+    """Integer ticks on the iteration/step axis (and on y for counts), and limits that keep a
+    single point (one iteration, one step) in the middle of a readable frame."""
+    from matplotlib.ticker import MaxNLocator
+
+    ax.xaxis.set_major_locator(MaxNLocator(integer=True))
+    if integer_y:
+        ax.yaxis.set_major_locator(MaxNLocator(integer=True))
+    if xs:
+        lo, hi = min(xs), max(xs)
+        if hi > lo:
+            ax.set_xlim(lo - 0.5, hi + 0.5)
+        else:  # one iteration: one tick, the point in the middle
+            ax.set_xlim(lo - 1, lo + 1)
+            ax.set_xticks([lo])
+    if ys:
+        lo_y, hi_y = min(ys), max(ys)
+        span = (hi_y - lo_y) or max(abs(hi_y), 1.0)
+        ax.set_ylim(min(0.0, lo_y) if integer_y else lo_y - 0.15 * span, hi_y + 0.15 * span)
+
+
+def draw_valid_predicates(ax: Any, runs: Sequence[Path], names: Sequence[str], target: int | None = None) -> bool:
+    """Cumulative accepted predicates per invention iteration, one line per run; whether any was drawn."""
+    xs: list[int] = []
+    ys: list[float] = []
+    for p, name in zip(runs, names, strict=True):
+        cum = cumulative(accepted_per_iteration(p))
+        if cum:
+            its = list(range(1, len(cum) + 1))
+            ax.step(its, cum, where="post", marker="o", ms=4, label=name)
+            xs += its
+            ys += [float(c) for c in cum]
+    if target is not None:
+        ax.axhline(target, ls="--", color="grey", lw=1, label=f"target ({target})")
+        ys.append(float(target))
+    ax.set_xlabel("invention iteration")
+    ax.set_ylabel("valid predicates (cumulative)")
+    ax.set_title("Predicate invention")
+    _integer_axes(ax, xs, ys, integer_y=True)
+    return bool(xs) or target is not None
+
+
+def draw_selection(ax: Any, runs: Sequence[Path], names: Sequence[str]) -> tuple[bool, list[str]]:
+    """The score J per hill-climbing step, one line per run, each step marked with a short key of
+    the predicate it added (``P3``; ``a3``, ``b3``, ... per run when there are several); returns
+    whether anything was drawn and the key lines (``P3  after-pick-…``) to print beside the plot."""
+    xs: list[int] = []
+    ys: list[float] = []
+    keys: list[str] = []
+    several = len(runs) > 1
+    for r, (p, name) in enumerate(zip(runs, names, strict=True)):
+        curve = selection_curve(p)
+        if not curve:
+            continue
+        steps, js = [s for s, _, _ in curve], [j for _, j, _ in curve]
+        (line,) = ax.plot(steps, js, marker="o", ms=4, label=name)
+        xs += steps
+        ys += js
+        prefix = chr(ord("a") + r % 26) if several else "P"
+        for step, j, added in curve:
+            if not added:
+                continue
+            key = f"{prefix}{step}"
+            ax.annotate(key, (step, j), textcoords="offset points", xytext=(4, 5), fontsize=7,
+                        color=line.get_color())
+            keys.append(f"{key}  +{short_name(added, 60)}")
+    ax.set_xlabel("hill-climbing step")
+    ax.set_ylabel("selection score J (lower is better)")
+    ax.set_title("Derived-aware predicate selection")
+    _integer_axes(ax, xs, ys)
+    return bool(xs), keys
 
 
 def plot_runs(runs: Sequence[Path | str], out: Path | str, labels: Sequence[str] | None = None,
               target: int | None = None) -> list[Path]:
     """Draw both figures for ``runs`` into folder ``out``; returns the files written. ``target``
-    draws the dashed "target set" line of the paper's figure."""
+    draws the dashed "target set" line of the paper's figure. Several runs share each figure, one
+    line per run named in the legend (the run folder, its domain and proposer)."""
     import matplotlib
 
     matplotlib.use("Agg")
@@ -77,30 +163,16 @@ def plot_runs(runs: Sequence[Path | str], out: Path | str, labels: Sequence[str]
     written: list[Path] = []
 
     fig, ax = plt.subplots(figsize=(5.5, 3.6))
-    drawn = False
-    for p, name in zip(paths, names, strict=True):
-        cum = cumulative(accepted_per_iteration(p))
-        if cum:
-            ax.step(range(1, len(cum) + 1), cum, where="post", marker="o", ms=3, label=name)
-            drawn = True
-    if target is not None:
-        ax.axhline(target, ls="--", color="grey", lw=1, label="target")
-    ax.set_xlabel("invention iteration")
-    ax.set_ylabel("valid predicates (cumulative)")
-    ax.set_title("Predicate invention")
-    written.append(_finish(fig, ax, drawn or target is not None, "no invention iterations recorded",
-                           out / "valid_predicates.png"))
+    drawn = draw_valid_predicates(ax, paths, names, target)
+    written.append(_finish(fig, ax, drawn, "no invention iterations recorded", out / "valid_predicates.png"))
 
-    fig, ax = plt.subplots(figsize=(5.5, 3.6))
-    drawn = False
-    for p, name in zip(paths, names, strict=True):
-        curve = selection_curve(p)
-        if curve:
-            ax.plot([s for s, _, _ in curve], [j for _, j, _ in curve], marker="o", ms=3, label=name)
-            drawn = True
-    ax.set_xlabel("hill-climbing step")
-    ax.set_ylabel("selection score J (lower is better)")
-    ax.set_title("Derived-aware predicate selection")
+    fig, (ax, key_ax) = plt.subplots(1, 2, figsize=(10.5, 3.8), gridspec_kw={"width_ratios": [1.2, 1]})
+    drawn, keys = draw_selection(ax, paths, names)
+    key_ax.axis("off")
+    if keys:
+        key_ax.set_title("predicate added at each step", fontsize=9, loc="left")
+        key_ax.text(0.0, 1.0, "\n".join(keys[:24] + ([f"... {len(keys) - 24} more"] if len(keys) > 24 else [])),
+                    va="top", ha="left", family="monospace", fontsize=7, transform=key_ax.transAxes)
     written.append(_finish(fig, ax, drawn, "no selection steps recorded", out / "selection_score.png"))
     return written
 
@@ -134,7 +206,7 @@ def _finish(fig: Any, ax: Any, legend: bool, empty: str, path: Path) -> Path:
     import matplotlib.pyplot as plt
 
     if legend:
-        ax.legend(fontsize=8)
+        ax.legend(fontsize=8, loc="best", framealpha=0.9)
     else:
         ax.text(0.5, 0.5, empty, ha="center", va="center", transform=ax.transAxes)
     fig.tight_layout()
