@@ -40,3 +40,37 @@ def test_bench_table_has_ratios() -> None:
              "test_success": 0.9} for p, n, t in (("offline", 10, 5.0), ("enumerate", 50, 40.0))]
     text = markdown(rows)
     assert "| blocks | 5.0x | 8.0x |" in text and "| blocks | offline | 10 | 5.0 |" in text
+
+
+def _ticks_in_view(axis_ticks: list[float], lim: tuple[float, float]) -> list[float]:
+    return [t for t in axis_ticks if lim[0] <= t <= lim[1]]
+
+
+def test_plot_axes_have_integer_ticks_and_a_single_point_is_framed(tmp_path: Path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    from unipred_pddl.eval.plots import draw_selection, draw_valid_predicates, short_name
+
+    one = fake_run(tmp_path / "one", "offline", [8], [44.0, 38.0])
+    many = fake_run(tmp_path / "many", "enumerate", [1, 0, 2, 1, 3, 0, 1], [50.0, 40.0, 31.0, 30.5, 22.0])
+    fig, ax = plt.subplots()
+    assert draw_valid_predicates(ax, [one], ["one"])
+    fig.canvas.draw()
+    assert _ticks_in_view(list(ax.get_xticks()), ax.get_xlim()) == [1.0]  # one iteration: one tick, centred
+    lo, hi = ax.get_xlim()
+    assert lo < 1 < hi and hi - lo >= 1.5 and ax.get_ylim()[1] > 8
+    assert all(float(t).is_integer() for t in ax.get_yticks())
+    plt.close(fig)
+
+    fig, ax = plt.subplots()
+    drawn, keys = draw_selection(ax, [one, many], ["one", "many"])
+    fig.canvas.draw()
+    assert drawn and all(float(t).is_integer() for t in ax.get_xticks())
+    assert keys[0].startswith("a1") and any(k.startswith("b4") for k in keys)  # one key per added predicate
+    assert len(ax.get_legend_handles_labels()[1]) == 2
+    plt.close(fig)
+    long = "after-pick-towel-from-box-or-pick-toy-from-table-until-place-towel-in-box-or-place-toy-in-box"
+    assert len(short_name(long, 40)) == 40 and short_name(long, 40).endswith("toy-in-box")
