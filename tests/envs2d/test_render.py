@@ -11,7 +11,17 @@ import pytest
 from PIL import Image
 
 from envs2d import make_env
-from envs2d.render import Label, SceneFigure, figure, goal_text, place_labels, rollout_frames, task_figure
+from envs2d.render import (
+    FigureScene,
+    Label,
+    SceneFigure,
+    figure,
+    goal_text,
+    place_labels,
+    rollout_frames,
+    scene_of,
+    task_figure,
+)
 from unipred_pddl.data import Action
 
 DOMAINS = ("blocks", "satellites", "tools", "packing", "table_clean", "table_clean_image")
@@ -57,7 +67,8 @@ def test_every_domain_renders_a_titled_figure_deterministically(domain: str) -> 
     assert np.array_equal(np.asarray(fig), np.asarray(task_figure(env, task)))
     top = np.asarray(fig)[:60]
     assert (top < 100).any()  # the title and the goal are drawn above the scene
-    scene = getattr(env, "figure_scene")(task.init)
+    assert isinstance(env, FigureScene)
+    scene = scene_of(env, task.init)
     assert scene.legend and {lab.text.split()[0] for lab in scene.labels} >= {o.name for o in task.objects}
 
 
