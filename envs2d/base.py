@@ -38,6 +38,8 @@ from .world import FeatureDicts, World, feature_dicts, object_features, state_fr
 if TYPE_CHECKING:
     from PIL import Image
 
+    from .registry import EnvSpec
+
 Classifier = Callable[[State, tuple[Object, ...]], bool]
 """``holds(state, (o1, ..., ok))`` for one predicate."""
 
@@ -124,6 +126,8 @@ class Env(ABC):
     types: tuple[Type, ...]
     controllers: tuple[ControllerSpec, ...]
     given_predicates: tuple[Predicate, ...]  # goal and static predicates only
+    env_spec: EnvSpec | None = None
+    """How this env was built (``envs2d.make_env`` sets it), so a model learned in it can rebuild it."""
 
     # -- the method's view ------------------------------------------------------------------
     @property
@@ -135,13 +139,19 @@ class Env(ABC):
         return self.pddl_dir / "partial.pddl"
 
     def partial_domain(self) -> Domain:
-        """``partial.pddl`` read, with each given predicate's kind (goal or static) set from the env:
-        a reader alone sees every predicate of the partial domain as static."""
+        """``partial.pddl`` read and checked against the env (``envs2d.partial.check_partial_domain``:
+        the same types, one empty action per controller with its argument types, the given
+        predicates and nothing else; every mismatch reported at once, located), with each given
+        predicate's kind (goal or static) set from the env: a reader alone sees every predicate of
+        the partial domain as static."""
         from dataclasses import replace
 
         from unipred_pddl.pddl_io import read_domain
 
+        from .partial import check_partial_domain
+
         dom = read_domain(self.partial_pddl_path)
+        check_partial_domain(self, dom, self.partial_pddl_path)
         kinds = {p.name: p.kind for p in self.given_predicates}
         return replace(dom, predicates=tuple(p.with_kind(kinds.get(p.name, p.kind)) for p in dom.predicates))
 
@@ -150,8 +160,11 @@ class Env(ABC):
         return {t.name: t.feature_names for t in self.types}
 
     def given_domain(self) -> GivenDomain:
-        """What learning may read of this environment: no oracle, no hidden state."""
+        """What learning may read of this environment: no oracle, no hidden state. A ``partial.pddl``
+        that disagrees with the env is refused here, before any learning (``partial_domain``)."""
         pddl = self.partial_pddl_path
+        if pddl.is_file():
+            self.partial_domain()
         return GivenDomain(self.name, tuple(self.types), tuple(self.controllers), tuple(self.given_predicates),
                            dict(self.classifiers()), pddl if pddl.is_file() else None)
 

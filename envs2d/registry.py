@@ -5,14 +5,26 @@
   (``my_domain = "my_pkg.my_env:MyEnv"``);
 - a module path instead of a name: ``make_env("my_pkg.my_env:MyEnv")`` or ``make_env("my_pkg.my_env")``
   (the module's ``make_env`` function, else its only ``Env`` subclass).
+
+``env_spec(domain)`` turns what a user gives as ``--domain`` into an ``EnvSpec``: the text itself,
+how it resolves (registered, entry point, built in, module path) and, for a module path, the
+folder that must be on ``sys.path`` for it to import (its *import root*). A learned model records
+that spec, so ``unipred eval RUN`` rebuilds the same environment from any working directory with
+``make_env_from_spec``. A recorded spec is only ever the text the user typed at ``learn``; the
+import root only puts that folder on ``sys.path`` so the same module imports again.
 """
 
 from __future__ import annotations
 
 import importlib
+import importlib.util
 import inspect
-from collections.abc import Callable
+import sys
+import sysconfig
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass, replace
 from importlib.metadata import entry_points
+from pathlib import Path
 from typing import Any, cast
 
 from unipred_pddl.errors import InputError
@@ -90,4 +102,123 @@ def env_factory(name: str) -> EnvFactory:
 
 
 def make_env(name: str, **kwargs: Any) -> Env:
-    return env_factory(name)(**kwargs)
+    """The environment ``name`` (a registered name, an entry point, a built-in or a module path)
+    builds; it remembers how it was built in ``env.env_spec``."""
+    return make_env_from_spec(env_spec(name), **kwargs)
+
+
+SPEC_KINDS = ("registered", "entry_point", "builtin", "module")
+
+
+@dataclass(frozen=True)
+class EnvSpec:
+    """How to build an environment again: what the user gave as ``--domain`` and how it resolves.
+
+    ``spec`` is that text; ``kind`` one of ``SPEC_KINDS``; ``import_root`` (module paths only) the
+    folder that must be on ``sys.path`` for the module to import, ``None`` when it imports from the
+    installation itself; ``name`` the environment's own ``Env.name`` once known."""
+
+    spec: str
+    kind: str
+    import_root: str | None = None
+    name: str | None = None
+
+    def describe(self) -> str:
+        """One line for the user: which environment, from what, imported from where."""
+        head = f"{self.name} ({self.spec})" if self.name and self.name != self.spec else self.spec
+        where = {"registered": "registered in this process", "entry_point": "entry point",
+                 "builtin": "built in"}.get(self.kind)
+        if self.kind == "module":
+            where = f"imported from {self.import_root}" if self.import_root else "installed module"
+        return f"{head}, {where}"
+
+    def to_json(self) -> dict[str, Any]:
+        return {"spec": self.spec, "kind": self.kind, "import_root": self.import_root, "name": self.name}
+
+    @staticmethod
+    def from_json(data: Mapping[str, Any]) -> EnvSpec:
+        """The spec recorded by ``to_json``; ``ValueError`` for a malformed record."""
+        spec, kind = data.get("spec"), data.get("kind")
+        root, name = data.get("import_root"), data.get("name")
+        if not isinstance(spec, str) or not spec or kind not in SPEC_KINDS:
+            raise ValueError(f"expected 'spec' (text) and 'kind' (one of {', '.join(SPEC_KINDS)}), got {dict(data)}")
+        if (root is not None and not isinstance(root, str)) or (name is not None and not isinstance(name, str)):
+            raise ValueError(f"'import_root' and 'name' must be text or null, got {dict(data)}")
+        return EnvSpec(spec, str(kind), root, name)
+
+
+def _kind_of(domain: str) -> str:
+    """How ``domain`` resolves, in ``env_factory``'s order; ``UnknownEnvError`` when it does not."""
+    if domain in _REGISTERED:
+        return "registered"
+    if any(ep.name == domain for ep in entry_points(group=ENTRY_POINT_GROUP)):
+        return "entry_point"
+    if domain in _BUILTIN:
+        return "builtin"
+    if "." in domain or ":" in domain:
+        return "module"
+    raise UnknownEnvError(f"unknown environment {domain!r}; known: {', '.join(available_envs())} "
+                          "(or register one with envs2d.register_env, or give module:Class)")
+
+
+def _installed_roots() -> set[Path]:
+    paths = sysconfig.get_paths()
+    return {Path(paths[k]).resolve() for k in ("stdlib", "platstdlib", "purelib", "platlib") if k in paths}
+
+
+def import_root(module_name: str) -> str | None:
+    """The folder that must be on ``sys.path`` for ``module_name`` to import: the one holding its
+    top-level package or module file. ``None`` for a module of the installation (site-packages,
+    the standard library) or one without a file. Imports the top-level module."""
+    top = module_name.split(".")[0]
+    try:
+        spec = importlib.import_module(top).__spec__
+    except ModuleNotFoundError as e:
+        raise UnknownEnvError(f"cannot import environment module {module_name!r} ({e})") from None
+    if spec is None:
+        return None
+    if spec.submodule_search_locations:  # a package (a namespace package too): its folder's parent
+        root = Path(next(iter(spec.submodule_search_locations))).parent
+    elif spec.origin and spec.has_location:
+        root = Path(spec.origin).parent
+    else:
+        return None
+    root = root.resolve()
+    return None if root in _installed_roots() else str(root)
+
+
+def env_spec(domain: str) -> EnvSpec:
+    """What ``--domain DOMAIN`` means, resolved now: a registered name, an entry point, a built-in
+    name or a module path (``pkg.mod:Class`` or ``pkg.mod``); for a module path also its import
+    root. ``UnknownEnvError`` when it names no environment."""
+    kind = _kind_of(domain)
+    if kind != "module":
+        return EnvSpec(domain, kind)
+    return EnvSpec(domain, kind, import_root(domain.partition(":")[0]))
+
+
+def make_env_from_spec(spec: EnvSpec, **kwargs: Any) -> Env:
+    """Build the environment ``spec`` describes. A module path with an import root puts that folder
+    at the front of ``sys.path`` first (it is where the module imported from when the spec was
+    made); a recorded spec whose folder is gone, or a name that is no longer registered, is an
+    ``UnknownEnvError`` that says what to pass instead."""
+    if spec.kind == "module" and spec.import_root is not None:
+        root = Path(spec.import_root)
+        if root.is_dir():
+            if str(root) not in sys.path:
+                sys.path.insert(0, str(root))
+        elif importlib.util.find_spec(spec.spec.partition(":")[0].split(".")[0]) is None:
+            raise UnknownEnvError(f"environment {spec.spec!r} was imported from {root}, which no longer exists; "
+                                  "give --domain with a name or module path that imports now")
+    try:
+        factory = env_factory(spec.spec)
+    except UnknownEnvError as e:
+        if spec.kind == "registered":
+            raise UnknownEnvError(f"{e}; {spec.spec!r} was registered with envs2d.register_env in the process "
+                                  "that made it: register it again, or give --domain module:Class") from None
+        raise
+    env = factory(**kwargs)
+    if not isinstance(env, Env):
+        raise UnknownEnvError(f"{spec.spec!r} built a {type(env).__name__}, not an envs2d.Env")
+    env.env_spec = replace(spec, name=env.name)
+    return env

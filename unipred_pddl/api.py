@@ -5,10 +5,15 @@ demonstrations of an environment's oracle, or on a dataset folder; ``load_model`
 model back with its environment's given classifiers, ready to plan with
 ``learning.bilevel.BilevelPlanner``. The environment is the only place the oracle lives: learning
 receives ``env.given_domain()`` (types, controllers, given predicates and their classifiers).
+
+A model remembers how its environment was built (``model.json``'s ``env_spec``: what was given as
+``--domain`` and, for a ``module:Class`` path, the folder the module imports from), so
+``model_env`` rebuilds it from any working directory, and says which environment it builds.
 """
 
 from __future__ import annotations
 
+import sys
 from collections.abc import Callable
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -34,19 +39,82 @@ def learn(config: LearnConfig, out: Path | str, env: Env | None = None,
     from unipred_pddl.learning.pipeline import run_pipeline
 
     env = env if env is not None else make_env(config.data.domain)
-    return run_pipeline(out, config, env.given_domain(), demo_source(env), invent, progress, allow_empty_pool)
+    model = run_pipeline(out, config, env.given_domain(), demo_source(env), invent, progress, allow_empty_pool)
+    recorded = record_env(out, env)
+    if recorded is not None:
+        model.env_spec = recorded
+    return model
 
 
-def load_model(run: Path | str, env: Env | None = None) -> LearnedModel:
-    """The model of a run folder (or a model folder), with the given classifiers of ``env`` (by
-    default the registered environment the model was learned in)."""
-    from envs2d.registry import make_env
+def record_env(run: Path | str, env: Env) -> dict[str, Any] | None:
+    """Write into ``RUN/model/model.json`` how ``env`` was built (``env.env_spec``, set by
+    ``envs2d.make_env``), so ``model_env`` can build it again; nothing for an env constructed
+    directly. Returns the record."""
     from unipred_pddl.learning.model import LearnedModel
 
+    if env.env_spec is None:
+        return None
+    record = env.env_spec.to_json()
+    LearnedModel.record_env_spec(_model_folder(run), record)
+    return record
+
+
+def _model_folder(run: Path | str) -> Path:
     folder = Path(run)
-    if (folder / "model" / "model.json").is_file():
-        folder = folder / "model"
-    env = env if env is not None else make_env(LearnedModel.env_name_of(folder))
+    return folder / "model" if (folder / "model" / "model.json").is_file() else folder
+
+
+def _stderr(line: str) -> None:
+    print(line, file=sys.stderr)
+
+
+def model_env(run: Path | str, domain: str | None = None,
+              announce: Callable[[str], None] | None = _stderr) -> Env:
+    """The environment a run folder's (or model folder's) model was learned in, built again.
+
+    ``domain`` (a name, an entry point or ``module:Class``) overrides what the model records;
+    otherwise the model's ``env_spec`` is used (the text given at ``learn``, with the folder its
+    module imported from), and for a model without one its environment's name. ``announce``
+    receives one line saying which environment is built and from what, before any import (by
+    default on stderr): a recorded module path is code the user named, but not in this command.
+    ``InputError`` when it cannot be built or is not the model's environment."""
+    from envs2d.registry import EnvSpec, UnknownEnvError, env_spec, make_env_from_spec
+    from unipred_pddl.learning.model import LearnedModel, ModelFolderError
+
+    folder = _model_folder(run)
+    name = LearnedModel.env_name_of(folder)
+    recorded = LearnedModel.env_spec_of(folder)
+    if domain is not None:
+        spec, origin = env_spec(domain), "--domain"
+    elif recorded is not None:
+        try:
+            spec, origin = EnvSpec.from_json(recorded), "recorded by learn"
+        except ValueError as e:
+            raise ModelFolderError(f"{folder / 'model.json'}: field 'env_spec': {e}") from None
+    else:
+        try:
+            spec, origin = env_spec(name), "the model's environment name"
+        except UnknownEnvError as e:
+            raise UnknownEnvError(f"{e}. The model records only its environment's name {name!r}, not how to "
+                                  "build it: give --domain (the name or module:Class given to learn)") from None
+    if announce is not None:
+        announce(f"environment: {spec.describe()} [{origin}]")
+    env = make_env_from_spec(spec)
+    if env.name != name:
+        raise ModelFolderError(f"the model was learned in environment {name!r}, but {spec.spec!r} builds "
+                               f"{env.name!r}; give --domain with the environment given to learn")
+    return env
+
+
+def load_model(run: Path | str, env: Env | None = None, domain: str | None = None,
+               announce: Callable[[str], None] | None = _stderr) -> LearnedModel:
+    """The model of a run folder (or a model folder), with the given classifiers of ``env`` (by
+    default the environment the model records, rebuilt by ``model_env``; ``domain`` overrides
+    it)."""
+    from unipred_pddl.learning.model import LearnedModel
+
+    folder = _model_folder(run)
+    env = env if env is not None else model_env(folder, domain, announce)
     model = LearnedModel.load(folder, env.classifiers())
     model.check_env(env)
     return model

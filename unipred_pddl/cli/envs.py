@@ -1,4 +1,5 @@
-"""``unipred demos`` (oracle demonstrations as a dataset) and ``unipred render`` (pictures, GIFs).
+"""``unipred demos`` (oracle demonstrations as a dataset), ``unipred render`` (pictures, GIFs),
+``unipred envs`` (the known environments) and ``unipred partial-pddl`` (an env's partial domain).
 
 pymunk, numpy and Pillow are imported inside the commands, so start-up stays light.
 """
@@ -117,7 +118,33 @@ def envs_cmd() -> None:
         print(f"{name}\ttypes: {types}\tcontrollers: {ctrls}")
 
 
+def partial_pddl_cmd(
+    domain: Annotated[str, typer.Option(help="environment name or module:Class")],
+    out: Annotated[Path | None, typer.Option(help="file to write (default: print it)")] = None,
+    force: Annotated[bool, typer.Option("--force", help="overwrite --out if it exists")] = False,
+) -> None:
+    """Write the partial PDDL of an environment from its Python declaration: types, given predicates
+    and one empty action per controller (the file `partial.pddl` must agree with the env)."""
+    from envs2d.partial import partial_pddl_text
+
+    env = _env(domain)
+    text = partial_pddl_text(env)
+    if out is None:
+        print(text, end="")
+        return
+    if out.exists() and not force:
+        print(f"error: {out} exists (add --force to overwrite it)", file=sys.stderr)
+        raise typer.Exit(2)
+    _writable(out.parent)
+    from unipred_pddl.outputs import write_text
+
+    write_text(out, text)
+    print(f"wrote {out} ({len(env.types)} types, {len(env.given_predicates)} given predicates, "
+          f"{len(env.controllers)} actions)")
+
+
 def register(app: typer.Typer) -> None:
     app.command("envs")(envs_cmd)
+    app.command("partial-pddl")(partial_pddl_cmd)
     app.command("demos")(demos_cmd)
     app.command("render")(render_cmd)

@@ -49,6 +49,18 @@ def _env(domain: str) -> Env:
         raise _err(str(e)) from None
 
 
+def _model_env(run: Path, domain: str | None) -> Env:
+    """The environment of the run's model: ``--domain`` when given, else the one the model records
+    (built again from what was given to ``learn``); says on stderr which one it builds."""
+    from unipred_pddl.api import model_env
+
+    return model_env(run / "model", domain, announce=lambda line: print(line, file=sys.stderr))
+
+
+_DOMAIN_OVERRIDE_HELP = ("environment to build instead of the one the model records (a name, an entry point or "
+                         "module:Class)")
+
+
 def learn_cmd(
     domain: Annotated[str, typer.Option(help="environment name (see `unipred envs`) or module:Class")],
     out: Annotated[Path, typer.Option(help="run folder (created; a rerun resumes it)")],
@@ -85,6 +97,7 @@ def learn_cmd(
     from rich.console import Console
 
     from envs2d.oracle import demo_source
+    from unipred_pddl.api import record_env
     from unipred_pddl.errors import InputError
     from unipred_pddl.learning.config import DataConfig, EndpointConfig, LearnConfig, ProposerConfig
     from unipred_pddl.learning.pipeline import EmptyPoolError, run_pipeline
@@ -127,6 +140,7 @@ def learn_cmd(
         try:
             run_pipeline(out, cfg, env.given_domain(), demo_source(env), progress=progress,
                          allow_empty_pool=allow_empty_pool)
+            record_env(out, env)  # how to build the env again, for eval/export from anywhere
         except EmptyPoolError as e:
             raise _err(f"{e}\n{_empty_pool_hint(out, proposer)}", EXIT_FAILED) from None
         except (InputError, ReplayMiss) as e:  # a replay miss: the options or data differ from the recording
@@ -163,6 +177,7 @@ def eval_cmd(
     tasks: Annotated[int, typer.Option(help="number of sampled tasks")] = 50,
     seed: Annotated[int, typer.Option(help="task k uses seed (seed, 1000000 + k)")] = 0,
     planner: Annotated[str, typer.Option(help="task planner: builtin or fd (Fast Downward)")] = "builtin",
+    domain: Annotated[str | None, typer.Option(help=_DOMAIN_OVERRIDE_HELP)] = None,
 ) -> None:
     """Bilevel planning with the learned model on sampled tasks; writes eval_<split>.json and .md."""
     from rich.console import Console
@@ -179,10 +194,14 @@ def eval_cmd(
     if not (run / "model" / "model.json").is_file():
         raise _err(f"{run}: no learned model (run `unipred learn --out {run}` first)")
     cfg = EvalConfig(split, tasks, seed, BilevelConfig(planner="fd" if planner == "fd" else "builtin"))
+    try:
+        env = _model_env(run, domain)
+    except InputError as e:
+        raise _err(str(e)) from None
     with Progress(console=Console(stderr=True)) as bar:
         job = bar.add_task(f"eval {split}", total=tasks)
         try:
-            res = evaluate_run(run, cfg, progress=lambda k, ok: bar.advance(job))
+            res = evaluate_run(run, cfg, env, progress=lambda k, ok: bar.advance(job))
         except InputError as e:
             raise _err(str(e)) from None
         except Exception as e:
@@ -196,6 +215,7 @@ def export_cmd(
     tasks: Annotated[int, typer.Option(help="grounded problems to write from sampled tasks")] = 10,
     split: Annotated[str, typer.Option(help="task distribution of the problems")] = "test",
     seed: Annotated[int, typer.Option(help="task k uses seed (seed, 1000000 + k)")] = 0,
+    domain: Annotated[str | None, typer.Option(help=_DOMAIN_OVERRIDE_HELP)] = None,
 ) -> None:
     """Write the learned domain (predicates, :derived axioms, operators) and grounded problems."""
     import numpy as np
@@ -209,7 +229,7 @@ def export_cmd(
         raise _err(f"{run}: no learned model (run `unipred learn --out {run}` first)")
     try:
         check_writable(out)
-        env = _env(LearnedModel.env_name_of(run / "model"))
+        env = _model_env(run, domain)
         model = LearnedModel.load(run / "model", env.classifiers())
         model.check_env(env)
     except (InputError, FileNotFoundError) as e:  # a truncated model folder is bad input too

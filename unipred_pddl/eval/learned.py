@@ -82,8 +82,12 @@ def markdown_table(results: dict[str, Any]) -> str:
 
 
 def evaluate_run(run_dir: Path | str, config: EvalConfig = EvalConfig(), env: Env | None = None,
-                 progress: Callable[[int, bool], None] | None = None) -> dict[str, Any]:
-    """Evaluate ``RUN/model``; writes ``RUN/eval_<split>.json`` and ``RUN/eval_<split>.md``."""
+                 progress: Callable[[int, bool], None] | None = None, domain: str | None = None,
+                 announce: Callable[[str], None] | None = None) -> dict[str, Any]:
+    """Evaluate ``RUN/model``; writes ``RUN/eval_<split>.json`` and ``RUN/eval_<split>.md``.
+
+    Without ``env``, the environment the model records is built again (``api.model_env``;
+    ``domain`` overrides the record, ``announce`` hears which environment is built)."""
     run_dir = Path(run_dir)
     model_dir = run_dir / "model"
     if not (model_dir / "model.json").is_file():
@@ -91,9 +95,9 @@ def evaluate_run(run_dir: Path | str, config: EvalConfig = EvalConfig(), env: En
                                "has `unipred learn` finished?)")
     check_writable(run_dir)  # before evaluating: the results must not be lost
     if env is None:
-        from envs2d.registry import make_env
+        from unipred_pddl.api import model_env
 
-        env = make_env(LearnedModel.env_name_of(model_dir))
+        env = model_env(model_dir, domain, announce)
     model = LearnedModel.load(model_dir, env.classifiers())
     model.check_env(env)
     res = evaluate_model(model, env, config, progress)

@@ -9,7 +9,11 @@ closure (``ground(state, closure=True)`` adds them, for inspection).
 On disk (``save``, see ``model_io``): ``model.json`` (types, controllers, given predicates, basic
 predicates with their hypotheses, derived forms, operator names, samplers' weights, all as JSON),
 ``classifiers/`` (the basic predicates' classifiers: JSON and weights) and ``domain.pddl``, which
-``load`` reads back as the model's planning domain. Nothing in a model folder is executed when it
+``load`` reads back as the model's planning domain. ``model.json`` may also hold ``env_spec``: how
+to build the environment again (what was given as ``--domain`` and, for a module path, the folder
+it imports from; see ``envs2d.registry.EnvSpec``), recorded by the caller that knows the
+environment (``unipred_pddl.api``); learning itself never reads it. Models without it name only
+their environment (``env``). Nothing in a model folder is executed when it
 is read: a folder of an earlier version that holds a pickle (``model.pkl``) is refused. The given
 classifiers are not stored: ``load`` takes them from the caller (the environment).
 """
@@ -76,6 +80,7 @@ class LearnedModel:
     samplers: dict[str, ParamSampler]
     given_classifiers: Mapping[str, GivenClassifier] = field(default_factory=dict)
     meta: dict[str, Any] = field(default_factory=dict)
+    env_spec: dict[str, Any] | None = None  # how to rebuild the environment (envs2d.registry.EnvSpec.to_json)
 
     def check_env(self, env: Simulator | GivenDomain) -> None:
         """Raise ``ValueError`` unless ``env`` observes the objects the model was learned on (same
@@ -185,6 +190,7 @@ class LearnedModel:
             "operators": [o.name for o in self.domain.operators],
             "samplers": {k: v.to_json() for k, v in sorted(self.samplers.items())},
             "meta": self.meta,
+            **({"env_spec": self.env_spec} if self.env_spec is not None else {}),
         }
 
     def save(self, folder: Path | str) -> Path:
@@ -241,7 +247,8 @@ class LearnedModel:
         by_name = {c.name: c for c in controllers}
         samplers = {k: ParamSampler.from_json(v, by_name[k]) for k, v in summary["samplers"].items()}
         return LearnedModel(summary["env"], types, controllers, given, basics, derived, bool(summary["derived_aware"]),
-                            domain, samplers, dict(given_classifiers or {}), dict(summary.get("meta") or {}))
+                            domain, samplers, dict(given_classifiers or {}), dict(summary.get("meta") or {}),
+                            LearnedModel.env_spec_of(folder))
 
     @staticmethod
     def env_name_of(folder: Path | str) -> str:
@@ -251,3 +258,30 @@ class LearnedModel:
             return str(json.loads(js.read_text())["env"])
         except (OSError, json.JSONDecodeError, KeyError, TypeError) as e:
             raise ModelFolderError(f"{js}: cannot read the model's environment ({e})") from None
+
+    @staticmethod
+    def env_spec_of(folder: Path | str) -> dict[str, Any] | None:
+        """How to rebuild the environment of a saved model (``model.json``'s ``env_spec``), or
+        ``None`` for a model that records only the environment's name."""
+        js = Path(folder) / "model.json"
+        try:
+            spec = json.loads(js.read_text()).get("env_spec")
+        except (OSError, json.JSONDecodeError, AttributeError) as e:
+            raise ModelFolderError(f"{js}: cannot read the model's environment ({e})") from None
+        if spec is not None and not isinstance(spec, dict):
+            raise ModelFolderError(f"{js}: field 'env_spec': expected an object, got {type(spec).__name__}")
+        return spec
+
+    @staticmethod
+    def record_env_spec(folder: Path | str, env_spec: Mapping[str, Any]) -> None:
+        """Write how to rebuild the environment into a saved model's ``model.json`` (the pipeline
+        saves the model without it: learning does not know how its environment was built)."""
+        js = Path(folder) / "model.json"
+        try:
+            summary = json.loads(js.read_text())
+        except (OSError, json.JSONDecodeError) as e:
+            raise ModelFolderError(f"{js}: cannot be read ({e})") from None
+        if summary.get("env_spec") == dict(env_spec):
+            return
+        summary["env_spec"] = dict(env_spec)
+        write_text(js, json.dumps(summary, indent=1, sort_keys=True) + "\n")
