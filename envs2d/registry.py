@@ -11,7 +11,9 @@ how it resolves (registered, entry point, built in, module path) and, for a modu
 folder that must be on ``sys.path`` for it to import (its *import root*). A learned model records
 that spec, so ``unipred eval RUN`` rebuilds the same environment from any working directory with
 ``make_env_from_spec``. A recorded spec is only ever the text the user typed at ``learn``; the
-import root only puts that folder on ``sys.path`` so the same module imports again.
+import root only puts that folder on ``sys.path`` so the same module imports again. A module path
+that does not import otherwise is also looked for in the working directory (``./sort_env.py``),
+as ``python -m`` does.
 """
 
 from __future__ import annotations
@@ -194,7 +196,21 @@ def env_spec(domain: str) -> EnvSpec:
     kind = _kind_of(domain)
     if kind != "module":
         return EnvSpec(domain, kind)
-    return EnvSpec(domain, kind, import_root(domain.partition(":")[0]))
+    module = domain.partition(":")[0]
+    _look_in_working_directory(module)
+    return EnvSpec(domain, kind, import_root(module))
+
+
+def _look_in_working_directory(module: str) -> None:
+    """Let ``sort_env:SortEnv`` name ``./sort_env.py`` (or a package folder ``./sort_env/``) as
+    ``python -m`` would: put the working directory on ``sys.path`` when the module does not import
+    otherwise and its file or folder is right there."""
+    top = module.split(".")[0]
+    if not top.isidentifier():
+        return
+    cwd = Path.cwd()
+    if importlib.util.find_spec(top) is None and ((cwd / f"{top}.py").is_file() or (cwd / top).is_dir()):
+        sys.path.insert(0, str(cwd))
 
 
 def make_env_from_spec(spec: EnvSpec, **kwargs: Any) -> Env:

@@ -1,11 +1,11 @@
-; Sort (example user domain), partial domain: what the method is given.
-; Types, the goal predicate and every controller with typed parameters; no dynamic predicate and
-; no precondition or effect (learning invents those from demonstrations).
+; sort, partial domain: what learning is given. Types, the goal and static predicates
+; (each with a classifier in the environment) and every controller as an action with typed
+; parameters; no dynamic predicate, no precondition, no effect: learning invents those.
 (define (domain sort)
   (:requirements :strips :typing)
   (:types robot cube bin - object)
   (:predicates
-    ; goal predicate (given with a classifier in sort_env.py)
+    ; goal predicate (given, with a classifier)
     (in-bin ?c - cube ?b - bin))
 
   (:action pick
