@@ -206,11 +206,12 @@ def partial_pddl_text(env: Env) -> str:
              "  (:requirements :strips :typing)",
              f"  (:types {types})",
              "  (:predicates"]
-    for kind in (PredicateKind.GOAL, PredicateKind.STATIC, PredicateKind.BASIC):
-        group = [p for p in env.given_predicates if p.kind is kind]
-        if group:
-            lines.append(f"    ; {kind.value} predicate{'s' if len(group) > 1 else ''} (given, with a classifier)")
-            lines += [f"    ({p.name}{_parameters([v.types for v in p.parameters])})" for p in group]
+    kind = None
+    for p in env.given_predicates:  # in the env's order, each run of one kind under a comment
+        if p.kind is not kind:
+            kind = p.kind
+            lines.append(f"    ; {kind.value} predicate (given, with a classifier)")
+        lines.append(f"    ({p.name}{_parameters([v.types for v in p.parameters])})")
     lines[-1] += ")"  # closes :predicates (an empty one too)
     for c in env.controllers:
         lines += ["", f"  (:action {c.name}", f"    :parameters ({_parameters([(t,) for t in c.arg_types]).strip()})",
