@@ -150,7 +150,7 @@ def test_the_normal_form_only_sorts_sets_and_simplifies_and_or() -> None:
     assert set(n.operators) == set(d.operators) and set(n.predicates) == set(d.predicates)
     assert pddl_lib_normal_form(n) == n
     with pytest.raises(TypeError):
-        pddl_lib_normal_form("domain.pddl")  # type: ignore[arg-type]
+        pddl_lib_normal_form("domain.pddl")  # a path is not a domain: the wrong type on purpose
 
 
 # -- the library -> ours -> the library ---------------------------------------------------------------------

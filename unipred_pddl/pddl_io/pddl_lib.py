@@ -480,10 +480,11 @@ class _FromLib:
         if len(costs) == 1:
             cost = costs[0]
         elif costs:
-            if not all(isinstance(x, int | float) for x in costs):
+            numbers = [x for x in costs if isinstance(x, int | float)]
+            if len(numbers) != len(costs):
                 raise self.fail("only one '(increase (total-cost) ...)' per action is supported when the "
                                 "cost is a function term")
-            cost = sum(costs)  # type: ignore[arg-type]
+            cost = sum(numbers)
         return Operator(_name(a.name), params, pre, effects, cost)
 
 
