@@ -1,10 +1,13 @@
-"""Learning and loading in the built-in (or your own) environments, in a few calls.
+"""The Python API: learn, load, plan, evaluate and export, in the built-in or your own environments.
 
 ``learn`` runs the learning pipeline in a run folder (resuming a run that was interrupted) on the
-demonstrations of an environment's oracle, or on a dataset folder; ``load_model`` reads a learned
-model back with its environment's given classifiers, ready to plan with
-``learning.bilevel.BilevelPlanner``. The environment is the only place the oracle lives: learning
-receives ``env.given_domain()`` (types, controllers, given predicates and their classifiers).
+demonstrations of an environment's oracle, or on a dataset folder, and returns a ``LearnedRun``;
+``load_model`` reads a learned model back with its environment's given classifiers, ready to plan
+(``model.plan(state, goal)``: a symbolic plan) and act (``model.solve(env, task)``: bilevel
+planning and closed-loop execution in the simulator); ``evaluate`` and ``export`` are the
+``unipred eval`` / ``unipred export`` commands. The examples of ``docs/api.md`` run in the test
+suite. The environment is the only place the oracle lives: learning receives
+``env.given_domain()`` (types, controllers, given predicates and their classifiers).
 
 A model remembers how its environment was built (``model.json``'s ``env_spec``: what was given as
 ``--domain`` and, for a ``module:Class`` path, the folder the module imports from), so
@@ -13,10 +16,14 @@ A model remembers how its environment was built (``model.json``'s ``env_spec``: 
 
 from __future__ import annotations
 
+import json
 import sys
 from collections.abc import Callable
+from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
+
+from unipred_pddl.errors import InputError
 
 if TYPE_CHECKING:
     from envs2d.base import Env
@@ -25,10 +32,24 @@ if TYPE_CHECKING:
     from unipred_pddl.learning.model import LearnedModel
 
 
+@dataclass(frozen=True)
+class LearnedRun:
+    """A finished learning run: its folder, the learned model and the run's metrics."""
+
+    folder: Path
+    model: LearnedModel
+
+    @property
+    def metrics(self) -> dict[str, Any]:
+        """``RUN/metrics.json``: classifier trainings, time per stage, selected predicates, ..."""
+        data: dict[str, Any] = json.loads((self.folder / "metrics.json").read_text())
+        return data
+
+
 def learn(config: LearnConfig, out: Path | str, env: Env | None = None,
           progress: Callable[[str, str], None] | None = None,
           invent: Callable[..., tuple[list[LearnedPredicate], dict[str, Any]]] | None = None,
-          allow_empty_pool: bool = False) -> LearnedModel:
+          allow_empty_pool: bool = False) -> LearnedRun:
     """Learn a model into the run folder ``out`` (``RUN/model``, ``RUN/metrics.json``, ...).
 
     ``env`` defaults to the registered environment ``config.data.domain``; its oracle makes the
@@ -43,7 +64,7 @@ def learn(config: LearnConfig, out: Path | str, env: Env | None = None,
     recorded = record_env(out, env)
     if recorded is not None:
         model.env_spec = recorded
-    return model
+    return LearnedRun(Path(out), model)
 
 
 def record_env(run: Path | str, env: Env) -> dict[str, Any] | None:
@@ -118,3 +139,34 @@ def load_model(run: Path | str, env: Env | None = None, domain: str | None = Non
     model = LearnedModel.load(folder, env.classifiers())
     model.check_env(env)
     return model
+
+
+def evaluate(run: Path | str, split: str = "test", tasks: int = 50, seed: int = 0, planner: str = "builtin",
+             env: Env | None = None) -> dict[str, Any]:
+    """``unipred eval``: bilevel planning with the run's model on ``tasks`` sampled ``split`` tasks
+    (task ``k`` is seeded ``(seed, 1000000 + k)``); writes ``RUN/eval_<split>.json`` / ``.md`` and
+    returns the results (``success_rate``, ``per_task``, ...)."""
+    from unipred_pddl.eval.learned import EvalConfig, evaluate_run
+    from unipred_pddl.learning.bilevel import BilevelConfig
+
+    if planner not in ("builtin", "fd"):
+        raise InputError(f"planner must be 'builtin' or 'fd', got {planner!r}")
+    cfg = EvalConfig(split, tasks, seed, BilevelConfig(planner="fd" if planner == "fd" else "builtin"))
+    return evaluate_run(run, cfg, env)
+
+
+def export(run: Path | str, out: Path | str, tasks: int = 10, split: str = "test", seed: int = 0,
+           env: Env | None = None) -> list[Path]:
+    """``unipred export``: the learned domain (``OUT/domain.pddl``) and ``tasks`` grounded problems
+    (``OUT/problems/``) of sampled ``split`` tasks, for any PDDL planner. Returns the written files."""
+    import numpy as np
+
+    from unipred_pddl.eval.learned import EVAL_OFFSET
+
+    env = env if env is not None else model_env(run)
+    model = load_model(run, env)
+    problems = []
+    for k in range(tasks):
+        t = env.sample_task(split, np.random.default_rng([seed, EVAL_OFFSET + k]))
+        problems.append((f"{split}-{k:03d}-{t.name}", env.observe(t.init), t.goal))
+    return model.export_pddl(out, problems)

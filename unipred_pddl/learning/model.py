@@ -151,6 +151,28 @@ class LearnedModel:
     def task(self, state: State, goal: Iterable[Sequence[str]], name: str = "task") -> Task:
         return Task(self.domain, self.problem(state, goal, name))
 
+    # -- planning and acting ----------------------------------------------------------------------
+    def plan(self, state: State, goal: Iterable[Sequence[str]], time_limit: float = 20.0
+             ) -> list[tuple[str, tuple[str, ...]]] | None:
+        """A symbolic plan (controller name, object names per step) from the observed ``state`` to
+        ``goal`` in the learned domain (built-in planner, derived atoms by closure); ``None`` when
+        the planner finds none within ``time_limit`` seconds."""
+        from unipred_pddl.planning import plan as search_plan
+
+        res = search_plan(self.task(state, goal), time_limit=time_limit)
+        return [(s.operator, tuple(s.objects)) for s in res.plan] if res.solved and res.plan is not None else None
+
+    def solve(self, env: Simulator, task: Any, seed: int = 0, config: Any = None) -> Any:
+        """Bilevel planning and closed-loop execution of ``task`` (an environment task with ``init``
+        and ``goal``) in ``env``: ``learning.bilevel.EpisodeResult`` (``solved``, ``actions``, ...).
+        ``config`` is a ``BilevelConfig``."""
+        import numpy as np
+
+        from .bilevel import BilevelConfig, BilevelPlanner
+
+        planner = BilevelPlanner(self, env, config or BilevelConfig())
+        return planner.solve(task.init, task.goal, np.random.default_rng(seed), getattr(task, "name", "") or "task")
+
     # -- PDDL -----------------------------------------------------------------------------------
     def domain_pddl(self) -> str:
         from unipred_pddl.pddl_io import write_domain
