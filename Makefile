@@ -14,7 +14,7 @@ $(STAMP): pyproject.toml
 	# torch is pinned to the CPU wheel that lies on local disk (a bare `torch` pulls a CUDA build)
 	$(BIN)/python -m pip install -q "torch==2.13.0"
 	# compat mode: a plain path entry instead of an import-hook finder (cheaper start-up)
-	$(BIN)/python -m pip install -q -e ".[learn,test]" --config-settings editable_mode=compat
+	$(BIN)/python -m pip install -q -e ".[learn,pddl,test]" --config-settings editable_mode=compat
 	touch $(STAMP)
 
 # The main job on the embedded default: Table Clean from fresh demonstrations to a learned,

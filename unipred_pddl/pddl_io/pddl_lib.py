@@ -96,7 +96,12 @@ class PDDLLibUnsupported(UnipredError, ValueError):
 
 @cache
 def _lib() -> SimpleNamespace:
-    """The ``pddl`` classes, imported on first use."""
+    """The ``pddl`` classes, imported on first use (an optional dependency: the ``pddl`` extra)."""
+    try:
+        import pddl  # noqa: F401
+    except ModuleNotFoundError as e:
+        raise ModuleNotFoundError("the pddl library is not installed (interop with it needs "
+                                  "`pip install unipred-pddl[pddl]`)", name=e.name) from None
     from pddl.action import Action
     from pddl.core import Domain as LibDomain
     from pddl.core import Problem as LibProblem
