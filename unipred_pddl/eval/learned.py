@@ -2,12 +2,15 @@
 
 Task ``k`` of an evaluation is sampled with the seed ``(seed, EVAL_OFFSET + k)``, disjoint from the
 demonstrations' ``(seed, k)``, so ``--split train`` measures unseen tasks of the train distribution.
-Success is the environment's given goal classifiers on the final simulator state.
+Success is the environment's given goal classifiers on the final simulator state. The results
+record the unipred-pddl version and git commit that produced them; each task is logged under
+``unipred.eval`` as a tick ``progress=(tasks done, tasks)`` (stage ``eval``).
 """
 
 from __future__ import annotations
 
 import json
+import logging
 import time
 from collections.abc import Callable
 from dataclasses import asdict, dataclass, field
@@ -16,6 +19,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from unipred_pddl import git_commit, version
 from unipred_pddl.learning.bilevel import BilevelConfig, BilevelPlanner
 from unipred_pddl.learning.model import LearnedModel, ModelFolderError
 from unipred_pddl.outputs import check_writable, write_text
@@ -24,6 +28,7 @@ if TYPE_CHECKING:
     from envs2d import Env
 
 EVAL_OFFSET = 1_000_000
+log = logging.getLogger("unipred.eval")
 
 
 @dataclass(frozen=True)
@@ -46,10 +51,14 @@ def evaluate_model(model: LearnedModel, env: Env, config: EvalConfig = EvalConfi
         task = env.sample_task(config.split, rng)
         res = planner.solve(task.init, task.goal, rng, task.name or f"task{k}")
         rows.append({"task": k, "name": task.name, "scenario": task.meta.get("scenario"), **res.to_json()})
+        log.debug("task %d (%s): %s in %.1f s", k, task.name or f"task{k}", "solved" if res.solved else "failed",
+                  rows[-1]["seconds"], extra={"stage": "eval", "progress": (k + 1, config.tasks)})
         if progress is not None:
             progress(k, res.solved)
     n = len(rows)
     solved = sum(r["solved"] for r in rows)
+    log.info("%s: %d of %d tasks solved in %.1f s", config.split, solved, n, time.perf_counter() - t0,
+             extra={"stage": "eval", "finished": True})
     by_scenario: dict[str, dict[str, int]] = {}
     for r in rows:
         key = str(r["scenario"] or "all")
@@ -64,7 +73,8 @@ def evaluate_model(model: LearnedModel, env: Env, config: EvalConfig = EvalConfi
         "mean_samples": float(np.mean([r["samples"] for r in rows])) if rows else 0.0,
         "by_scenario": by_scenario, "derived_aware": model.derived_aware,
         "config": {"seed": config.seed, "bilevel": asdict(config.bilevel)},
-        "seconds": time.perf_counter() - t0, "per_task": rows,
+        "seconds": time.perf_counter() - t0, "unipred_version": version(), "git_commit": git_commit(),
+        "per_task": rows,
     }
 
 

@@ -11,11 +11,17 @@ accepted classifier, written atomically) and a restarted call resumes from it: t
 the stored history, so nothing trained before is trained again.
 
 Learning reads only the dataset, the types, the controllers and the given predicates.
+
+Progress is logged under ``unipred.learning.invention`` (stage ``invention``): before each training
+the hypotheses being trained, after it the trainings done and accepted, as ticks
+``progress=(trainings done, planned)``. ``planned`` is ``max_trainings`` when set, else what the
+proposer's optional ``planned_trainings()`` says it will propose in all, else unknown (None).
 """
 
 from __future__ import annotations
 
 import json
+import logging
 import os
 import time
 from collections.abc import Callable, Mapping, Sequence
@@ -44,6 +50,7 @@ if TYPE_CHECKING:
 
     from .config import LearnConfig
 
+log = logging.getLogger("unipred.learning.invention")
 CHECKPOINT = "invention.json"
 POOL_FOLDER = "classifiers"
 
@@ -151,7 +158,22 @@ def invent_predicates(
 
     ``given_classifiers`` (name → ``holds(state, objects)``) enable the redundancy filter against
     the given predicates (``InventionConfig.dedupe_given``); given predicates without one are skipped."""
-    say = progress or (lambda msg: None)
+    def say(msg: str, level: int = logging.INFO, tick: bool = False) -> None:
+        """Log ``msg`` (a progress tick when ``tick``) and pass it to the caller's ``progress``."""
+        extra: dict[str, Any] = {"stage": "invention"}
+        if tick:
+            extra["progress"] = (int(m["classifier_trainings"]), planned())
+        log.log(level, msg, extra=extra)
+        if progress is not None:
+            progress(msg)
+
+    def planned() -> int | None:
+        if config.max_trainings is not None:
+            return config.max_trainings
+        plan = getattr(proposer, "planned_trainings", None)
+        n = plan() if callable(plan) else None
+        return n if isinstance(n, int) else None
+
     t_start = time.perf_counter()
     ctx = context or build_context(dataset, given_predicates, given_classifiers)
     index = index or DatasetIndex(dataset)
@@ -165,6 +187,10 @@ def invent_predicates(
     else:
         pool = PredicatePool([], History(), {"classifier_trainings": 0, "tau_predinv_s": 0.0, "iterations": 0})
     m = pool.metrics
+    log.info("proposer %s; accepting validation loss < %g%s%s", type(proposer).__name__, config.accept_threshold,
+             f", target {config.target}" if config.target is not None else "",
+             f", at most {config.max_trainings} trainings" if config.max_trainings is not None else "",
+             extra={"stage": "invention"})
     m.setdefault("classifier_trainings", 0)
     m.setdefault("tau_predinv_s", 0.0)
     m.setdefault("iterations", 0)
@@ -224,6 +250,10 @@ def invent_predicates(
             fresh = fresh[: max(0, config.max_trainings - int(m["classifier_trainings"]))]
         if not fresh:
             break
+        sigs = sorted({", ".join(h.types) for h in fresh})
+        log.debug("iteration %d: training %d hypotheses (%s)", int(m["iterations"]) + 1, len(fresh), "; ".join(sigs),
+                  extra={"stage": "invention", "progress": (int(m["classifier_trainings"]), planned())})
+        t_iter = time.perf_counter()
         results = train_hypotheses(trainer, fresh)
         m["iterations"] = int(m["iterations"]) + 1
         m["classifier_trainings"] = int(m["classifier_trainings"]) + len(results)
@@ -244,7 +274,7 @@ def invent_predicates(
                     name = f"=given {same}"
                     m["redundant_given"] = int(m["redundant_given"]) + 1
                     say(f"rejected {r.hypothesis.default_name()} {r.hypothesis.types}: its truth values on the "
-                        f"dataset are those of the given {same}")
+                        f"dataset are those of the given {same}", logging.DEBUG)
             if ok:
                 name = r.hypothesis.default_name()  # unique while inventing; readable names at the end
                 while name in names or name in given_names:
@@ -264,12 +294,15 @@ def invent_predicates(
         m["tau_predinv_s"] = base_tau + time.perf_counter() - t_start
         m["accepted"] = len(pool)
         say(f"iteration {m['iterations']}: trained {len(results)} ({results[0].hypothesis.types}), "
-            f"accepted {new_acc}, pool {len(pool)}, trainings {m['classifier_trainings']}")
+            f"accepted {new_acc}, pool {len(pool)}, trainings {m['classifier_trainings']} "
+            f"({time.perf_counter() - t_iter:.1f} s)", tick=True)
         if checkpoint is not None:
             pool.save(checkpoint, config)
     m["tau_predinv_s"] = base_tau + time.perf_counter() - t_start
     m["accepted"] = len(pool)
     m["stop"] = stop
+    log.info("%d accepted of %d trainings in %d iterations, %.1f s (%s)", len(pool), m["classifier_trainings"],
+             m["iterations"], m["tau_predinv_s"], stop, extra={"stage": "invention"})
     pool.entries[:] = [e.renamed(n) for e, n in zip(pool.entries, learned_predicate_names(
         [e.hypothesis for e in pool.entries], given_names, m.get("proposed_names")), strict=True)]
     extra = getattr(proposer, "metrics", None)  # e.g. LLM calls and tokens of the llm proposer

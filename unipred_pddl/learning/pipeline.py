@@ -4,12 +4,15 @@ samplers → LearnedModel, with a checkpoint per stage in a run folder.
 Run folder layout::
 
     RUN/config.json           the LearnConfig (``learning.config``; a restarted run must use the same config)
-    RUN/log.txt               one line per event, appended
+    RUN/log.txt               the event log, appended (every stage event, invention iterations, selection
+                              steps and candidates, timings; one line each)
+    RUN/versions.json         unipred-pddl version, git commit and Python of the run (and of resumes, if other)
     RUN/data/                 the demonstrations (dataset format), unless --data was given
     RUN/stages/<stage>.json   a finished stage's summary (JSON; the selection stage's is its result)
     RUN/stages/invention_pool the basic pool (classifiers saved through their own save/load)
     RUN/model/                the LearnedModel (model.json, classifiers/, domain.pddl: data, no code)
-    RUN/metrics.json          classifier_trainings, tau_predinv_s, tau_predsel_s, tau_skill_s, ...
+    RUN/metrics.json          classifier_trainings, tau_predinv_s, tau_predsel_s, tau_skill_s, ...,
+                              unipred_version and git_commit of the code that wrote it
 
 A stage whose checkpoint exists is loaded, not recomputed, so an interrupted run resumes at the
 first unfinished stage (the invention stage also keeps its own partial checkpoint when the
@@ -18,17 +21,27 @@ controllers, the given goal/static predicates with their classifiers): it never 
 environment, so it cannot reach an oracle. When the config names no dataset folder, the caller's
 ``DemoSource`` makes the demonstrations (``envs2d.oracle.demo_source(env)`` for the built-in
 environments).
+
+Progress is reported through stdlib ``logging`` under ``unipred.learning.*`` (this module, and
+``invention`` and ``selection`` for their loops); records carry ``stage`` and, for ticks,
+``progress=(done, total)`` (``unipred_pddl.cli.progress`` draws them). While ``run_pipeline``
+runs, a file handler writes every record to ``RUN/log.txt``, and the ``unipred`` logger passes
+INFO at least (so the file is complete whatever the caller configured). The ``progress(stage,
+message)`` callback still gets the stage events, as before.
 """
 
 from __future__ import annotations
 
 import json
+import logging
 import math
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
+from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
 
+from unipred_pddl import git_commit, version, versions
 from unipred_pddl.data import Dataset, DemoSource, GivenDomain, load_dataset
 from unipred_pddl.data.validate import dataset_hash, validate_dataset
 from unipred_pddl.errors import InputError, UnipredError
@@ -46,6 +59,9 @@ from .samplers import SamplerConfig, learn_samplers
 from .selection import SelectionConfig, SelectionResult, Selector
 
 STAGES = ("data", "invention", "selection", "skills")
+LOG_FORMAT = "%(asctime)s %(levelname)-7s %(name)s: %(message)s"
+log = logging.getLogger("unipred.learning.pipeline")
+logging.getLogger("unipred").addHandler(logging.NullHandler())  # a library: the caller decides what is shown
 
 
 class RunFolderError(InputError, ValueError):
@@ -167,9 +183,41 @@ class Run:
         else:
             write_text(cfg_path, json.dumps(new, indent=1, sort_keys=True) + "\n")
 
-    def log(self, msg: str) -> None:
-        with open(self.folder / "log.txt", "a") as fh:
-            fh.write(f"{time.strftime('%Y-%m-%d %H:%M:%S')} {msg}\n")
+    def log(self, msg: str, stage: str = "") -> None:
+        """An event of the run (``RUN/log.txt`` while ``run_pipeline`` runs, see ``log_to_file``)."""
+        log.info(msg, extra={"stage": stage})
+
+    @contextmanager
+    def log_to_file(self) -> Iterator[None]:
+        """Every ``unipred`` record into ``RUN/log.txt`` while the block runs; the ``unipred`` logger
+        passes INFO at least meanwhile (its level is restored afterwards)."""
+        handler = logging.FileHandler(self.folder / "log.txt", mode="a", encoding="utf-8")
+        handler.setFormatter(logging.Formatter(LOG_FORMAT, "%Y-%m-%d %H:%M:%S"))
+        root = logging.getLogger("unipred")
+        old_level = root.level
+        if root.getEffectiveLevel() > logging.INFO:
+            root.setLevel(logging.INFO)
+        root.addHandler(handler)
+        try:
+            yield
+        finally:
+            root.removeHandler(handler)
+            root.setLevel(old_level)
+            handler.close()
+
+    def record_versions(self) -> dict[str, Any]:
+        """Write ``RUN/versions.json``: the versions the run started with, and those of a resume
+        that runs other code (``resumed_with``). ``config.json`` stays the config alone."""
+        path = self.folder / "versions.json"
+        now = versions()
+        try:
+            doc: dict[str, Any] = json.loads(path.read_text()) if path.is_file() else dict(now)
+        except (OSError, json.JSONDecodeError):
+            doc = dict(now)
+        if {k: doc.get(k) for k in now} != now and now not in doc.get("resumed_with", []):
+            doc["resumed_with"] = [*doc.get("resumed_with", []), now]
+        write_text(path, json.dumps(doc, indent=1) + "\n")
+        return now
 
     def done(self, stage: str) -> bool:
         return (self.folder / "stages" / f"{stage}.json").is_file()
@@ -177,7 +225,9 @@ class Run:
     def save_stage(self, stage: str, summary: dict[str, Any]) -> None:
         """Mark ``stage`` finished with its summary (JSON: a run folder holds data, never code)."""
         write_text(self.folder / "stages" / f"{stage}.json", json.dumps(config_to_json(summary), indent=1) + "\n")
-        self.log(f"stage {stage} finished")
+        seconds = summary.get("seconds")
+        took = f" in {float(seconds):.1f} s" if isinstance(seconds, (int, float)) else ""
+        log.info("stage %s finished%s", stage, took, extra={"stage": stage, "finished": True})
 
     def load_stage(self, stage: str) -> dict[str, Any]:
         path = self.folder / "stages" / f"{stage}.json"
@@ -197,6 +247,8 @@ class Run:
         return json.loads(p.read_text()) if p.is_file() else {}
 
     def write_metrics(self, m: dict[str, Any]) -> None:
+        """``metrics.json``, with the version (and git commit) of the code that wrote it."""
+        m.update(unipred_version=version(), git_commit=git_commit())
         write_text(self.folder / "metrics.json", json.dumps(config_to_json(m), indent=1, sort_keys=True) + "\n")
 
 
@@ -219,7 +271,36 @@ def run_pipeline(folder: Path | str, config: LearnConfig, given: GivenDomain, de
     """
     config = config.seeded()
     run = Run(folder, config)
-    say = progress or (lambda stage, msg: None)
+    with run.log_to_file():
+        v = run.record_versions()
+        log.info("run %s: unipred-pddl %s%s, Python %s; domain %s, proposer %s, seed %d", run.folder, v["unipred_pddl"],
+                 f" (git {v['git_commit'][:12]})" if v["git_commit"] else "", v["python"], config.data.domain,
+                 config.proposer.name, config.seed)
+        t0 = time.perf_counter()
+        try:
+            model = _run_stages(run, config, given, demos, invent, progress, allow_empty_pool)
+        except BaseException as e:
+            log.info("run stopped after %.1f s: %s: %s", time.perf_counter() - t0, type(e).__name__, e,
+                     extra={"console": False})  # the caller reports the error itself
+            raise
+        log.info("run finished in %.1f s", time.perf_counter() - t0)
+        return model
+
+
+def _run_stages(run: Run, config: LearnConfig, given: GivenDomain, demos: DemoSource | None,
+                invent: Callable[..., tuple[list[LearnedPredicate], dict[str, Any]]] | None,
+                progress: Progress | None, allow_empty_pool: bool) -> LearnedModel:
+    def say(stage: str, msg: str) -> None:
+        """A stage event: logged, and passed to the caller's ``progress``."""
+        log.info(msg, extra={"stage": stage})
+        if progress is not None:
+            progress(stage, msg)
+
+    def tell(stage: str, msg: str) -> None:
+        """An event the invention or selection loop logs itself: for the caller's ``progress`` only."""
+        if progress is not None:
+            progress(stage, msg)
+
     metrics = run.metrics()
     data_cfg = config.data
 
@@ -251,10 +332,10 @@ def run_pipeline(folder: Path | str, config: LearnConfig, given: GivenDomain, de
         ckpt = run.folder / "stages" / "invention_partial"
         ckpt.mkdir(exist_ok=True)
         fn = invent or run_for_pipeline
-        pool, stats = fn(ds, given, config, ckpt, lambda msg: say("invention", msg))
+        pool, stats = fn(ds, given, config, ckpt, lambda msg: tell("invention", msg))
         if not pool:
             why = f"invention ended with an empty basic pool: {empty_pool_reason(config.proposer.name, stats)}"
-            run.log(why)
+            log.warning(why, extra={"stage": "invention", "console": False})  # EmptyPoolError says it
             if not allow_empty_pool:
                 raise EmptyPoolError(why, stats)
             say("invention", f"{why} (allowed: the model holds only the given predicates)")
@@ -280,7 +361,7 @@ def run_pipeline(folder: Path | str, config: LearnConfig, given: GivenDomain, de
         say("selection", f"hill climbing (derived_aware={config.selection.derived_aware})")
         t0 = time.perf_counter()
         sel = select(ds, given, pool, config.selection,
-                     lambda step, cand, j: say("selection", f"step {step}: {cand} J={j:.3f}"))
+                     lambda step, cand, j: tell("selection", f"step {step}: {cand} J={j:.3f}"))
         tau = time.perf_counter() - t0
         run.save_stage("selection", {**sel.to_json(), "seconds": tau})
         metrics.update(tau_predsel_s=tau, selected_predicates=sel.selected, selection_J=sel.J,

@@ -12,10 +12,15 @@ candidate is treated like a basic one — grounded from its definition in the de
 the model a plain predicate that only operator effects change, with the effects the data supports
 consistently (the STRIPS assumption); quantified concepts such as "no toy on the table" then have
 no consistent effect and cannot be planned for.
+
+Progress is logged under ``unipred.learning.selection`` (stage ``selection``): each scored candidate
+as a debug tick ``progress=(scored, candidates of the round)``, each step with the predicate added,
+its J and time, and why the search stopped.
 """
 
 from __future__ import annotations
 
+import logging
 import math
 import time
 from collections.abc import Callable, Mapping, Sequence
@@ -30,6 +35,8 @@ from .domain_builder import SymbolicModel, assemble
 from .learned_predicate import LearnedPredicate
 from .operators import AbstractDemos
 from .score import ScoreConfig, ScoreResult, score_model
+
+log = logging.getLogger("unipred.learning.selection")
 
 
 @dataclass(frozen=True)
@@ -161,6 +168,8 @@ class Selector:
             candidates.sort(key=self._order)
         best_j = math.inf
         empty_j = self.evaluate([], forms).J
+        log.info("hill climbing over %d candidates (derived_aware=%s); J of the empty set %.4g", len(candidates),
+                 cfg.derived_aware, empty_j, extra={"stage": "selection"})
         curve: list[SelectionStep] = []
         why = "no candidates left"
         last_round: dict[str, float] = {}
@@ -168,8 +177,10 @@ class Selector:
         while candidates and len(selected) < cfg.max_selected:
             t0 = time.perf_counter()
             scores: dict[str, float] = {}
-            for c in candidates:
+            for i, c in enumerate(candidates):
                 scores[c] = self.evaluate([*selected, c], forms).J
+                log.debug("step %d: %s J=%.4g", step + 1, c, scores[c],
+                          extra={"stage": "selection", "progress": (i + 1, len(candidates))})
                 if progress is not None:
                     progress(step, c, scores[c])
             # ties broken by the candidates' order (see __init__) for determinism
@@ -184,6 +195,8 @@ class Selector:
             best_j = j_min
             step += 1
             curve.append(SelectionStep(step, psi_best, j_min, scores, time.perf_counter() - t0))
+            log.info("step %d: added %s, J=%.4g (%d candidates scored, %.1f s)", step, psi_best, j_min, len(scores),
+                     curve[-1].seconds, extra={"stage": "selection"})
             if psi_best in self.pool:
                 for f in derived_forms(self.pool[psi_best].predicate):
                     if f.name not in forms and f.name not in self.pool:
@@ -195,6 +208,8 @@ class Selector:
         else:
             if len(selected) >= cfg.max_selected:
                 why = f"reached max_selected={cfg.max_selected}"
+        log.info("stopped: %s; selected %s (J=%.4g, %d evaluations)", why, ", ".join(selected) or "nothing", best_j,
+                 self.evaluations, extra={"stage": "selection"})
         basics, derived = self._split(selected, forms)
         return SelectionResult([b.name for b in basics], derived, best_j, empty_j, curve,
                                cfg.derived_aware, self.evaluations, why, last_round)
