@@ -9,7 +9,7 @@ from __future__ import annotations
 import json
 import sys
 from pathlib import Path
-from typing import TYPE_CHECKING, Annotated
+from typing import TYPE_CHECKING, Annotated, Any, TypeVar
 
 import typer
 
@@ -17,6 +17,9 @@ from unipred_pddl.errors import EXIT_BAD_INPUT, EXIT_FAILED
 
 if TYPE_CHECKING:
     from envs2d import Env
+    from unipred_pddl.learning.config import LearnConfig
+
+C = TypeVar("C")
 
 
 def _err(msg: str, code: int = EXIT_BAD_INPUT) -> typer.Exit:
@@ -49,96 +52,210 @@ def _env(domain: str) -> Env:
         raise _err(str(e)) from None
 
 
+# Flags that set an option of the config tree: parameter name -> its path in ``LearnConfig``.
+# A flag the user did not give is None and leaves the config file's (or the default) value alone.
+FLAG_PATHS = {
+    "domain": "data.domain", "data": "data.data", "demos": "data.demos", "proposer": "proposer.name",
+    "seed": "seed", "derived_aware": "selection.derived_aware", "sampler_epochs": "samplers.epochs",
+    "epochs": "invention.train.epochs", "auto_encoders": "invention.auto_encoders",
+    "target": "invention.target", "max_trainings": "invention.max_trainings",
+    "no_completion": "proposer.llm.no_completion", "no_feedback": "proposer.llm.no_feedback",
+    "single_shot": "proposer.llm.single_shot", "no_semantics": "proposer.llm.no_semantics",
+    "llm_base_url": "proposer.endpoint.base_url", "llm_model": "proposer.endpoint.model",
+    "llm_api_key_env": "proposer.endpoint.api_key_env", "llm_timeout": "proposer.endpoint.timeout_s",
+    "llm_max_calls": "proposer.endpoint.max_calls", "llm_max_tokens": "proposer.endpoint.max_total_tokens",
+    "llm_max_seconds": "proposer.endpoint.max_seconds", "replay": "proposer.transcript",
+}
+# The effective defaults the help texts state (tests/cli/test_learn_config.py checks them against the tree).
+DEFAULTS = {"domain": "table_clean", "demos": 50, "seed": 0, "derived_aware": True, "sampler_epochs": 250,
+            "epochs": 100, "auto_encoders": False}
+
+
 def learn_cmd(
-    domain: Annotated[str, typer.Option(help="environment name (see `unipred envs`) or module:Class")],
-    out: Annotated[Path, typer.Option(help="run folder (created; a rerun resumes it)")],
+    out: Annotated[Path | None, typer.Option(help="run folder (created; a rerun resumes it)")] = None,
+    config: Annotated[Path | None, typer.Option(
+        "--config", help="config file: TOML, or JSON such as a run's config.json; flags override it")] = None,
+    set_: Annotated[list[str] | None, typer.Option(
+        "--set", metavar="KEY=VALUE",
+        help="set any option of the config tree, e.g. --set invention.train.lr=1e-3 (VALUE in TOML syntax; "
+             "repeatable; overrides the file, named flags override it)")] = None,
+    print_config: Annotated[bool, typer.Option(
+        "--print-config", help="print the resolved config (JSON, as config.json) and exit")] = False,
+    domain: Annotated[str | None, typer.Option(
+        help="environment name (see `unipred envs`) or module:Class [default: table_clean]")] = None,
     data: Annotated[Path | None, typer.Option(help="dataset folder; default: generate --demos oracle demos")] = None,
-    demos: Annotated[int, typer.Option(help="oracle demonstrations to generate when --data is not given")] = 50,
-    proposer: Annotated[str, typer.Option(
-        help="enumerate | offline | llm | replay; auto: llm when UNIPRED_LLM_BASE_URL is set, else offline")] = "auto",
-    seed: Annotated[int, typer.Option(help="seed of demos, classifier training, samplers")] = 0,
-    derived_aware: Annotated[bool, typer.Option("--derived-aware/--no-derived-aware",
-                                                help="derived-aware selection (off: the prior-work ablation)")] = True,
-    sampler_epochs: Annotated[int, typer.Option(help="training epochs of each sampler")] = 250,
-    no_completion: Annotated[bool, typer.Option("--no-completion", help="llm: skip PDDL completion")] = False,
-    no_feedback: Annotated[bool, typer.Option("--no-feedback", help="llm: no scores in the prompts")] = False,
-    single_shot: Annotated[bool, typer.Option("--single-shot", help="llm: one proposal round only")] = False,
-    no_semantics: Annotated[bool, typer.Option("--no-semantics", help="llm: neutral names in prompts")] = False,
-    llm_base_url: Annotated[str | None, typer.Option(help="OpenAI-compatible endpoint (llm proposer)")] = None,
-    llm_model: Annotated[str | None, typer.Option(help="model name at that endpoint")] = None,
+    demos: Annotated[int | None, typer.Option(
+        help="oracle demonstrations to generate when --data is not given [default: 50]")] = None,
+    proposer: Annotated[str | None, typer.Option(
+        help="enumerate | offline | llm | replay | auto [default: auto: llm when an endpoint is set "
+             "(--llm-base-url, UNIPRED_LLM_BASE_URL), else offline]")] = None,
+    seed: Annotated[int | None, typer.Option(help="seed of demos, classifier training, samplers [default: 0]")] = None,
+    derived_aware: Annotated[bool | None, typer.Option(
+        "--derived-aware/--no-derived-aware",
+        help="derived-aware selection (off: the prior-work ablation) [default: derived-aware]")] = None,
+    epochs: Annotated[int | None, typer.Option(help="training epochs of each classifier [default: 100]")] = None,
+    auto_encoders: Annotated[bool | None, typer.Option(
+        "--auto-encoders/--no-auto-encoders",
+        help="per-type encoders chosen from the data: pointnet for point sets, cnn for image crops (Packing) "
+             "[default: off]")] = None,
+    target: Annotated[int | None, typer.Option(
+        help="stop invention once this many predicates are accepted [default: until the proposer is done]")] = None,
+    max_trainings: Annotated[int | None, typer.Option(
+        help="classifier trainings of invention at most [default: no cap]")] = None,
+    sampler_epochs: Annotated[int | None, typer.Option(help="training epochs of each sampler [default: 250]")] = None,
+    no_completion: Annotated[bool | None, typer.Option("--no-completion", help="llm: skip PDDL completion")] = None,
+    no_feedback: Annotated[bool | None, typer.Option("--no-feedback", help="llm: no scores in the prompts")] = None,
+    single_shot: Annotated[bool | None, typer.Option("--single-shot", help="llm: one proposal round only")] = None,
+    no_semantics: Annotated[bool | None, typer.Option("--no-semantics", help="llm: neutral names in prompts")] = None,
+    llm_base_url: Annotated[str | None, typer.Option(
+        help="OpenAI-compatible endpoint (llm proposer) [default: UNIPRED_LLM_BASE_URL]")] = None,
+    llm_model: Annotated[str | None, typer.Option(
+        help="model name at that endpoint [default: UNIPRED_LLM_MODEL]")] = None,
     llm_api_key_env: Annotated[str | None, typer.Option(help="environment variable holding the API key")] = None,
     llm_timeout: Annotated[float | None, typer.Option(
-        help="seconds one HTTP try may take, connect to last byte (default 120)")] = None,
+        help="seconds one HTTP try may take, connect to last byte [default: 120]")] = None,
     llm_max_calls: Annotated[int | None, typer.Option(
-        help="HTTP tries this run may make, retries included (default 200; 0: no limit)")] = None,
+        help="HTTP tries this run may make, retries included (0: no limit) [default: 200]")] = None,
     llm_max_tokens: Annotated[int | None, typer.Option(
-        help="tokens this run may spend, prompts and answers (default 2000000; 0: no limit)")] = None,
+        help="tokens this run may spend, prompts and answers (0: no limit) [default: 2000000]")] = None,
     llm_max_seconds: Annotated[float | None, typer.Option(
-        help="seconds this run may spend waiting for the LLM, backoff included (default 1800; 0: no limit)")] = None,
+        help="seconds this run may spend waiting for the LLM, backoff included (0: no limit) [default: 1800]")] = None,
     allow_empty_pool: Annotated[bool, typer.Option(
         "--allow-empty-pool", help="build a model even when invention accepted no predicate")] = False,
     replay: Annotated[Path | None, typer.Option(
-        help="replay the LLM transcript of this run folder, no network (give the run's --domain, --demos, "
-             "--seed and llm flags)")] = None,
+        help="replay the LLM transcript of this run folder, no network (give the run's config, e.g. "
+             "--config RUN/config.json)")] = None,
 ) -> None:
-    """Learn predicates, operators and samplers from demonstrations into a run folder."""
-    from rich.console import Console
+    """Learn predicates, operators and samplers from demonstrations into a run folder.
 
-    from envs2d.oracle import demo_source
+    Options come from the config file (--config), then --set, then the named flags; what none of them gives takes its default (shown in brackets). The resolved config is written to RUN/config.json, which --config accepts back (examples/configs/table_clean.toml shows every section)."""  # noqa: E501 (typer keeps line breaks)
+    from unipred_pddl import cli
+    from unipred_pddl.cli.progress import console_display
     from unipred_pddl.errors import InputError
-    from unipred_pddl.learning.config import DataConfig, EndpointConfig, LearnConfig, ProposerConfig
     from unipred_pddl.learning.pipeline import EmptyPoolError, run_pipeline
-    from unipred_pddl.learning.proposers.llm import LLMProposerConfig
-    from unipred_pddl.learning.samplers import SamplerConfig
-    from unipred_pddl.learning.selection import SelectionConfig
     from unipred_pddl.llm import ReplayMiss
 
-    if data is not None and not (data / "manifest.json").is_file():
-        raise _err(f"{data}: not a dataset folder (no manifest.json)")
     _check_llm_limits({"--llm-timeout": (llm_timeout, True), "--llm-max-calls": (llm_max_calls, False),
                        "--llm-max-tokens": (llm_max_tokens, False), "--llm-max-seconds": (llm_max_seconds, False)})
-    env = _env(domain)
-    if replay is not None:
-        proposer = "replay"
-    elif proposer == "auto":
-        from unipred_pddl.learning.proposers.llm import default_proposer
-
-        proposer = "llm" if llm_base_url else default_proposer()
+    given = {name: value for name, value in locals().items() if name in FLAG_PATHS and value is not None}
+    cfg = resolve_config(config, set_ or [], given)
+    if print_config:
+        print(json.dumps(cfg.seeded().to_json(), indent=1, sort_keys=True))  # what config.json will hold
+        return
+    if out is None:
+        raise _err("--out: the run folder is required (or --print-config to see the config)")
+    if cfg.data.data is not None and not (Path(cfg.data.data) / "manifest.json").is_file():
+        raise _err(f"{cfg.data.data}: not a dataset folder (no manifest.json)")
     try:
-        prop = ProposerConfig(
-            name=proposer, transcript=str(replay) if replay is not None else None,
-            llm=LLMProposerConfig(no_completion=no_completion, no_feedback=no_feedback, single_shot=single_shot,
-                                  no_semantics=no_semantics),
-            endpoint=EndpointConfig(base_url=llm_base_url, model=llm_model, api_key_env=llm_api_key_env,
-                                    timeout_s=llm_timeout, max_calls=llm_max_calls, max_total_tokens=llm_max_tokens,
-                                    max_seconds=llm_max_seconds))
-        cfg = LearnConfig(seed=seed, data=DataConfig(domain=domain, data=str(data) if data else None, demos=demos),
-                          proposer=prop, selection=SelectionConfig(derived_aware=derived_aware),
-                          samplers=SamplerConfig(epochs=sampler_epochs))
-    except InputError as e:
-        raise _err(str(e)) from None
-    console = Console(stderr=True)
-    with console.status("starting") as status:
-        def progress(stage: str, msg: str) -> None:
-            status.update(f"[bold]{stage}[/bold]: {msg}")
-            if not msg.startswith("step "):
-                console.log(f"[bold]{stage}[/bold] {msg}")
-
+        from envs2d.oracle import demo_source
+    except ModuleNotFoundError as e:
+        raise _err(cli.missing_dependency(e), EXIT_FAILED) from None
+    env = _env(cfg.data.domain)
+    with console_display(cli.verbosity):
         try:
-            run_pipeline(out, cfg, env.given_domain(), demo_source(env), progress=progress,
-                         allow_empty_pool=allow_empty_pool)
+            run_pipeline(out, cfg, env.given_domain(), demo_source(env), allow_empty_pool=allow_empty_pool)
         except EmptyPoolError as e:
-            raise _err(f"{e}\n{_empty_pool_hint(out, proposer)}", EXIT_FAILED) from None
+            raise _err(f"{e}\n{_empty_pool_hint(out, cfg.proposer.name)}", EXIT_FAILED) from None
         except (InputError, ReplayMiss) as e:  # a replay miss: the options or data differ from the recording
             raise _err(str(e)) from None
         except ModuleNotFoundError as e:
-            raise _err(f"{e} (a pipeline stage is not available in this installation)", 1) from None
+            raise _err(cli.missing_dependency(e), EXIT_FAILED) from None
         except Exception as e:  # a bug, not bad input: exit 1 and say where the traceback is
             raise _internal(e, out / "log.txt") from None
     metrics = json.loads((out / "metrics.json").read_text())
-    console.log(f"selected: {', '.join(metrics.get('selected_predicates', []))}")
     print(json.dumps({k: metrics[k] for k in ("classifier_trainings", "tau_predinv_s", "tau_predsel_s",
-                                              "tau_skill_s", "selected_predicates") if k in metrics}))
+                                              "tau_skill_s", "selected_predicates", "unipred_version")
+                      if k in metrics}))
+
+
+def resolve_config(config_file: Path | None, sets: list[str], flags: dict[str, object]) -> LearnConfig:
+    """The run's ``LearnConfig``: the config file (TOML or JSON), then each ``--set KEY=VALUE``, then
+    the named flags the user gave (``flags``: parameter name -> value, see ``FLAG_PATHS``). The
+    proposer ``auto`` (or none named anywhere) becomes ``llm`` when an endpoint is configured,
+    else ``offline``. Bad input exits 2 with the file (or ``--set``) and the key path."""
+    from unipred_pddl.learning.config import LearnConfig
+
+    tree: dict[str, Any] = {}
+    if config_file is not None:
+        tree = _read_config_file(config_file)
+        _build(LearnConfig, tree, str(config_file))
+    for item in sets:
+        key, eq, text = item.partition("=")
+        if not eq or not key.strip():
+            raise _err(f"--set {item}: expected KEY=VALUE, e.g. --set invention.train.epochs=50")
+        _put(tree, key.strip(), _toml_value(text.strip()), f"--set {item}")
+    if sets:
+        _build(LearnConfig, tree, "--set")
+    for name, value in flags.items():
+        if name == "replay":
+            _put(tree, "proposer.name", "replay", "--replay")
+        _put(tree, FLAG_PATHS[name], str(value) if isinstance(value, Path) else value,
+             "--" + name.replace("_", "-"))
+    prop = tree.get("proposer")
+    if not isinstance(prop, dict) or prop.get("name", "auto") == "auto":
+        from unipred_pddl.learning.proposers.llm import default_proposer
+
+        endpoint = prop.get("endpoint") if isinstance(prop, dict) else None
+        has_url = isinstance(endpoint, dict) and bool(endpoint.get("base_url"))
+        _put(tree, "proposer.name", "llm" if has_url else default_proposer(), "--proposer")
+    return _build(LearnConfig, tree, "command line" if flags or config_file is None else str(config_file))
+
+
+def _read_config_file(path: Path) -> dict[str, Any]:
+    """A TOML file (``.toml``) or a JSON one (anything else, e.g. ``config.json``) as a table."""
+    import tomllib
+
+    try:
+        text = path.read_text(encoding="utf-8")
+    except (OSError, UnicodeDecodeError) as e:
+        raise _err(f"{path}: cannot read the config file ({e})") from None
+    try:
+        doc = tomllib.loads(text) if path.suffix.lower() == ".toml" else json.loads(text)
+    except tomllib.TOMLDecodeError as e:
+        raise _err(f"{path}: not valid TOML: {e}") from None
+    except json.JSONDecodeError as e:
+        raise _err(f"{path}:{e.lineno}:{e.colno}: not valid JSON: {e.msg}") from None
+    if not isinstance(doc, dict):
+        raise _err(f"{path}: expected a table of options at the top, got {type(doc).__name__}")
+    return doc
+
+
+def _toml_value(text: str) -> Any:
+    """``VALUE`` of ``--set KEY=VALUE`` in TOML syntax (``50``, ``true``, ``[64, 64]``, ``"x"``); a
+    bare word that is not TOML is taken as a string (``--set proposer.name=enumerate``)."""
+    import tomllib
+
+    try:
+        return tomllib.loads(f"v = {text}")["v"]
+    except tomllib.TOMLDecodeError:
+        return text
+
+
+def _put(tree: dict[str, Any], path: str, value: Any, source: str) -> None:
+    *parents, leaf = path.split(".")
+    node = tree
+    for i, part in enumerate(parents):
+        child = node.setdefault(part, {})
+        if not isinstance(child, dict):
+            raise _err(f"{source}: {'.'.join(parents[:i + 1])} is an option, not a table of options")
+        node = child
+    node[leaf] = value
+
+
+def _build(cls: type[C], tree: dict[str, Any], source: str) -> C:
+    """``config_from_json`` with its ``ConfigError`` reported as ``SOURCE: key.path: message``."""
+    import re
+
+    from unipred_pddl.learning.config_io import ConfigError, config_from_json
+
+    try:
+        return config_from_json(cls, tree, cls.__name__)
+    except ConfigError as e:
+        msg = re.sub(rf"^{cls.__name__}\.?", "", str(e)).lstrip(": ")
+        # "invention.train: unknown option epoch (known: ...)" -> "invention.train.epoch: unknown option (known: ...)"
+        msg = re.sub(r"^(\S*): unknown option (\S+) \(", lambda m: f"{m[1] + '.' if m[1] else ''}{m[2]}: unknown "
+                     "option (", msg)
+        raise _err(f"{source}: {msg}") from None
 
 
 def _check_llm_limits(flags: dict[str, tuple[float | None, bool]]) -> None:
