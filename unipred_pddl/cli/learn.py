@@ -82,44 +82,44 @@ def learn_cmd(
     print_config: Annotated[bool, typer.Option(
         "--print-config", help="print the resolved config (JSON, as config.json) and exit")] = False,
     domain: Annotated[str | None, typer.Option(
-        help="environment name (see `unipred envs`) or module:Class [default: table_clean]")] = None,
+        help="environment name (see `unipred envs`) or module:Class (default: table_clean)")] = None,
     data: Annotated[Path | None, typer.Option(help="dataset folder; default: generate --demos oracle demos")] = None,
     demos: Annotated[int | None, typer.Option(
-        help="oracle demonstrations to generate when --data is not given [default: 50]")] = None,
+        help="oracle demonstrations to generate when --data is not given (default: 50)")] = None,
     proposer: Annotated[str | None, typer.Option(
-        help="enumerate | offline | llm | replay | auto [default: auto: llm when an endpoint is set "
-             "(--llm-base-url, UNIPRED_LLM_BASE_URL), else offline]")] = None,
-    seed: Annotated[int | None, typer.Option(help="seed of demos, classifier training, samplers [default: 0]")] = None,
+        help="enumerate | offline | llm | replay | auto (default: auto: llm when an endpoint is set "
+             "(--llm-base-url, UNIPRED_LLM_BASE_URL), else offline)")] = None,
+    seed: Annotated[int | None, typer.Option(help="seed of demos, classifier training, samplers (default: 0)")] = None,
     derived_aware: Annotated[bool | None, typer.Option(
         "--derived-aware/--no-derived-aware",
-        help="derived-aware selection (off: the prior-work ablation) [default: derived-aware]")] = None,
-    epochs: Annotated[int | None, typer.Option(help="training epochs of each classifier [default: 100]")] = None,
+        help="derived-aware selection (off: the prior-work ablation) (default: derived-aware)")] = None,
+    epochs: Annotated[int | None, typer.Option(help="training epochs of each classifier (default: 100)")] = None,
     auto_encoders: Annotated[bool | None, typer.Option(
         "--auto-encoders/--no-auto-encoders",
         help="per-type encoders chosen from the data: pointnet for point sets, cnn for image crops (Packing) "
-             "[default: off]")] = None,
+             "(default: off)")] = None,
     target: Annotated[int | None, typer.Option(
-        help="stop invention once this many predicates are accepted [default: until the proposer is done]")] = None,
+        help="stop invention once this many predicates are accepted (default: until the proposer is done)")] = None,
     max_trainings: Annotated[int | None, typer.Option(
-        help="classifier trainings of invention at most [default: no cap]")] = None,
-    sampler_epochs: Annotated[int | None, typer.Option(help="training epochs of each sampler [default: 250]")] = None,
+        help="classifier trainings of invention at most (default: no cap)")] = None,
+    sampler_epochs: Annotated[int | None, typer.Option(help="training epochs of each sampler (default: 250)")] = None,
     no_completion: Annotated[bool | None, typer.Option("--no-completion", help="llm: skip PDDL completion")] = None,
     no_feedback: Annotated[bool | None, typer.Option("--no-feedback", help="llm: no scores in the prompts")] = None,
     single_shot: Annotated[bool | None, typer.Option("--single-shot", help="llm: one proposal round only")] = None,
     no_semantics: Annotated[bool | None, typer.Option("--no-semantics", help="llm: neutral names in prompts")] = None,
     llm_base_url: Annotated[str | None, typer.Option(
-        help="OpenAI-compatible endpoint (llm proposer) [default: UNIPRED_LLM_BASE_URL]")] = None,
+        help="OpenAI-compatible endpoint (llm proposer) (default: UNIPRED_LLM_BASE_URL)")] = None,
     llm_model: Annotated[str | None, typer.Option(
-        help="model name at that endpoint [default: UNIPRED_LLM_MODEL]")] = None,
+        help="model name at that endpoint (default: UNIPRED_LLM_MODEL)")] = None,
     llm_api_key_env: Annotated[str | None, typer.Option(help="environment variable holding the API key")] = None,
     llm_timeout: Annotated[float | None, typer.Option(
-        help="seconds one HTTP try may take, connect to last byte [default: 120]")] = None,
+        help="seconds one HTTP try may take, connect to last byte (default: 120)")] = None,
     llm_max_calls: Annotated[int | None, typer.Option(
-        help="HTTP tries this run may make, retries included (0: no limit) [default: 200]")] = None,
+        help="HTTP tries this run may make, retries included (0: no limit) (default: 200)")] = None,
     llm_max_tokens: Annotated[int | None, typer.Option(
-        help="tokens this run may spend, prompts and answers (0: no limit) [default: 2000000]")] = None,
+        help="tokens this run may spend, prompts and answers (0: no limit) (default: 2000000)")] = None,
     llm_max_seconds: Annotated[float | None, typer.Option(
-        help="seconds this run may spend waiting for the LLM, backoff included (0: no limit) [default: 1800]")] = None,
+        help="seconds this run may spend waiting for the LLM, backoff included (0: no limit) (default: 1800)")] = None,
     allow_empty_pool: Annotated[bool, typer.Option(
         "--allow-empty-pool", help="build a model even when invention accepted no predicate")] = False,
     replay: Annotated[Path | None, typer.Option(
@@ -128,7 +128,7 @@ def learn_cmd(
 ) -> None:
     """Learn predicates, operators and samplers from demonstrations into a run folder.
 
-    Options come from the config file (--config), then --set, then the named flags; what none of them gives takes its default (shown in brackets). The resolved config is written to RUN/config.json, which --config accepts back (examples/configs/table_clean.toml shows every section)."""  # noqa: E501 (typer keeps line breaks)
+    Options come from the config file (--config), then --set, then the named flags; what none of them gives takes its default (each option's help states it). The resolved config is written to RUN/config.json, which --config accepts back (examples/configs/table_clean.toml shows every section)."""  # noqa: E501 (typer keeps line breaks)
     from unipred_pddl import cli
     from unipred_pddl.cli.progress import console_display
     from unipred_pddl.errors import InputError
@@ -251,10 +251,10 @@ def _build(cls: type[C], tree: dict[str, Any], source: str) -> C:
     try:
         return config_from_json(cls, tree, cls.__name__)
     except ConfigError as e:
-        msg = re.sub(rf"^{cls.__name__}\.?", "", str(e)).lstrip(": ")
-        # "invention.train: unknown option epoch (known: ...)" -> "invention.train.epoch: unknown option (known: ...)"
-        msg = re.sub(r"^(\S*): unknown option (\S+) \(", lambda m: f"{m[1] + '.' if m[1] else ''}{m[2]}: unknown "
-                     "option (", msg)
+        # "LearnConfig.invention.train: unknown option epoch (known: ...)" -> "invention.train.epoch: unknown option
+        # (known: ...)"; the root's name is left out of every path
+        msg = re.sub(r"^(\S+): unknown option (\S+) \(", r"\1.\2: unknown option (", str(e))
+        msg = re.sub(rf"^{cls.__name__}[.:]\s*", "", msg)
         raise _err(f"{source}: {msg}") from None
 
 

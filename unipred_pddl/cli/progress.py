@@ -88,7 +88,7 @@ class ConsoleDisplay(logging.Handler):
             self.handleError(record)
 
     def _line(self, record: logging.LogRecord, stage: str, suffix: str = "") -> str:
-        level = "" if record.levelno == logging.INFO else f"{record.levelname.lower()}: "
+        level = f"{record.levelname.lower()}: " if record.levelno >= logging.WARNING else ""
         where = f"{stage}: " if stage else ""
         return f"{time.strftime('%H:%M:%S')} {level}{where}{record.getMessage()}{suffix}"
 
