@@ -67,7 +67,16 @@ def test_interrupted_run_resumes_and_retrains_nothing_finished(tmp_path: Path) -
     assert calls["invent"] == 1
     assert not any(m.startswith(("inventing", "hill climbing", "operators and")) for _, m in seen)
     assert (run / "model" / "model.json").stat().st_mtime_ns == stamp
-    assert "stage selection finished" in (run / "log.txt").read_text()
+    log = (run / "log.txt").read_text()
+    assert "stage selection finished in" in log and "stage skills finished in" in log
+    assert "unipred.learning.selection: step 1: added" in log  # the selection's own events
+    assert "run stopped after" in log and "Interrupt" in log and "run finished in" in log
+    from unipred_pddl import version
+
+    versions = json.loads((run / "versions.json").read_text())
+    assert versions["unipred_pddl"] == version() and "git_commit" in versions and "resumed_with" not in versions
+    assert metrics["unipred_version"] == version()
+    assert LearnConfig.from_json(json.loads((run / "config.json").read_text())) == cfg.seeded()
 
 
 def test_a_run_folder_refuses_a_different_config(tmp_path: Path) -> None:
