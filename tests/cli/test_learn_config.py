@@ -191,8 +191,7 @@ def test_plain_lines_are_throttled_and_carry_counts_and_an_eta() -> None:
         log.warning("careful")
     lines = stream.getvalue().splitlines()
     assert [ln.split(" ", 1)[1] for ln in lines] == [
-        "data: collecting", "selection: candidate 1 [1/100]", "selection: candidate 100 [100/100]",
-        "warning: careful"]
+        "data: collecting", "selection: candidate 1 [1/100]", "warning: careful"]
     stream = io.StringIO()
     with console_display(-1, stream=stream, live=False, interval=0.0):
         log.info("an event")

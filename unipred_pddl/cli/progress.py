@@ -111,9 +111,7 @@ class ConsoleDisplay(logging.Handler):
         if start is None or done < start[1]:
             self._first_tick[stage] = start = (now, done)
         final = total is not None and done >= total
-        if self.show_level > logging.INFO:
-            return
-        if not final and now - self._last_line.get(stage, -1e9) < self.interval:
+        if self.show_level > logging.INFO or now - self._last_line.get(stage, -1e9) < self.interval:
             return
         self._last_line[stage] = now
         count = f"[{done}/{total}" if total is not None else f"[{done}"

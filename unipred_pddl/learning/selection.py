@@ -179,7 +179,7 @@ class Selector:
             scores: dict[str, float] = {}
             for i, c in enumerate(candidates):
                 scores[c] = self.evaluate([*selected, c], forms).J
-                log.debug("step %d: %s J=%.4g", step + 1, c, scores[c],
+                log.debug("step %d: scored %s, J=%.4g", step + 1, c, scores[c],
                           extra={"stage": "selection", "progress": (i + 1, len(candidates))})
                 if progress is not None:
                     progress(step, c, scores[c])
