@@ -73,10 +73,11 @@ def record_env(run: Path | str, env: Env) -> dict[str, Any] | None:
     directly. Returns the record."""
     from unipred_pddl.learning.model import LearnedModel
 
-    if env.env_spec is None:
+    folder = _model_folder(run)
+    if env.env_spec is None or not (folder / "model.json").is_file():  # built directly, or no model (yet)
         return None
     record = env.env_spec.to_json()
-    LearnedModel.record_env_spec(_model_folder(run), record)
+    LearnedModel.record_env_spec(folder, record)
     return record
 
 
