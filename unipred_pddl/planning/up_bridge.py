@@ -333,18 +333,104 @@ def solve_with_up_bounded(task: Task, engine: str, deadline: Deadline) -> Extern
                               planner=planner, message=str(value).strip().splitlines()[0] if value else "")
 
 
+# The compilations UP offers for the features a classical planner may lack, in the order they are
+# tried: removing quantifiers yields disjunctions (an existential over objects) and conjunctions,
+# removing conditional effects yields more conditions, removing disjunctions splits actions, and
+# negative conditions are removed last, once no other compiler adds new ones.
+COMPILATION_ORDER: tuple[tuple[str, tuple[str, ...]], ...] = (
+    ("QUANTIFIERS_REMOVING", ("EXISTENTIAL_CONDITIONS", "UNIVERSAL_CONDITIONS", "FORALL_EFFECTS")),
+    ("CONDITIONAL_EFFECTS_REMOVING", ("CONDITIONAL_EFFECTS",)),
+    ("DISJUNCTIVE_CONDITIONS_REMOVING", ("DISJUNCTIVE_CONDITIONS",)),
+    ("NEGATIVE_CONDITIONS_REMOVING", ("NEGATIVE_CONDITIONS",)),
+)
+
+
+class EngineCannotTake(UnsupportedForUP):
+    """The engine does not support the problem's kind, even after UP's compilers ran."""
+
+
+def kind_features(kind: Any) -> set[str]:
+    """The feature names of a UP ``ProblemKind`` (``NEGATIVE_CONDITIONS``, ``ACTION_COSTS``, ...)."""
+    return {str(f) for f in kind.features}
+
+
+def compile_for_engine(problem: Any, engine: str) -> tuple[Any, list[str], list[Any]]:
+    """``problem`` transformed by UP's compilers until ``engine`` supports its kind.
+
+    Each compilation of :data:`COMPILATION_ORDER` runs only when the problem (as compiled so far)
+    has one of the features it removes and the engine lacks that feature; the engine's
+    ``supports(kind)`` is checked before each step and at the end. Returns the compiled problem,
+    the names of the compilers applied, and their ``map_back_action_instance`` functions in the
+    order they must be applied to a plan of the compiled problem (last compiler first). Raises
+    :class:`EngineCannotTake` naming the features the engine still lacks."""
+    from unified_planning.engines import CompilationKind
+    from unified_planning.exceptions import UPNoSuitableEngineAvailableException
+    from unified_planning.shortcuts import Compiler, get_environment
+
+    planner_cls = get_environment().factory.engine(engine)
+    supported = kind_features(planner_cls.supported_kind())
+    applied: list[str] = []
+    map_backs: list[Any] = []
+    for kind_name, removes in COMPILATION_ORDER:
+        if planner_cls.supports(problem.kind):
+            break
+        present = kind_features(problem.kind)
+        if not any(f in present and f not in supported for f in removes):
+            continue
+        compilation = getattr(CompilationKind, kind_name)
+        try:
+            with Compiler(problem_kind=problem.kind, compilation_kind=compilation) as compiler:
+                result = compiler.compile(problem, compilation)
+                applied.append(compiler.name)
+        except UPNoSuitableEngineAvailableException:
+            continue  # no installed compiler takes this kind; the final check reports what is lacking
+        problem = result.problem
+        map_backs.insert(0, result.map_back_action_instance)
+    if not planner_cls.supports(problem.kind):
+        lacking = sorted(kind_features(problem.kind) - supported)
+        after = f" after {', '.join(applied)}" if applied else ""
+        raise EngineCannotTake(f"engine {engine} does not support this problem{after}: it lacks "
+                               f"{', '.join(lacking) or 'a feature of the problem kind'} "
+                               f"(problem kind: {', '.join(sorted(kind_features(problem.kind)))})")
+    return problem, applied, map_backs
+
+
+def map_plan_back(plan: Any, map_backs: list[Any]) -> Any:
+    """A plan of the compiled problem as a plan of the original one (``map_backs`` from
+    :func:`compile_for_engine`, applied in the order given)."""
+    for map_back in map_backs:
+        plan = plan.replace_action_instances(map_back)
+    return plan
+
+
 def solve_with_up(
     task: Task, engine: str = "fast-downward", *, timeout: float | None = 60.0
 ) -> ExternalPlanResult:
-    """Translate and solve with the named UP one-shot planner engine."""
+    """Translate, compile for the engine (:func:`compile_for_engine`) and solve with the named UP
+    one-shot planner engine. An engine that rejects the problem anyway (``NotImplementedError`` or
+    UP's unsupported-problem errors) gives status ``unsupported`` with the problem's kind."""
+    import warnings
+
     start = time.perf_counter()
     from unified_planning.engines import PlanGenerationResultStatus as S
+    from unified_planning.exceptions import UPNoSuitableEngineAvailableException, UPUnsupportedProblemTypeError
     from unified_planning.shortcuts import OneshotPlanner, get_environment
 
     get_environment().credits_stream = None
     tr = UPTranslation(task)
-    with OneshotPlanner(name=engine) as planner:
-        result = planner.solve(tr.problem, timeout=timeout)
+    planner_name = f"up:{engine}"
+    problem, applied, map_backs = compile_for_engine(tr.problem, engine)
+    try:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")  # e.g. "Pyperplan does not support timeout": the deadline covers it
+            with OneshotPlanner(name=engine) as planner:
+                result = planner.solve(problem, timeout=timeout)
+    except (NotImplementedError, UPUnsupportedProblemTypeError, UPNoSuitableEngineAvailableException) as e:
+        detail = str(e).strip().splitlines()[0] if str(e).strip() else type(e).__name__
+        return ExternalPlanResult(
+            "unsupported", seconds=time.perf_counter() - start, planner=planner_name,
+            message=f"engine {engine} cannot solve this problem ({detail}); problem kind: "
+                    f"{', '.join(sorted(kind_features(problem.kind)))}")
     seconds = time.perf_counter() - start
     status_map = {
         S.SOLVED_SATISFICING: "solved",
@@ -356,9 +442,10 @@ def solve_with_up(
         S.UNSUPPORTED_PROBLEM: "unsupported",
     }
     status = status_map.get(result.status, "error")
+    stats = {"compilers": float(len(applied))}
     if status == "solved" and result.plan is not None:
-        steps = tr.plan_back(result.plan)
-        return ExternalPlanResult("solved", steps, float(len(steps)), seconds, planner=f"up:{engine}")
+        steps = tr.plan_back(map_plan_back(result.plan, map_backs))
+        return ExternalPlanResult("solved", steps, float(len(steps)), seconds, planner=planner_name,
+                                  message="compiled with " + ", ".join(applied) if applied else "", stats=stats)
     msg = "; ".join(str(m) for m in getattr(result, "log_messages", []) or [])[:500]
-    return ExternalPlanResult(status, seconds=seconds, planner=f"up:{engine}", message=msg)
-
+    return ExternalPlanResult(status, seconds=seconds, planner=planner_name, message=msg, stats=stats)
