@@ -216,6 +216,10 @@ def export_cmd(
     split: Annotated[str, typer.Option(help="task distribution of the problems")] = "test",
     seed: Annotated[int, typer.Option(help="task k uses seed (seed, 1000000 + k)")] = 0,
     domain: Annotated[str | None, typer.Option(help=_DOMAIN_OVERRIDE_HELP)] = None,
+    inline_derived: Annotated[bool, typer.Option(
+        "--inline-derived",
+        help="compile the :derived axioms away (each derived atom replaced by its definition), for planners "
+             "without axioms: unified-planning's PDDLReader, pyperplan; recursive axioms are an error")] = False,
 ) -> None:
     """Write the learned domain (predicates, :derived axioms, operators) and grounded problems."""
     import numpy as np
@@ -238,7 +242,10 @@ def export_cmd(
     for k in range(tasks):
         t = env.sample_task(split, np.random.default_rng([seed, EVAL_OFFSET + k]))
         problems.append((f"{split}-{k:03d}-{t.name}", env.observe(t.init), t.goal))
-    paths = model.export_pddl(out, problems)
+    try:
+        paths = model.export_pddl(out, problems, inline_derived=inline_derived)
+    except InputError as e:  # recursive axioms with --inline-derived
+        raise _err(str(e)) from None
     for p in paths:
         print(p)
 

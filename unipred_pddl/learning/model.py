@@ -157,21 +157,32 @@ class LearnedModel:
 
         return write_domain(self.domain)
 
-    def export_pddl(self, out_dir: Path | str, problems: Sequence[tuple[str, State, Sequence[Sequence[str]]]] = ()
-                    ) -> list[Path]:
-        """Write ``domain.pddl`` and one ``problems/<name>.pddl`` per ``(name, state, goal)``."""
-        from unipred_pddl.pddl_io import write_problem
+    def export_pddl(self, out_dir: Path | str, problems: Sequence[tuple[str, State, Sequence[Sequence[str]]]] = (),
+                    inline_derived: bool = False) -> list[Path]:
+        """Write ``domain.pddl`` and one ``problems/<name>.pddl`` per ``(name, state, goal)``.
 
+        With ``inline_derived`` the domain has no ``:derived`` axioms: each derived atom in a
+        precondition, effect condition or goal is replaced by its definition
+        (``logic.inline.domain_without_axioms``), so planners without axiom support (pyperplan,
+        unified-planning's reader) read it; the plans are the same. Recursive axioms cannot be
+        inlined and raise ``RecursiveAxiomsError`` (an ``InputError``) naming the cycle, before
+        anything is written."""
+        from unipred_pddl.logic.inline import domain_without_axioms, problem_without_axioms
+        from unipred_pddl.pddl_io import write_domain, write_problem
+
+        domain = domain_without_axioms(self.domain) if inline_derived else self.domain
         out = Path(out_dir)
         out.mkdir(parents=True, exist_ok=True)
-        write_text(out / "domain.pddl", self.domain_pddl())
+        write_text(out / "domain.pddl", write_domain(domain))
         paths = [out / "domain.pddl"]
         if problems:
             (out / "problems").mkdir(exist_ok=True)
         for name, state, goal in problems:
             p = self.problem(state, goal, name)
+            if inline_derived:
+                p = problem_without_axioms(p, self.domain)
             path = out / "problems" / f"{p.name}.pddl"
-            write_text(path, write_problem(p, self.domain))
+            write_text(path, write_problem(p, domain))
             paths.append(path)
         return paths
 

@@ -9,10 +9,12 @@ Only non-recursive axioms can be inlined; recursive ones raise ``RecursiveAxioms
 from __future__ import annotations
 
 from collections.abc import Iterable, Mapping
+from dataclasses import replace
 from itertools import count
 
 from ..errors import InputError
 from .axioms import Axiom
+from .domain import Domain, Problem
 from .formulas import (
     And,
     Equals,
@@ -100,3 +102,44 @@ def _rename_bound(f: Formula, fresh: count) -> Formula:
     if isinstance(f, Imply):
         return Imply(_rename_bound(f.antecedent, fresh), _rename_bound(f.consequent, fresh))
     return f
+
+
+def check_not_recursive(axioms: Iterable[Axiom]) -> None:
+    """Raise ``RecursiveAxiomsError`` (naming the cycle) if any derived predicate depends on itself,
+    whether or not an operator or goal uses it."""
+    axioms = tuple(axioms)
+    for ax in axioms:
+        inline_derived(Atom(ax.predicate, ax.head_variables), axioms)
+
+
+def domain_without_axioms(domain: Domain) -> Domain:
+    """``domain`` with its derived predicates compiled away: every derived atom in a precondition or
+    effect condition replaced by its inlined definition (:func:`inline_derived`), the axioms and the
+    derived predicates dropped, and ``:derived-predicates`` removed from the requirements (the
+    writer adds the finer ones the inlined formulas need, e.g. ``:existential-preconditions``).
+    Recursive axioms raise ``RecursiveAxiomsError``. The result has the same plans as ``domain``."""
+    if not domain.axioms:
+        return domain
+    check_not_recursive(domain.axioms)
+    derived = {ax.predicate for ax in domain.axioms}
+
+    def inlined(f: Formula) -> Formula:
+        return inline_derived(f, domain.axioms)
+
+    operators = tuple(
+        replace(op, precondition=inlined(op.precondition),
+                effects=tuple(replace(e, condition=inlined(e.condition)) for e in op.effects))
+        for op in domain.operators)
+    return replace(domain, operators=operators, axioms=(),
+                   predicates=tuple(p for p in domain.predicates if p not in derived),
+                   requirements=tuple(r for r in domain.requirements if r != ":derived-predicates"))
+
+
+def problem_without_axioms(problem: Problem, domain: Domain) -> Problem:
+    """``problem`` for :func:`domain_without_axioms` of ``domain``: the goal inlined and any derived
+    atoms left out of the initial state (they are defined, not stated)."""
+    if not domain.axioms:
+        return problem
+    derived = {ax.predicate for ax in domain.axioms}
+    return replace(problem, goal=inline_derived(problem.goal, domain.axioms),
+                   init=frozenset(a for a in problem.init if a.predicate not in derived))
