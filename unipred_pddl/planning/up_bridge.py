@@ -360,8 +360,9 @@ def compile_for_engine(problem: Any, engine: str) -> tuple[Any, list[str], list[
     Each compilation of :data:`COMPILATION_ORDER` runs only when the problem (as compiled so far)
     has one of the features it removes and the engine lacks that feature; the engine's
     ``supports(kind)`` is checked before each step and at the end. Returns the compiled problem,
-    the names of the compilers applied, and their ``map_back_action_instance`` functions in the
-    order they must be applied to a plan of the compiled problem (last compiler first). Raises
+    the compilation kinds applied (e.g. ``QUANTIFIERS_REMOVING``), and their compilers'
+    ``map_back_action_instance`` functions in the order they must be applied to a plan of the
+    compiled problem (last compiler first). Raises
     :class:`EngineCannotTake` naming the features the engine still lacks."""
     from unified_planning.engines import CompilationKind
     from unified_planning.exceptions import UPNoSuitableEngineAvailableException
@@ -381,7 +382,7 @@ def compile_for_engine(problem: Any, engine: str) -> tuple[Any, list[str], list[
         try:
             with Compiler(problem_kind=problem.kind, compilation_kind=compilation) as compiler:
                 result = compiler.compile(problem, compilation)
-                applied.append(compiler.name)
+            applied.append(kind_name)
         except UPNoSuitableEngineAvailableException:
             continue  # no installed compiler takes this kind; the final check reports what is lacking
         problem = result.problem
