@@ -146,3 +146,78 @@ def test_a_missing_planner_exits_1_with_its_message(monkeypatch: pytest.MonkeyPa
     assert run("plan", [DOMAIN, TRAIN, "--planner", "fd"]) == 1
     err = capsys.readouterr().err
     assert "error: Fast Downward not found" in err and "internal error" not in err
+
+
+def _installed(package: str) -> bool:
+    import importlib.util
+
+    return importlib.util.find_spec(package) is not None
+
+
+@pytest.mark.skipif(not _installed("up_pyperplan"), reason="the unified-planning engine pyperplan is not installed")
+def test_up_pyperplan_solves_table_clean_after_compiling() -> None:
+    res = runner.invoke(app, ["plan", DOMAIN, TRAIN, "--planner", "up:pyperplan", "--validate", "--json"])
+    assert res.exit_code == 0, res.output
+    out = json.loads(res.output)
+    assert out["status"] == "solved" and out["validation"]["valid"]
+    assert "QUANTIFIERS_REMOVING" in out["message"] and "NEGATIVE_CONDITIONS_REMOVING" in out["message"]
+
+
+@pytest.mark.skipif(not _installed("up_pyperplan"), reason="the unified-planning engine pyperplan is not installed")
+def test_an_engine_lacking_a_feature_exits_1_naming_it(capsys: pytest.CaptureFixture[str]) -> None:
+    from unipred_pddl.cli.plan import run
+
+    base = find_benchmarks() / "strips" / "sokoban-opt08-strips"
+    assert run("plan", [str(base / "domain.pddl"), str(base / "p01.pddl"), "--planner", "up:pyperplan"]) == 1
+    captured = capsys.readouterr()
+    assert "unsupported" in captured.out and "lacks ACTIONS_COST" in captured.out
+    assert "Traceback" not in captured.out + captured.err
+
+
+@pytest.mark.parametrize("flags", [["--fd-alias", "lama-first"], ["--fd-search", "astar(blind())"]])
+def test_fd_search_and_alias_reach_the_driver(flags: list[str]) -> None:
+    res = runner.invoke(app, ["plan", DOMAIN, TRAIN, "--planner", "fd", *flags, "--validate", "--json"])
+    assert res.exit_code == 0, res.output
+    out = json.loads(res.output)
+    assert out["status"] == "solved" and out["validation"]["valid"]
+    if flags[0] == "--fd-search":  # blind A* is optimal: 10 steps (see test_plan_json_is_solved_and_validated)
+        assert out["length"] == 10
+
+
+def test_fd_alias_is_passed_and_search_is_not(monkeypatch: pytest.MonkeyPatch) -> None:
+    from unipred_pddl.cli.plan import run
+    from unipred_pddl.planning import fd
+
+    seen: list[list[str]] = []
+
+    def record(cmd: list[str], cwd: Path, deadline: object) -> tuple[int, str]:
+        seen.append(cmd)
+        return 12, "search incomplete"
+
+    monkeypatch.setattr(fd, "_run_bounded", record)
+    assert run("plan", [DOMAIN, TRAIN, "--planner", "fd", "--fd-alias", "seq-opt-lmcut"]) == 1
+    cmd = seen[0]
+    assert cmd[cmd.index("--alias") + 1] == "seq-opt-lmcut" and "--search" not in cmd
+    run("plan", [DOMAIN, TRAIN, "--planner", "fd", "--fd-search", "astar(lmcut())"])
+    assert seen[1][-2:] == ["--search", "astar(lmcut())"] and "--alias" not in seen[1]
+
+
+@pytest.mark.parametrize("flags,message", [
+    (["--planner", "fd", "--fd-alias", "no-such-alias"], "unknown Fast Downward alias 'no-such-alias'; aliases: lama"),
+    (["--planner", "gbfs", "--fd-alias", "lama-first"], "--fd-search and --fd-alias are for --planner fd"),
+    (["--planner", "fd", "--fd-alias", "lama-first", "--fd-search", "astar(blind())"], "not both"),
+])
+def test_bad_fd_flags_exit_2_naming_them(flags: list[str], message: str, capsys: pytest.CaptureFixture[str]) -> None:
+    from unipred_pddl.cli.plan import run
+
+    assert run("plan", [DOMAIN, TRAIN, *flags]) == 2
+    err = capsys.readouterr().err
+    assert message in err
+
+
+def test_plan_help_documents_the_fd_flags(capsys: pytest.CaptureFixture[str]) -> None:
+    from unipred_pddl.cli.plan import run
+
+    assert run("plan", ["--help"]) == 0
+    text = " ".join(capsys.readouterr().out.split())
+    assert "--fd-search SEARCH" in text and "--fd-alias ALIAS" in text and "--show-aliases" in text

@@ -53,3 +53,22 @@ def test_plan_file_parsing_reads_cost_and_skips_comments() -> None:
     steps, cost = parse_plan_names("; a comment\n(Move A B)\n  (pick x)\n; cost = 7 (general cost)\n")
     assert steps == (("move", ("a", "b")), ("pick", ("x",)))
     assert cost == 7.0
+
+
+def test_an_anytime_alias_gives_its_last_and_best_plan(tmp_path: Path) -> None:
+    """lama writes plan.txt.1, plan.txt.2, ...: the last one is read."""
+    from unipred_pddl.planning.fd import _best_plan_file
+
+    (tmp_path / "plan.txt.1").write_text("(a)\n(b)\n")
+    (tmp_path / "plan.txt.2").write_text("(a)\n")
+    (tmp_path / "plan.txt.10").write_text("(c)\n")
+    assert _best_plan_file(tmp_path / "plan.txt").name == "plan.txt.10"
+    (tmp_path / "plan.txt").write_text("(d)\n")
+    assert _best_plan_file(tmp_path / "plan.txt").name == "plan.txt"
+
+
+def test_lama_alias_solves_table_clean() -> None:
+    res = solve_files(TC / "oracle.pddl", TC / "problems" / "train-2toys.pddl", alias="lama", timeout=20)
+    assert res.solved, res.message
+    task = read_task(TC / "oracle.pddl", TC / "problems" / "train-2toys.pddl")
+    assert validate_plan(task, res.plan).valid

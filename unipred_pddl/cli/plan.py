@@ -69,8 +69,15 @@ def parse_timeout(text: str) -> float | None:
     return None if math.isinf(value) else value
 
 
-def _check_planner(planner: str, heuristic: str) -> None:
-    """Reject an unknown planner, heuristic or unified-planning engine before reading the files."""
+def _check_planner(planner: str, heuristic: str, fd_search: str | None = None, fd_alias: str | None = None) -> None:
+    """Reject an unknown planner, heuristic, unified-planning engine or Fast Downward alias (and
+    Fast Downward flags with another planner) before reading the files."""
+    if (fd_search is not None or fd_alias is not None) and planner != "fd":
+        raise InputError("--fd-search and --fd-alias are for --planner fd")
+    if fd_search is not None and fd_alias is not None:
+        raise InputError("give --fd-search or --fd-alias, not both (an alias sets the search)")
+    if fd_search is not None and not fd_search.strip():
+        raise InputError("--fd-search: expected a Fast Downward search, e.g. 'astar(lmcut())'")
     if planner in ("gbfs", "astar"):
         from ..planning.heuristics import HEURISTICS
 
@@ -80,7 +87,12 @@ def _check_planner(planner: str, heuristic: str) -> None:
         from ..planning.up_bridge import check_engine
 
         check_engine(planner[3:])
-    elif planner != "fd":
+    elif planner == "fd":
+        if fd_alias is not None:
+            from ..planning.fd import check_alias
+
+            check_alias(fd_alias)
+    else:
         raise InputError(f"unknown planner {planner!r}: use gbfs, astar, fd or up:<engine>")
 
 
@@ -104,7 +116,7 @@ def _read(domain: Path, problem: Path, as_json: bool) -> Any:
 
 
 def _run_planner(task: Any, domain: Path, problem: Path, planner: str, heuristic: str,
-                 deadline: Deadline) -> dict[str, Any]:
+                 deadline: Deadline, fd_search: str | None = None, fd_alias: str | None = None) -> dict[str, Any]:
     """One result shape for every planner: status, plan (list of steps), cost, stats."""
     if planner in ("gbfs", "astar"):
         from ..planning.search import plan
@@ -115,9 +127,9 @@ def _run_planner(task: Any, domain: Path, problem: Path, planner: str, heuristic
         return {"status": res.status, "planner": planner, "heuristic": heuristic, "plan": steps,
                 "cost": res.cost, "stats": res.stats.as_dict(), "message": res.reason}
     if planner == "fd":
-        from ..planning.fd import solve_files
+        from ..planning.fd import DEFAULT_SEARCH, solve_files
 
-        ext = solve_files(domain, problem, deadline=deadline)
+        ext = solve_files(domain, problem, deadline=deadline, search=fd_search or DEFAULT_SEARCH, alias=fd_alias)
     else:  # up:<engine>, checked by _check_planner
         from ..planning.up_bridge import solve_with_up_bounded
 
@@ -131,9 +143,11 @@ def _fmt_step(step: tuple[str, tuple[str, ...]]) -> str:
 
 
 def plan_cmd(domain: Path, problem: Path, planner: str = "gbfs", heuristic: str = "hadd+hff",
-             timeout: float | str | None = 60.0, validate: bool = False, as_json: bool = False) -> int:
+             timeout: float | str | None = 60.0, validate: bool = False, as_json: bool = False,
+             fd_search: str | None = None, fd_alias: str | None = None) -> int:
     """Plan a PDDL task and print the plan and statistics; ``timeout`` (seconds, ``None`` = no
-    limit) covers the whole command."""
+    limit) covers the whole command. ``fd_search`` / ``fd_alias`` go to Fast Downward's driver
+    (``--search`` / ``--alias``) with ``planner="fd"``."""
     from ..planning.deadline import Deadline
 
     try:
@@ -141,7 +155,7 @@ def plan_cmd(domain: Path, problem: Path, planner: str = "gbfs", heuristic: str 
         if limit is not None:
             limit = parse_timeout(repr(float(limit)))
         deadline = Deadline(limit)
-        _check_planner(planner, heuristic)
+        _check_planner(planner, heuristic, fd_search, fd_alias)
     except InputError as e:
         raise _fail(_input_message(e), as_json) from None
     except ToolMissingError as e:  # e.g. unified-planning not installed: not the user's input
@@ -152,7 +166,7 @@ def plan_cmd(domain: Path, problem: Path, planner: str = "gbfs", heuristic: str 
         out: dict[str, Any] = {"status": "timeout", "planner": planner, "plan": [], "cost": None, "stats": {},
                                "message": str(deadline.exceeded(phase))}
     else:
-        out = _plan_read_task(task, domain, problem, planner, heuristic, deadline, as_json)
+        out = _plan_read_task(task, domain, problem, planner, heuristic, deadline, as_json, fd_search, fd_alias)
     if validate and out["status"] == "solved":
         from ..planning.validate import validate_plan
 
@@ -180,9 +194,9 @@ def _finite(x: Any) -> Any:
 
 
 def _plan_read_task(task: Any, domain: Path, problem: Path, planner: str, heuristic: str, deadline: Deadline,
-                    as_json: bool) -> dict[str, Any]:
+                    as_json: bool, fd_search: str | None = None, fd_alias: str | None = None) -> dict[str, Any]:
     try:
-        return _run_planner(task, domain, problem, planner, heuristic, deadline)
+        return _run_planner(task, domain, problem, planner, heuristic, deadline, fd_search, fd_alias)
     except InputError as e:  # a flag, or e.g. unstratifiable axioms or a cost found while grounding
         raise _fail(_input_message(e), as_json) from None
     except ToolMissingError as e:  # e.g. Fast Downward not installed: not the user's input
@@ -243,6 +257,14 @@ def _parser(command: str) -> argparse.ArgumentParser:
                         help="one time limit in seconds for the whole command (reading, grounding, search); "
                              "a positive number, or inf for none (default 60); 0, negative or nan is an error")
         ap.add_argument("--validate", action="store_true", help="check the plan with our validator")
+        ap.add_argument("--fd-search", metavar="SEARCH", default=None,
+                        help="with --planner fd: Fast Downward search, passed to its driver as --search, e.g. "
+                             "'astar(lmcut())' (default 'lazy_greedy([ff()], preferred=[ff()])', which accepts "
+                             "axioms; lmcut and other heuristics reject domains with :derived)")
+        ap.add_argument("--fd-alias", metavar="ALIAS", default=None,
+                        help="with --planner fd: a Fast Downward configuration alias, passed as --alias, e.g. "
+                             "lama-first or seq-opt-lmcut (the driver lists them with --show-aliases; an unknown "
+                             "one is an error listing them)")
     else:
         ap = argparse.ArgumentParser(prog="unipred validate",
                                      description="Check a plan; report the first failing step.")
@@ -261,7 +283,8 @@ def run(command: str, argv: list[str]) -> int:
         return int(e.code or 0)
     try:
         if command == "plan":
-            return plan_cmd(ns.domain, ns.problem, ns.planner, ns.heuristic, ns.timeout, ns.validate, ns.as_json)
+            return plan_cmd(ns.domain, ns.problem, ns.planner, ns.heuristic, ns.timeout, ns.validate, ns.as_json,
+                            ns.fd_search, ns.fd_alias)
         return validate_cmd(ns.domain, ns.problem, ns.plan, ns.as_json)
     except _Exit as e:
         return e.code

@@ -28,7 +28,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING
 
-from ..errors import ToolMissingError
+from ..errors import InputError, ToolMissingError
 from .deadline import Deadline
 
 if TYPE_CHECKING:
@@ -80,6 +80,24 @@ class ExternalPlanResult:
     @property
     def solved(self) -> bool:
         return self.status == "solved"
+
+
+class UnknownAliasError(InputError, ValueError):
+    """``--fd-alias`` names no configuration alias of Fast Downward's driver."""
+
+
+def fd_aliases() -> list[str]:
+    """The configuration aliases of the installed driver (``fast-downward.py --show-aliases``)."""
+    proc = subprocess.run([sys.executable, str(driver_path()), "--show-aliases"], capture_output=True, text=True,
+                          timeout=60, check=False)
+    return [line.strip() for line in proc.stdout.splitlines() if line.strip()]
+
+
+def check_alias(alias: str) -> None:
+    """Raise ``UnknownAliasError`` listing the driver's aliases unless ``alias`` is one of them."""
+    names = fd_aliases()
+    if alias not in names:
+        raise UnknownAliasError(f"--fd-alias: unknown Fast Downward alias {alias!r}; aliases: {', '.join(names)}")
 
 
 def driver_path() -> Path:
@@ -150,6 +168,7 @@ def solve_files(
         if returncode is None:
             return ExternalPlanResult("timeout", seconds=seconds,
                                       message=str(deadline.exceeded("Fast Downward (killed)")))
+        plan_file = _best_plan_file(plan_file)
         status = _STATUS_BY_CODE.get(returncode, "error")
         if status == "error" and re.search(rf"exit code: -{signal.SIGXCPU.value}\b", log):
             status = "timeout"  # a component ran out of its share of the CPU limit
@@ -161,7 +180,20 @@ def solve_files(
             steps, cost = parse_plan_names(plan_file.read_text())
             return ExternalPlanResult("solved", steps, cost if cost is not None else float(len(steps)),
                                       seconds, stats=stats)
-        return ExternalPlanResult(status, seconds=seconds, message=_last_error(log), stats=stats)
+        message = _last_error(log)
+        if status == "unsupported":
+            message += (" (the search configuration does not support a feature of the task, e.g. :derived axioms "
+                        "or conditional effects with lmcut: try the default search or --fd-alias lama-first)")
+        return ExternalPlanResult(status, seconds=seconds, message=message, stats=stats)
+
+
+def _best_plan_file(plan_file: Path) -> Path:
+    """``plan_file``, or for an anytime configuration (e.g. the ``lama`` alias), which writes
+    ``plan_file.1``, ``plan_file.2``, ... each better than the one before, the last of those."""
+    if plan_file.exists():
+        return plan_file
+    numbered = [p for p in plan_file.parent.glob(plan_file.name + ".*") if p.suffix[1:].isdigit()]
+    return max(numbered, key=lambda p: int(p.suffix[1:])) if numbered else plan_file
 
 
 def _run_bounded(cmd: list[str], cwd: Path, deadline: Deadline) -> tuple[int | None, str]:
