@@ -176,10 +176,12 @@ def eval_cmd(
     split: Annotated[str, typer.Option(help="task distribution: train or test")] = "test",
     tasks: Annotated[int, typer.Option(help="number of sampled tasks")] = 50,
     seed: Annotated[int, typer.Option(help="task k uses seed (seed, 1000000 + k)")] = 0,
-    planner: Annotated[str, typer.Option(help="task planner: builtin or fd (Fast Downward)")] = "builtin",
+    planner: Annotated[str, typer.Option(
+        help="task planner: builtin, or fd (Fast Downward; results in eval_<split>_fd.json/.md)")] = "builtin",
     domain: Annotated[str | None, typer.Option(help=_DOMAIN_OVERRIDE_HELP)] = None,
 ) -> None:
-    """Bilevel planning with the learned model on sampled tasks; writes eval_<split>.json and .md."""
+    """Bilevel planning with the learned model on sampled tasks; writes eval_<split>.json and .md
+    (eval_<split>_fd.json and .md with --planner fd)."""
     from rich.console import Console
     from rich.progress import Progress
 

@@ -81,10 +81,18 @@ def markdown_table(results: dict[str, Any]) -> str:
     return "\n".join(lines) + "\n"
 
 
+def eval_file_stem(split: str, planner: str = "builtin") -> str:
+    """The name (without ``.json`` / ``.md``) of an evaluation's files: ``eval_<split>`` for the
+    built-in task planner (the name benchmarks and earlier runs read), ``eval_<split>_<planner>``
+    for another one (``eval_test_fd``), so evaluating with Fast Downward keeps the built-in results."""
+    return f"eval_{split}" if planner == "builtin" else f"eval_{split}_{planner}"
+
+
 def evaluate_run(run_dir: Path | str, config: EvalConfig = EvalConfig(), env: Env | None = None,
                  progress: Callable[[int, bool], None] | None = None, domain: str | None = None,
                  announce: Callable[[str], None] | None = None) -> dict[str, Any]:
-    """Evaluate ``RUN/model``; writes ``RUN/eval_<split>.json`` and ``RUN/eval_<split>.md``.
+    """Evaluate ``RUN/model``; writes ``RUN/<stem>.json`` and ``RUN/<stem>.md`` (:func:`eval_file_stem`:
+    ``eval_<split>`` with the built-in planner, ``eval_<split>_fd`` with Fast Downward).
 
     Without ``env``, the environment the model records is built again (``api.model_env``;
     ``domain`` overrides the record, ``announce`` hears which environment is built)."""
@@ -101,6 +109,7 @@ def evaluate_run(run_dir: Path | str, config: EvalConfig = EvalConfig(), env: En
     model = LearnedModel.load(model_dir, env.classifiers())
     model.check_env(env)
     res = evaluate_model(model, env, config, progress)
-    write_text(run_dir / f"eval_{config.split}.json", json.dumps(res, indent=1) + "\n")
-    write_text(run_dir / f"eval_{config.split}.md", markdown_table(res))
+    stem = eval_file_stem(config.split, config.bilevel.planner)
+    write_text(run_dir / f"{stem}.json", json.dumps(res, indent=1) + "\n")
+    write_text(run_dir / f"{stem}.md", markdown_table(res))
     return res
