@@ -5,6 +5,12 @@ preconditions, effect conditions and goals (``logic.inline``); recursive axioms 
 inlined and raise a clear error. UP is imported only when this module is used (its import
 alone costs about a second).
 
+Engines: an engine that lacks a feature of the translated problem (pyperplan has no quantified
+or negative conditions) gets the problem after UP's own compilers removed it
+(:func:`compile_for_engine`, a fixed order, only the compilations needed), and its plan is mapped
+back through the compilers to the original actions. What no compiler removes (action costs for
+pyperplan) gives status ``unsupported`` naming the features the engine lacks.
+
 Deadlines: UP's ``solve(timeout=)`` is advisory (an engine may ignore it, and translating the
 task to UP is not covered), and a Python thread cannot be stopped. So
 :func:`solve_with_up_bounded` runs translation and engine in a forked child process in its own
