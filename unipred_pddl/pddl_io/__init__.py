@@ -37,25 +37,42 @@ forms in ``reader``).
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING, Any
+
 from ..logic import Domain, Problem
 from .errors import PDDLError
 from .files import decode as _decode
 from .files import read_domain, read_plan, read_problem, read_task
-from .pddl_lib import (
-    PDDLLibUnsupported,
-    from_pddl_lib,
-    pddl_lib_normal_form,
-    problem_from_pddl_lib,
-    problem_to_pddl_lib,
-    to_pddl_lib,
-)
 from .plans import parse_plan, write_plan
 from .reader import PDDLWarning
 from .reader import read_domain_text as _read_domain_text
 from .reader import read_problem_text as _read_problem_text
 from .writer import write_domain, write_problem
 
+if TYPE_CHECKING:
+    from .pddl_lib import (
+        PDDLLibUnsupported,
+        from_pddl_lib,
+        pddl_lib_normal_form,
+        problem_from_pddl_lib,
+        problem_to_pddl_lib,
+        to_pddl_lib,
+    )
+
 PDDLError.__module__ = PDDLWarning.__module__ = __name__  # shown (and pickled) as unipred_pddl.pddl_io.X
+
+
+# the interop with the ``pddl`` library loads on first use: ``unipred plan`` never needs it
+_PDDL_LIB = ("PDDLLibUnsupported", "from_pddl_lib", "pddl_lib_normal_form", "problem_from_pddl_lib",
+             "problem_to_pddl_lib", "to_pddl_lib")
+
+
+def __getattr__(name: str) -> Any:
+    if name in _PDDL_LIB:
+        from . import pddl_lib
+
+        return getattr(pddl_lib, name)
+    raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
 
 
 def parse_domain(text: str | bytes, filename: str = "<string>") -> Domain:
