@@ -160,9 +160,10 @@ def _flat(x: SExpr) -> str:
 
 
 def layout(x: SExpr, indent: int = 0, width: int = WIDTH) -> str:
-    """Pretty-print: one line when it fits, else head on the first line and items below."""
+    """Pretty-print: one line when it fits, else head on the first line and items below. A list
+    of symbols only (an atom, a declaration) stays on one line: breaking it helps no reader."""
     flat = _flat(x)
-    if isinstance(x, str) or indent + len(flat) <= width or len(x) <= 1:
+    if isinstance(x, str) or indent + len(flat) <= width or len(x) <= 1 or all(isinstance(y, str) for y in x):
         return flat
     pad = " " * (indent + 2)
     head_n = 1
