@@ -58,7 +58,7 @@ def test_every_small_pair_is_solved_and_validated(pair_id: str, tmp_path: Path) 
     _check(pair_id, tmp_path)
 
 
-def test_the_small_selection_is_what_the_issue_names() -> None:
+def test_the_small_selection_holds_the_curated_pairs() -> None:
     ids = {p.id for p in small_pairs()}
     assert len(ids) >= 80
     assert set(CURATED) <= ids
