@@ -30,7 +30,17 @@ from typing import TYPE_CHECKING, Any, ClassVar, TypeVar
 
 import numpy as np
 
-from unipred_pddl.data import Action, ControllerSpec, Dataset, GivenDomain, GoalAtom, ParamSpace, State, Trajectory
+from unipred_pddl.data import (
+    Action,
+    ControllerSpec,
+    Dataset,
+    GivenClassifier,
+    GivenDomain,
+    GoalAtom,
+    ParamSpace,
+    State,
+    Trajectory,
+)
 from unipred_pddl.logic import Domain, Object, Predicate, PredicateKind, Type, Variable
 
 from .world import FeatureDicts, World, feature_dicts, object_features, state_from_dicts
@@ -40,8 +50,8 @@ if TYPE_CHECKING:
 
     from .registry import EnvSpec
 
-Classifier = Callable[[State, tuple[Object, ...]], bool]
-"""``holds(state, (o1, ..., ok))`` for one predicate."""
+Classifier = GivenClassifier
+"""``holds(state, (o1, ..., ok))`` for one predicate (the type learning receives them as)."""
 
 Sampler = Callable[[State, tuple[Object, ...], np.random.Generator], np.ndarray]
 """``params = sample(state, controller_objects, rng)`` for one controller."""

@@ -10,24 +10,16 @@ import pytest
 from typer.testing import CliRunner
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "learning"))
-from tc_pool import learned_pool, mixed_demos
+from tc_pool import pool_run
 
 from unipred_pddl.cli import app
-from unipred_pddl.learning.config import DataConfig, LearnConfig
-from unipred_pddl.learning.pipeline import run_pipeline
-from unipred_pddl.learning.samplers import SamplerConfig
 
 runner = CliRunner()
 
 
 @pytest.fixture(scope="module")
 def run_dir(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    tmp = tmp_path_factory.mktemp("run")
-    env, ds = mixed_demos(6, seed=2)
-    ds.save(tmp / "data")
-    cfg = LearnConfig(data=DataConfig(domain="table_clean", data=str(tmp / "data")), samplers=SamplerConfig(epochs=20))
-    run_pipeline(tmp / "run", cfg, env.given_domain(), invent=lambda *a: (learned_pool(), {"classifier_trainings": 6}))
-    return tmp / "run"
+    return pool_run(tmp_path_factory.mktemp("run"), 6, 2, 20)
 
 
 def test_export_inline_derived_writes_a_domain_without_axioms_that_plans(run_dir: Path, tmp_path: Path) -> None:

@@ -11,21 +11,12 @@ import pytest
 from typer.testing import CliRunner
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "learning"))
-from tc_pool import learned_pool, mixed_demos
-
-from unipred_pddl.learning.config import DataConfig, LearnConfig
-from unipred_pddl.learning.pipeline import run_pipeline
-from unipred_pddl.learning.samplers import SamplerConfig
+from tc_pool import pool_run
 
 
 @pytest.fixture(scope="module")
 def run_dir(tmp_path_factory):
-    tmp = tmp_path_factory.mktemp("run")
-    env, ds = mixed_demos(9, seed=2)
-    ds.save(tmp / "data")
-    cfg = LearnConfig(data=DataConfig(domain="table_clean", data=str(tmp / "data")), samplers=SamplerConfig(epochs=120))
-    run_pipeline(tmp / "run", cfg, env.given_domain(), invent=lambda *a: (learned_pool(), {"classifier_trainings": 6}))
-    return tmp / "run"
+    return pool_run(tmp_path_factory.mktemp("run"), 9, 2, 120)
 
 
 def test_eval_writes_json_and_markdown(run_dir) -> None:

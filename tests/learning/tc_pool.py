@@ -120,3 +120,18 @@ def sample_test_tasks(env, n: int, scenario: str | None = None, seed: int = 99):
         if scenario is None or t.meta.get("scenario") == scenario:
             out.append((t, np.random.default_rng([seed, k, 1])))
     return out
+
+
+def pool_run(folder: Path, demos: int, seed: int, sampler_epochs: int) -> Path:
+    """A finished run folder (``folder/run``) learned from ``learned_pool`` in place of invention."""
+    from unipred_pddl.learning.config import DataConfig, LearnConfig
+    from unipred_pddl.learning.pipeline import run_pipeline
+    from unipred_pddl.learning.samplers import SamplerConfig
+
+    env, ds = mixed_demos(demos, seed=seed)
+    ds.save(folder / "data")
+    cfg = LearnConfig(data=DataConfig(domain="table_clean", data=str(folder / "data")),
+                      samplers=SamplerConfig(epochs=sampler_epochs))
+    run_pipeline(folder / "run", cfg, env.given_domain(),
+                 invent=lambda *a: (learned_pool(), {"classifier_trainings": 6}))
+    return folder / "run"

@@ -25,12 +25,11 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 try:
-    from conftest import BENCH, PAIRS
+    from conftest import BENCH, PAIRS, read_domain_or_none
 except ImportError:  # pragma: no cover - when tests/ is a package
-    from tests.conftest import BENCH, PAIRS
+    from tests.conftest import BENCH, PAIRS, read_domain_or_none
 
-from unipred_pddl.logic import Domain
-from unipred_pddl.pddl_io import PDDLError, parse_domain, parse_problem, read_domain, write_domain, write_problem
+from unipred_pddl.pddl_io import PDDLError, parse_domain, parse_problem, write_domain, write_problem
 
 TOKEN = re.compile(r";[^\n]*|\(|\)|[^\s()]+")
 DATA = Path(__file__).parent / "data"
@@ -46,14 +45,6 @@ SMALL = [
 ]
 
 
-@cache
-def _domain(path: Path) -> Domain | None:
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        try:
-            return read_domain(path)
-        except PDDLError:
-            return None
 
 
 def _sources(pairs: list[tuple[Path, Path]]) -> list[tuple[str, list[str], Path | None]]:
@@ -64,7 +55,7 @@ def _sources(pairs: list[tuple[Path, Path]]) -> list[tuple[str, list[str], Path 
         if dpath not in seen:
             seen.add(dpath)
             out.append((dpath.name, TOKEN.findall(dpath.read_text()), None))
-        if _domain(dpath) is not None:
+        if read_domain_or_none(dpath) is not None:
             out.append((ppath.name, TOKEN.findall(ppath.read_text()), dpath))
     return out
 
@@ -108,7 +99,7 @@ def _check(name: str, text: str, domain_path: Path | None) -> str:
                 d = parse_domain(text, name)
                 assert parse_domain(write_domain(d)) == d
             else:
-                dom = _domain(domain_path)
+                dom = read_domain_or_none(domain_path)
                 assert dom is not None
                 p = parse_problem(text, dom, name)
                 assert parse_problem(write_problem(p), dom) == p

@@ -15,9 +15,9 @@ from typing import Any
 import pytest
 
 try:
-    from conftest import BENCH, PAIRS, REPO, BenchPair
+    from conftest import BENCH, PAIRS, REPO, BenchPair, read_domain_or_none
 except ImportError:  # pragma: no cover - when tests/ is a package
-    from tests.conftest import BENCH, PAIRS, REPO, BenchPair
+    from tests.conftest import BENCH, PAIRS, REPO, BenchPair, read_domain_or_none
 
 from unipred_pddl.errors import UnipredError
 from unipred_pddl.logic import Domain, Object, Problem, Task
@@ -55,18 +55,10 @@ def _lib_parses() -> list[BenchPair]:
 LIB_PAIRS = _lib_parses()
 
 
-@cache
-def _ours_domain(path: Path) -> Domain | None:
-    with warnings.catch_warnings():
-        warnings.simplefilter("ignore")
-        try:
-            return read_domain(path)
-        except PDDLError:
-            return None
 
 
 def _ours(pair: BenchPair) -> tuple[Domain, Problem] | None:
-    d = _ours_domain(pair.domain_path)
+    d = read_domain_or_none(pair.domain_path)
     if d is None:
         return None
     with warnings.catch_warnings():
@@ -142,7 +134,7 @@ def test_the_number_of_pairs_that_convert_does_not_drop() -> None:
 
 
 def test_the_normal_form_only_sorts_sets_and_simplifies_and_or() -> None:
-    d = _ours_domain(BENCH / "strips" / "blocks" / "domain.pddl")
+    d = read_domain_or_none(BENCH / "strips" / "blocks" / "domain.pddl")
     assert d is not None
     n = pddl_lib_normal_form(d)
     assert isinstance(n, Domain) and n.name == d.name and n.types == d.types

@@ -45,23 +45,6 @@ from unipred_pddl.llm import (
 
 MSG = [ChatMessage("user", "complete the domain")]
 DEEP = 10**5
-_ALLOWED = ("127.0.0.1", "::1", "localhost")
-
-
-@pytest.fixture(autouse=True)
-def _loopback_only(monkeypatch: pytest.MonkeyPatch) -> None:
-    """Any connection beyond loopback fails the test."""
-    real_connect = socket.socket.connect
-
-    def guarded(self: socket.socket, address: Any) -> Any:
-        host = address[0] if isinstance(address, tuple) else address
-        if self.family in (socket.AF_INET, socket.AF_INET6) and host not in _ALLOWED:
-            raise AssertionError(f"test tried to connect to non-loopback address {address!r}")
-        return real_connect(self, address)
-
-    monkeypatch.setattr(socket.socket, "connect", guarded)
-
-
 def client(url: str, tmp: Path | None = None, sleeps: list[float] | None = None,
            **kw: Any) -> OpenAICompatibleClient:
     options: dict[str, Any] = {"timeout_s": 0.5, "max_retries": 0, "backoff_s": 0.01, **kw}

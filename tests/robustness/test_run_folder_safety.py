@@ -12,13 +12,10 @@ from pathlib import Path
 import pytest
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "learning"))
-from tc_pool import learned_pool, mixed_demos
+from tc_pool import mixed_demos, pool_run
 
-from unipred_pddl.learning.config import DataConfig, LearnConfig
 from unipred_pddl.learning.learned_predicate import PredicateFolderError, load_predicates
 from unipred_pddl.learning.model import LearnedModel, ModelFolderError
-from unipred_pddl.learning.pipeline import run_pipeline
-from unipred_pddl.learning.samplers import SamplerConfig
 
 
 class Payload:
@@ -33,12 +30,7 @@ class Payload:
 
 @pytest.fixture(scope="module")
 def run_dir(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    tmp = tmp_path_factory.mktemp("safety")
-    env, ds = mixed_demos(6, seed=3)
-    ds.save(tmp / "data")
-    cfg = LearnConfig(data=DataConfig(domain="table_clean", data=str(tmp / "data")), samplers=SamplerConfig(epochs=20))
-    run_pipeline(tmp / "run", cfg, env.given_domain(), invent=lambda *a: (learned_pool(), {"classifier_trainings": 6}))
-    return tmp / "run"
+    return pool_run(tmp_path_factory.mktemp("safety"), 6, 3, 20)
 
 
 def test_a_run_folder_holds_no_pickle(run_dir: Path) -> None:

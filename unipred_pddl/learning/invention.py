@@ -32,8 +32,8 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from unipred_pddl.data import Dataset, State
-from unipred_pddl.logic import Object, Predicate
+from unipred_pddl.data import Dataset, GivenClassifier, State
+from unipred_pddl.logic import Predicate
 
 from .classifiers import LearnedClassifier, TrainConfig, Trainer, train_hypotheses
 from .config_io import config_to_json
@@ -311,9 +311,6 @@ def invent_predicates(
     if checkpoint is not None:
         pool.save(checkpoint, config)
     return pool
-
-
-GivenClassifier = Callable[[State, tuple[Object, ...]], bool]
 
 
 @dataclass(frozen=True)
