@@ -28,8 +28,9 @@ Physics (pymunk) where it matters:
 
 The table's dirt is a set of spots (simulator-only, in ``State.hidden``); learning sees the fraction
 still dirty (table feature ``dirt``) and, in image mode, the rendered spots.
-Toys and the towel also carry a height ``z`` (0 on the table, 0.05 on the box floor, 0.3 in the
-gripper, -0.8 on the floor), as a 3D tracker would report it.
+Toys and the towel also carry a height ``z``, as a 3D tracker would report it: the gripper's carry
+height (0.3) when held, else the height of the surface under the object's centre: the floor of an
+upright box (0.05), the table top (0) or the room's floor (-0.8).
 """
 
 from __future__ import annotations
@@ -150,19 +151,26 @@ def _toy_on_table(w: FeatureDicts, toy: str, boxes: list[str]) -> bool:
 
 
 def _set_heights(w: FeatureDicts, boxes: list[str]) -> None:
-    """Every toy's and towel's height from where it is: lifted, in a box, on the table, on the floor."""
+    """Every toy's and towel's height, as a 3D tracker would measure it: the gripper's carry height
+    when held, else the height of the surface under the object's centre (the floor of an upright
+    box, the table top, the room's floor). Support is physical contact, decided by where the centre
+    rests, not by whether the object lies wholly within the walls (what ``in-box`` tests)."""
     for v in w.values():
         if "z" not in v:
             continue
-        hw, hh = (v["radius"], v["radius"]) if "radius" in v else (v["width"] / 2, v["height"] / 2)
         if v["held"] > 0.5:
             v["z"] = LIFT_Z
-        elif any(_inside_box(v["x"], v["y"], hw, hh, w[b]) for b in boxes):
+        elif any(_over_box_floor(v["x"], v["y"], w[b]) for b in boxes):
             v["z"] = BOX_Z
         elif TABLE.contains_point(v["x"], v["y"]):
             v["z"] = 0.0
         else:
             v["z"] = FLOOR_Z
+
+
+def _over_box_floor(x: float, y: float, box: Mapping[str, float]) -> bool:
+    """The point (x, y) lies over the floor of an upright box (inside its walls)."""
+    return box["upright"] > 0.5 and abs(x - box["x"]) <= INNER[0] and abs(y - box["y"]) <= INNER[1]
 
 
 def _slide(y0: float, speed: float, direction: float) -> float:

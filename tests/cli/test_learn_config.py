@@ -47,7 +47,7 @@ def subset(small: Any, big: Any, path: str = "") -> None:
 def test_the_example_config_equals_the_equivalent_flags_and_every_option_in_it_is_used() -> None:
     from_file = resolved("--config", str(EXAMPLE))
     from_flags = resolved("--domain", "table_clean", "--demos", "20", "--proposer", "offline", "--seed", "0",
-                          "--epochs", "100", "--sampler-epochs", "250", "--derived-aware", "--no-auto-encoders",
+                          "--epochs", "100", "--sampler-epochs", "250", "--derived-aware", "--auto-encoders",
                           "--llm-timeout", "120")
     assert from_file == from_flags
     assert LearnConfig.from_json(from_file) == LearnConfig(
@@ -59,10 +59,10 @@ def test_flags_and_set_override_the_file_only_where_given(tmp_path: Path) -> Non
     cfg = tmp_path / "cfg.toml"
     cfg.write_text('seed = 3\n[data]\ndemos = 9\n[invention.train]\nepochs = 7\n[proposer]\nname = "enumerate"\n')
     got = resolved("--config", str(cfg), "--demos", "4", "--set", "invention.train.hidden=[8]",
-                   "--set", "invention.auto_encoders=true")
+                   "--set", "invention.auto_encoders=false")
     assert got["seed"] == 3 and got["data"]["demos"] == 4 and got["proposer"]["name"] == "enumerate"
     assert got["invention"]["train"]["epochs"] == 7 and got["invention"]["train"]["hidden"] == [8]
-    assert got["invention"]["auto_encoders"] is True
+    assert got["invention"]["auto_encoders"] is False
     assert resolved("--config", str(cfg), "--auto-encoders", "--set", "invention.auto_encoders=false")[
         "invention"]["auto_encoders"] is True  # a named flag wins over --set
 
@@ -108,6 +108,17 @@ def test_bad_set_and_flags_exit_2_naming_them(tmp_path: Path) -> None:
     assert res.exit_code == 2 and "command line: data.demos" in res.stderr
     res = runner.invoke(app, ["learn", "--config", str(tmp_path / "none.toml"), "--print-config"])
     assert res.exit_code == 2 and "none.toml: cannot read the config file" in res.stderr
+
+
+def test_encoder_flags_choose_a_kind_per_type_over_the_data_default(tmp_path: Path) -> None:
+    got = resolved("--encoder", "contraption=pointnet", "--encoder", "toy = vector")
+    encs = got["invention"]["train"]["encoders"]
+    assert encs["contraption"]["kind"] == "pointnet" and encs["toy"]["kind"] == "vector"
+    assert got["invention"]["auto_encoders"] is True  # types not named keep the choice from the data
+    res = runner.invoke(app, ["learn", "--encoder", "toy", "--print-config"])
+    assert res.exit_code == 2 and "--encoder toy: expected TYPE=KIND" in res.stderr
+    res = runner.invoke(app, ["learn", "--encoder", "toy=lidar", "--print-config"])
+    assert res.exit_code == 2 and "invention.train.encoders.toy: encoder kind must be one of" in res.stderr
 
 
 def test_help_states_the_defaults_of_the_config_tree() -> None:

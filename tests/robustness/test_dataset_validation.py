@@ -323,3 +323,28 @@ def test_a_controller_the_manifest_does_not_declare_is_named(sources: dict[str, 
     assert f"{mpath}: field 'controllers': controller '{used}' (used by trajectories[0].actions[0])" in msg
     _edit_manifest(folder, lambda m: m.pop("controllers"))
     assert f"{mpath}: field 'controllers': missing: the actions use" in _problem(folder)
+
+
+@pytest.mark.parametrize("broken", ["crop", "points"])
+def test_learn_on_a_dataset_with_a_bad_modality_exits_2_and_leaves_no_finished_stage(
+        broken: str, sources: dict[str, Path], tmp_path: Path) -> None:
+    """``unipred learn`` validates the dataset first: the message names the object and the file, and
+    the run folder holds no finished stage."""
+    from typer.testing import CliRunner
+
+    from unipred_pddl.cli import app
+
+    name, type_name = ("table_clean_image", "toy") if broken == "crop" else ("tools", "bolt")
+    folder = _copy(sources[name], tmp_path)
+    obj = _objects_of(_manifest(folder), 0, type_name)[0]
+    if broken == "crop":
+        _edit_npz(folder / "traj_00000.npz", lambda a: a.pop(f"crops/{obj}"))
+    else:
+        _edit_npz(folder / "traj_00000.npz",
+                  lambda a: a.__setitem__(f"points/{obj}", np.ascontiguousarray(a[f"points/{obj}"][..., :1])))
+    run = tmp_path / "run"
+    res = CliRunner().invoke(app, ["learn", "--domain", name, "--data", str(folder), "--out", str(run)])
+    assert res.exit_code == 2, res.output
+    assert str(folder / "traj_00000.npz") in res.stderr and obj in res.stderr
+    stages = run / "stages"
+    assert (sorted(stages.glob("*.json")) if stages.is_dir() else []) == []

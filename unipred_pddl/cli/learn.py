@@ -80,7 +80,7 @@ FLAG_PATHS = {
 }
 # The effective defaults the help texts state (tests/cli/test_learn_config.py checks them against the tree).
 DEFAULTS = {"domain": "table_clean", "demos": 50, "seed": 0, "derived_aware": True, "sampler_epochs": 250,
-            "epochs": 100, "auto_encoders": False}
+            "epochs": 100, "auto_encoders": True}
 
 
 def learn_cmd(
@@ -108,8 +108,12 @@ def learn_cmd(
     epochs: Annotated[int | None, typer.Option(help="training epochs of each classifier (default: 100)")] = None,
     auto_encoders: Annotated[bool | None, typer.Option(
         "--auto-encoders/--no-auto-encoders",
-        help="per-type encoders chosen from the data: pointnet for point sets, cnn for image crops (Packing) "
-             "(default: off)")] = None,
+        help="per-type encoders chosen from the data: pointnet for a type with point sets, the image encoder "
+             "for a type with crops, vector otherwise (default: on)")] = None,
+    encoder: Annotated[list[str] | None, typer.Option(
+        "--encoder", metavar="TYPE=KIND",
+        help="embed objects of TYPE with KIND: vector | pointnet | cnn (repeatable; overrides the choice "
+             "from the data)")] = None,
     target: Annotated[int | None, typer.Option(
         help="stop invention once this many predicates are accepted (default: until the proposer is done)")] = None,
     max_trainings: Annotated[int | None, typer.Option(
@@ -151,7 +155,7 @@ def learn_cmd(
     _check_llm_limits({"--llm-timeout": (llm_timeout, True), "--llm-max-calls": (llm_max_calls, False),
                        "--llm-max-tokens": (llm_max_tokens, False), "--llm-max-seconds": (llm_max_seconds, False)})
     given = {name: value for name, value in locals().items() if name in FLAG_PATHS and value is not None}
-    cfg = resolve_config(config, set_ or [], given)
+    cfg = resolve_config(config, set_ or [], given, encoder or [])
     if print_config:
         print(json.dumps(cfg.seeded().to_json(), indent=1, sort_keys=True))  # what config.json will hold
         return
@@ -182,9 +186,11 @@ def learn_cmd(
                       if k in metrics}))
 
 
-def resolve_config(config_file: Path | None, sets: list[str], flags: dict[str, object]) -> LearnConfig:
+def resolve_config(config_file: Path | None, sets: list[str], flags: dict[str, object],
+                   encoders: list[str] | None = None) -> LearnConfig:
     """The run's ``LearnConfig``: the config file (TOML or JSON), then each ``--set KEY=VALUE``, then
-    the named flags the user gave (``flags``: parameter name -> value, see ``FLAG_PATHS``). The
+    the named flags the user gave (``flags``: parameter name -> value, see ``FLAG_PATHS``; each
+    ``--encoder TYPE=KIND`` of ``encoders`` sets ``invention.train.encoders.TYPE.kind``). The
     proposer ``auto`` (or none named anywhere) becomes ``llm`` when an endpoint is configured,
     else ``offline``. Bad input exits 2 with the file (or ``--set``) and the key path."""
     from unipred_pddl.learning.config import LearnConfig
@@ -205,6 +211,11 @@ def resolve_config(config_file: Path | None, sets: list[str], flags: dict[str, o
             _put(tree, "proposer.name", "replay", "--replay")
         _put(tree, FLAG_PATHS[name], str(value) if isinstance(value, Path) else value,
              "--" + name.replace("_", "-"))
+    for item in encoders or []:
+        type_name, eq, kind = (part.strip() for part in item.partition("="))
+        if not eq or not type_name or not kind:
+            raise _err(f"--encoder {item}: expected TYPE=KIND, e.g. --encoder contraption=pointnet")
+        _put(tree, f"invention.train.encoders.{type_name}.kind", kind, f"--encoder {item}")
     prop = tree.get("proposer")
     if not isinstance(prop, dict) or prop.get("name", "auto") == "auto":
         from unipred_pddl.learning.proposers.llm import default_proposer

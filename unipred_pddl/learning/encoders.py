@@ -40,6 +40,14 @@ class EncoderConfig:
     out_dim: int = 32  # embedding size of the pointnet / cnn branch
     hidden: int = 32  # hidden width of the branch
     with_features: bool = True  # concatenate the standardised feature vector (pointnet, cnn, dino)
+    # pointnet with features: read each point set relative to its own centroid, so the embedding
+    # describes the object's shape wherever it stands (its position reaches the head through the
+    # features and the pair differences). Without features, or False: world coordinates as they are.
+    centre_points: bool = True
+
+    @property
+    def centres_points(self) -> bool:
+        return self.kind == "pointnet" and self.centre_points and self.with_features
     dino_path: str | None = None  # local state dict (dino)
     dino_heads: int | None = None  # attention heads (default: embed_dim // 64, at least 1)
 
@@ -103,14 +111,22 @@ class VectorEncoder(FeatureExtractor):
         return self.norm(inputs["features"])
 
 
+def centred(points: np.ndarray) -> np.ndarray:
+    """Point sets [..., P, 2] relative to their own centroids."""
+    return points - points.mean(axis=-2, keepdims=True)
+
+
 class PointNetEncoder(FeatureExtractor):
-    """Shared MLP on every point (2 → hidden → out_dim), max-pooled over the set."""
+    """Shared MLP on every point (2 → hidden → out_dim), max-pooled over the set. With ``centre``
+    the points are first taken relative to the set's centroid (translation invariant)."""
 
     needs = ("features", "points")
 
     def __init__(self, point_mean: np.ndarray, point_std: np.ndarray, hidden: int = 32, out_dim: int = 32,
-                 feature_mean: np.ndarray | None = None, feature_std: np.ndarray | None = None) -> None:
+                 feature_mean: np.ndarray | None = None, feature_std: np.ndarray | None = None,
+                 centre: bool = False) -> None:
         super().__init__()
+        self.centre = centre
         self.pnorm = _Standardise(point_mean, point_std)
         self.point_mlp = nn.Sequential(nn.Linear(2, hidden), nn.ReLU(), nn.Linear(hidden, out_dim), nn.ReLU())
         self.post = nn.Linear(out_dim, out_dim)
@@ -118,7 +134,10 @@ class PointNetEncoder(FeatureExtractor):
         self.out_dim = out_dim + (0 if feature_mean is None else int(np.asarray(feature_mean).shape[0]))
 
     def forward(self, inputs: Mapping[str, torch.Tensor]) -> torch.Tensor:
-        h = self.point_mlp(self.pnorm(inputs["points"]))  # [M, P, out]
+        pts = inputs["points"]
+        if self.centre:
+            pts = pts - pts.mean(dim=-2, keepdim=True)
+        h = self.point_mlp(self.pnorm(pts))  # [M, P, out]
         emb = self.post(h.max(dim=-2).values)
         if self.fnorm is None:
             return emb
@@ -343,8 +362,10 @@ def build_extractor(config: EncoderConfig, raw: Mapping[str, np.ndarray]) -> Fea
         return VectorEncoder(fm, fs)
     feats = (fm, fs) if config.with_features else (None, None)
     if config.kind == "pointnet":
-        pm, ps = feature_stats(raw["points"].reshape(-1, 2))
-        return PointNetEncoder(pm, ps, config.hidden, config.out_dim, *feats)
+        pts = centred(raw["points"]) if config.centres_points else raw["points"]
+        pm, ps = feature_stats(pts.reshape(-1, 2))
+        return PointNetEncoder(pm, ps, config.hidden, config.out_dim, feats[0], feats[1],
+                               centre=config.centres_points)
     return CropCNNEncoder(config.hidden, config.out_dim, *feats)
 
 
@@ -355,7 +376,8 @@ def empty_extractor(config: EncoderConfig, feature_dim: int) -> FeatureExtractor
         return VectorEncoder(z, o)
     feats = (z, o) if config.with_features else (None, None)
     if config.kind == "pointnet":
-        return PointNetEncoder(np.zeros(2), np.ones(2), config.hidden, config.out_dim, *feats)
+        return PointNetEncoder(np.zeros(2), np.ones(2), config.hidden, config.out_dim, feats[0], feats[1],
+                               centre=config.centres_points)
     return CropCNNEncoder(config.hidden, config.out_dim, *feats)
 
 

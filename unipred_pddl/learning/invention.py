@@ -78,9 +78,9 @@ class InventionConfig:
     # atoms) so sparse predicates cannot match by both being mostly false.
     dedupe_given: bool = True
     given_agreement: float = 0.99
-    # per-type encoders chosen from the data (pointnet for point sets, cnn for crops) unless
-    # train.encoders names the type
-    auto_encoders: bool = False
+    # per-type encoders chosen from the data (pointnet for a type whose objects carry point sets, the
+    # image encoder for one with crops, vector otherwise) unless train.encoders names the type
+    auto_encoders: bool = True
 
     def score(self, loss: float) -> float:
         return score_from_loss(loss, self.score_best, self.score_worst)

@@ -36,7 +36,7 @@ import json
 import logging
 import math
 import time
-from collections.abc import Callable, Iterator, Sequence
+from collections.abc import Callable, Iterator, Mapping, Sequence
 from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
@@ -346,6 +346,7 @@ def _run_stages(run: Run, config: LearnConfig, given: GivenDomain, demos: DemoSo
                                               for b in pool], "stats": stats, "seconds": tau})
         metrics.update(classifier_trainings=int(stats.get("classifier_trainings", 0)), tau_predinv_s=tau,
                        pool_size=len(pool))
+        metrics["predicate_encoders"] = {b.name: _encoder_kinds(b.classifier) for b in pool}
         metrics.update({k: v for k, v in stats.items()  # LLM calls/tokens, accepted per iteration
                         if k.startswith(("llm_", "offline_")) or k == "accepted_per_iteration"})
         run.write_metrics(metrics)
@@ -393,3 +394,12 @@ def _run_stages(run: Run, config: LearnConfig, given: GivenDomain, demos: DemoSo
     model = LearnedModel.load(run.model_dir, given.given_classifiers)
     say("skills", f"{len(model.domain.operators)} operators")
     return model
+
+
+def _encoder_kinds(classifier: object) -> dict[str, str]:
+    """Which encoder kind a learned classifier embeds each of its argument types with."""
+    encoders = getattr(classifier, "encoders", None)
+    types = getattr(classifier, "arg_types", ())
+    if not isinstance(encoders, Mapping):
+        return {}
+    return {t: encoders[t].kind for t in types if t in encoders}
