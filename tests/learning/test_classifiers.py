@@ -248,3 +248,38 @@ def test_batched_training_equals_sequential_with_pose_inputs() -> None:
         assert b.val_loss == pytest.approx(s.val_loss, rel=1e-4, abs=1e-6)
         s0 = index.dataset.trajectories[0].states[3]
         assert np.allclose(b.classifier.probabilities(s0)[1], s.classifier.probabilities(s0)[1], atol=1e-4)
+
+
+def test_a_relational_classifier_reads_positions_only_relative_to_each_other(tmp_path) -> None:
+    """holding(r, b) over two positioned arguments: moving the whole scene changes no output, and
+    the hidden columns survive save/load; a unary classifier keeps its absolute position."""
+    from dataclasses import replace as dc_replace
+
+    from toyworld import make_dataset
+
+    from unipred_pddl.learning import ControllerEffect, DatasetIndex, EffectHypothesis, EffectKind
+    from unipred_pddl.learning.classifiers import LearnedClassifier, TrainConfig, Trainer, train_hypotheses
+
+    ds = make_dataset(n_traj=8, n_balls=2, steps=8, seed=4)
+    holding = EffectHypothesis(("robot", "ball"), (ControllerEffect("pick", EffectKind.ADD, (0, 1)),
+                                                   ControllerEffect("place", EffectKind.DELETE, (0, 1))))
+    empty = EffectHypothesis(("robot",), (ControllerEffect("pick", EffectKind.DELETE, (0,)),
+                                          ControllerEffect("place", EffectKind.ADD, (0,))))
+    trainer = Trainer(DatasetIndex(ds), TrainConfig(epochs=30, seed=0))
+    rel, unary = train_hypotheses(trainer, [holding, empty])
+    assert rel.classifier.net.absolute_hidden == {"ball": (0,), "robot": (0,)}
+    assert unary.classifier.net.absolute_hidden == {}
+    states = [s for t in ds.trajectories for s in t.states]
+
+    def moved(s, dx):
+        return dc_replace(s, features={o.name: s.features[o.name] + np.array([dx, 0.0], np.float32)
+                                       for o in s.objects})
+
+    rel.classifier.save(tmp_path / "rel.pt")
+    loaded = LearnedClassifier.load(tmp_path / "rel.pt")
+    assert loaded.net.absolute_hidden == rel.classifier.net.absolute_hidden
+    for clf in (rel.classifier, loaded):
+        base = [p for _, p in clf.probabilities_batch(states)]
+        for dx in (3.0, -50.0):
+            far = [p for _, p in clf.probabilities_batch([moved(s, dx) for s in states])]
+            assert all(np.allclose(a, b, atol=1e-5) for a, b in zip(base, far, strict=True))

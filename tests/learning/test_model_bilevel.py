@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import numpy as np
 import pytest
 from tc_pool import learned_pool, mixed_demos, sample_test_tasks
 
@@ -110,3 +111,44 @@ def test_closed_loop_replans_when_the_world_differs_from_the_plan(learned) -> No
     res = BilevelPlanner(aware, env).solve(task.init, task.goal, rng, task.name, world_step=slippery)
     assert failed["n"] == 1
     assert res.solved and res.replans >= 1 and len(res.skeletons) >= 2
+
+
+class _FirstPickBlocked:
+    """The simulator, except that ``toy`` cannot be picked while another toy still lies on the
+    table: an ordering the model does not know. A planner that replans the same skeleton fails."""
+
+    def __init__(self, env, toy: str) -> None:
+        self.env, self.toy = env, toy
+
+    def __getattr__(self, name: str):
+        return getattr(self.env, name)
+
+    def step(self, state, action):
+        if action.controller == "pick-toy-from-table" and action.objects[1] == self.toy:
+            others = [o for o in state.objects_of_type("toy") if o.name != self.toy]
+            if any(state.get(o, "held") < 0.5 and abs(state.get(o, "z")) < 1e-3 for o in others):
+                return state
+        return self.env.step(state, action)
+
+
+def test_a_step_that_cannot_be_refined_is_excluded_from_the_next_skeleton(learned) -> None:
+    env, _, aware, _ = learned
+    task, _ = next((t, r) for t, r in sample_test_tasks(env, 12)
+                   if sum(t.init.get(o, "held") < 0.5 and abs(t.init.get(o, "z")) < 1e-3
+                          for o in t.init.objects_of_type("toy")) >= 2)
+    first_pick = next(objs[1] for name, objs in BilevelPlanner(aware, env).skeleton(task.init, task.goal).steps
+                      if name == "pick-toy-from-table")
+    blocked = _FirstPickBlocked(env, first_pick)
+    results = {}
+    for exclude in (True, False):
+        cfg = BilevelConfig(exclude_failed_steps=exclude, samples_per_step=3, max_samples=60)
+        results[exclude] = BilevelPlanner(aware, blocked, cfg).solve(task.init, task.goal, np.random.default_rng(0),
+                                                                      task.name)
+    with_memory, without = results[True], results[False]
+    # without the memory every replan from the stuck state plans the blocked pick first again
+    assert not without.solved and without.reason == "could not refine step 0 (pick-toy-from-table)"
+    stuck = [sk for sk in without.skeletons if sk[0] == ("pick-toy-from-table", ("robby", first_pick, "table1"))]
+    assert len(stuck) >= 2
+    assert with_memory.solved and with_memory.skeletons[1] != with_memory.skeletons[0]
+    picks = [a.objects[1] for a in with_memory.actions if a.controller == "pick-toy-from-table"]
+    assert picks[0] != first_pick and first_pick in picks

@@ -11,14 +11,19 @@ closed-loop planning").
    reach); a step whose draws all fail backtracks to redraw the step before it;
 4. closed-loop execution: the refined actions run in the world one at a time (``world_step``,
    the simulator by default); after each, the state is observed and re-grounded, and a mismatch
-   with the expected abstract state triggers replanning from where the world is.
+   with the expected abstract state triggers replanning from where the world is;
+5. failure memory: when a skeleton's step ``k`` cannot be refined, the refined prefix runs and
+   the ground step ``k`` is excluded (``planning.exclusion``) from the next skeletons planned from
+   the abstract state it failed in, so replanning tries another skeleton instead of the planner's
+   first choice again (failure discovery in the spirit of SeSamE). When no skeleton avoids the
+   excluded steps, the planner plans without them.
 """
 
 from __future__ import annotations
 
 import tempfile
 import time
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Literal
@@ -40,6 +45,8 @@ class BilevelConfig:
     samples_per_step: int = 10  # parameter samples tried per step before backtracking
     max_samples: int = 300  # per refinement of one skeleton
     max_replans: int = 3  # new skeletons after a failed refinement
+    # exclude a step that could not be refined from the next skeletons planned where it failed
+    exclude_failed_steps: bool = True
     max_actions: int = 80  # executed in the world per episode
 
 
@@ -84,11 +91,14 @@ class BilevelPlanner:
         return frozenset(a.key for a in self.model.ground(self.env.observe(state)))
 
     # -- task planning ----------------------------------------------------------------------------
-    def skeleton(self, state: State, goal: Sequence[Sequence[str]], name: str = "task") -> Skeleton | None:
+    def skeleton(self, state: State, goal: Sequence[Sequence[str]], name: str = "task",
+                 exclude: Iterable[tuple[str, tuple[str, ...]]] = ()) -> Skeleton | None:
+        """A skeleton from ``state`` that avoids the ground steps ``exclude`` (None: no plan)."""
         from unipred_pddl.planning import SearchConfig, ground, search_ground
+        from unipred_pddl.planning.exclusion import exclude_steps
 
         t0 = time.perf_counter()
-        task = self.model.task(self.env.observe(state), goal, name)
+        task = exclude_steps(self.model.task(self.env.observe(state), goal, name), exclude)
         gt = ground(task)
         if self.config.planner == "fd":
             steps = self._fd_plan(task)
@@ -150,12 +160,17 @@ class BilevelPlanner:
         t0 = time.perf_counter()
         out = EpisodeResult(False)
         state = init
+        # ground steps that could not be refined, per abstract state they were tried in
+        failed: dict[frozenset[tuple[str, ...]], set[tuple[str, tuple[str, ...]]]] = {}
         for attempt in range(cfg.max_replans + 1):
             out.replans = attempt
             if self.env.goal_reached(state, goal):
                 out.solved = True
                 break
-            sk = self.skeleton(state, goal, name)
+            here = self.abstract(state)
+            sk = self.skeleton(state, goal, name, failed.get(here, set()))
+            if sk is None and failed.get(here):
+                sk = self.skeleton(state, goal, name)  # no skeleton avoids them: try the old ones again
             if sk is None:
                 out.reason = "no abstract plan from the current state"
                 break
@@ -163,7 +178,12 @@ class BilevelPlanner:
             out.skeletons.append(sk.steps)
             ok, acts, _, used = self.refine(state, sk, rng)
             out.samples += used
+            # the step after the longest refined prefix could not be refined where the prefix ends
+            stuck = sk.steps[len(acts)] if cfg.exclude_failed_steps and not ok and len(acts) < len(sk.steps) \
+                else None
             if not acts:
+                if stuck is not None:
+                    failed.setdefault(here, set()).add(stuck)
                 out.reason = f"could not refine step 0 ({sk.steps[0][0]})" if sk.steps else "empty plan"
                 continue
             for i, a in enumerate(acts):
@@ -181,6 +201,8 @@ class BilevelPlanner:
                     break
                 if not ok:
                     out.reason = "refinement failed part-way; replanning"
+                    if stuck is not None:  # the world is where the prefix was planned to end
+                        failed.setdefault(self.abstract(state), set()).add(stuck)
             if len(out.actions) >= cfg.max_actions:
                 break
         else:

@@ -77,6 +77,9 @@ class TrainConfig:
     pair_differences: bool = True  # feed same-named feature differences of argument pairs to the head
     pair_fine_scale: float = 10.0  # also tanh(scale * difference / std) (0: off)
     pose_features: bool = True  # feed the other argument's position in an oriented argument's frame
+    # a predicate over two or more positioned arguments reads positions only relative to each other
+    # (pair differences, pose inputs), not where the scene stands: its truth moves with the objects
+    relative_positions: bool = True
 
     def encoder(self, type_name: str) -> EncoderConfig:
         return self.encoders.get(type_name, EncoderConfig())
@@ -145,12 +148,18 @@ class PredicateNet(nn.Module):
                  hidden: Sequence[int], pairs: Sequence[Pair] = (),
                  pair_mean: np.ndarray | None = None, pair_std: np.ndarray | None = None,
                  fine_scale: float = 0.0, poses: Sequence[Pose] = (),
-                 pose_mean: np.ndarray | None = None, pose_std: np.ndarray | None = None) -> None:
+                 pose_mean: np.ndarray | None = None, pose_std: np.ndarray | None = None,
+                 absolute_hidden: Mapping[str, Sequence[int]] | None = None) -> None:
         super().__init__()
         if not arg_types:
             raise ValueError("nullary predicates are not supported by PredicateNet")
         self.arg_types = tuple(arg_types)
         self.type_names = tuple(sorted(set(arg_types)))
+        # per type, the feature columns (absolute positions) its extractor does not see; the pair
+        # and pose inputs still read them, as differences
+        self.absolute_hidden = {t: tuple(int(c) for c in cols) for t, cols in (absolute_hidden or {}).items()
+                                if cols and t in self.type_names}
+        self._hidden_cols = {t: list(cols) for t, cols in self.absolute_hidden.items()}
         self.slot = {t: f"t{i}" for i, t in enumerate(self.type_names)}
         self.extractors = nn.ModuleDict({self.slot[t]: extractors[t] for t in self.type_names})
         self.pairs = tuple((int(i), int(j), tuple(a), tuple(b)) for i, j, a, b in pairs)
@@ -183,6 +192,21 @@ class PredicateNet(nn.Module):
         layers.append(nn.Linear(dims[-1], 1))
         self.head = nn.Sequential(*layers)
 
+    def _without_absolute(self, t: str, inputs: Mapping[str, torch.Tensor]) -> Mapping[str, torch.Tensor]:
+        """The extractor's inputs of type ``t``: its hidden columns set to their standardisation mean,
+        so they reach the head as a constant 0."""
+        cols = self._hidden_cols.get(t)
+        if cols is None:
+            return inputs
+        f = inputs["features"]
+        mask = torch.zeros(f.shape[-1], dtype=torch.bool)
+        mask[cols] = True
+        extractor = self.extractors[self.slot[t]]
+        norm = getattr(extractor, "norm", None)
+        norm = norm if isinstance(norm, _Standardise) else getattr(extractor, "fnorm", None)
+        fill = norm.mean if isinstance(norm, _Standardise) else torch.zeros(f.shape[-1])
+        return {**inputs, "features": torch.where(mask, fill, f)}  # out of place: vmap stacks the buffers
+
     def pair_features(self, inputs: Mapping[str, Mapping[str, torch.Tensor]],
                       index: Sequence[torch.Tensor]) -> torch.Tensor:
         """Raw same-name feature differences [M, n_pair] (before standardisation)."""
@@ -202,7 +226,7 @@ class PredicateNet(nn.Module):
 
     def forward(self, inputs: Mapping[str, Mapping[str, torch.Tensor]],
                 index: Sequence[torch.Tensor]) -> torch.Tensor:
-        emb = {t: self.extractors[self.slot[t]](inputs[t]) for t in self.type_names}
+        emb = {t: self.extractors[self.slot[t]](self._without_absolute(t, inputs[t])) for t in self.type_names}
         cols = [emb[t][i] for t, i in zip(self.arg_types, index, strict=True)]
         if self.pair_norm is not None:
             d = self.pair_features(inputs, index)
@@ -311,11 +335,25 @@ class Trainer:
         prep.poses = tuple(poses)
         prep.pose_mean, prep.pose_std = feature_stats(q)
 
+    def absolute_columns(self, arg_types: Sequence[str]) -> dict[str, tuple[int, ...]]:
+        """Per argument type, the absolute position columns (``x`` and/or ``y``) a classifier over
+        ``arg_types`` does not read directly: those of every type, when ``relative_positions`` is on,
+        at least two arguments are positioned and the pair or pose inputs carry their relations.
+        Arguments embedded from ``dino`` features keep theirs (no named features)."""
+        if not self.config.relative_positions or not (self.config.pair_differences or self.config.pose_features):
+            return {}
+        cols = {t: tuple(i for i, n in enumerate(self.index.tables[t].feature_names) if n in ("x", "y"))
+                for t in set(arg_types) if self.config.encoder(t).kind != "dino"}
+        if sum(bool(cols.get(t)) for t in arg_types) < 2:
+            return {}
+        return {t: c for t, c in sorted(cols.items()) if c}
+
     def new_net(self, prep: _Prepared, h: EffectHypothesis) -> PredicateNet:
         torch.manual_seed(_seed_of(self.config.seed, h.key))
         ex = {t: build_extractor(self.config.encoder(t), prep.raw[t]) for t in set(prep.groundings.arg_types)}
         return PredicateNet(prep.groundings.arg_types, ex, self.config.hidden, prep.pairs, prep.pair_mean,
-                            prep.pair_std, self.config.pair_fine_scale, prep.poses, prep.pose_mean, prep.pose_std)
+                            prep.pair_std, self.config.pair_fine_scale, prep.poses, prep.pose_mean, prep.pose_std,
+                            self.absolute_columns(prep.groundings.arg_types))
 
     # -- minibatches ----------------------------------------------------------------------------
     def batch(self, prep: _Prepared, trans: np.ndarray) -> tuple[dict, list[torch.Tensor], np.ndarray, np.ndarray]:
@@ -598,6 +636,7 @@ class LearnedClassifier:
                 "threshold": self.threshold, "pairs": [[i, j, list(a), list(b)] for i, j, a, b in self.net.pairs],
                 "fine_scale": self.net.fine,
                 "poses": [[i, j, list(a), list(o), list(b)] for i, j, a, o, b in self.net.poses],
+                "absolute_hidden": {t: list(c) for t, c in sorted(self.net.absolute_hidden.items())},
                 "predicate": None if self.predicate is None else self.predicate.name}
 
     def save(self, path: Path | str) -> None:
@@ -614,7 +653,8 @@ class LearnedClassifier:
         ex = {t: empty_extractor(encs[t], int(m["feature_dims"][t])) for t in set(m["arg_types"])}
         net = PredicateNet(m["arg_types"], ex, m["hidden"], [tuple(p) for p in m.get("pairs", [])],
                            fine_scale=float(m.get("fine_scale", 0.0)),
-                           poses=[tuple(p) for p in m.get("poses", [])])
+                           poses=[tuple(p) for p in m.get("poses", [])],
+                           absolute_hidden=m.get("absolute_hidden") or {})
         net.load_state_dict(torch.load(path, map_location="cpu", weights_only=True))
         clf = LearnedClassifier(m["types"], m["arg_types"], net, encs, m["num_points"], m["feature_dims"],
                                 m["hidden"], float(m.get("threshold", 0.5)))

@@ -45,6 +45,9 @@ class Domain:
     def has_predicate(self, name: str) -> bool:
         return name in self._predicates_by_name
 
+    def has_operator(self, name: str) -> bool:
+        return name in self._operators_by_name
+
     def predicates_of_kind(self, *kinds: PredicateKind) -> tuple[Predicate, ...]:
         return tuple(p for p in self.predicates if p.kind in kinds)
 

@@ -1,0 +1,101 @@
+"""Excluding ground steps from a task: the failure memory of bilevel replanning.
+
+``exclude_steps(task, steps, first_step_only=True)`` returns a task in which each listed ground
+step (operator name, object names) cannot be the plan's first step (``first_step_only=False``:
+any step), and everything else is exactly as before. For each operator with excluded groundings it
+declares a static predicate ``excluded-<operator>`` over the operator's parameters (renamed when
+the domain already has that name), lists the excluded groundings in the initial state, and adds to
+the operator's precondition ``(not (excluded-<operator> ?params...))`` or, first step only,
+``(or (not (at-start)) (not (excluded-<operator> ?params...)))``, where the 0-ary ``at-start`` holds
+in the initial state and every operator deletes it. The result is plain PDDL, so the built-in
+planner and Fast Downward read it alike, and a plan of the new task is a plan of the old one.
+
+First step only is what replanning needs: a step that could not be refined from *this* state may
+well be refinable, and needed, later in the plan (pick the other toy first, then this one).
+
+Steps naming an unknown operator, the wrong number of objects or objects the task does not have
+are ignored: they cannot be in any plan of the task anyway.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Iterable
+from dataclasses import replace
+
+from unipred_pddl.logic import (
+    And,
+    Atom,
+    EffectClause,
+    Formula,
+    GroundAtom,
+    Not,
+    Object,
+    Operator,
+    Or,
+    Predicate,
+    PredicateKind,
+    Task,
+)
+
+PREFIX = "excluded-"
+
+
+def exclude_steps(task: Task, steps: Iterable[tuple[str, tuple[str, ...]]], first_step_only: bool = True) -> Task:
+    """``task`` where no ground step of ``steps`` can come first (or, with ``first_step_only``
+    False, at all); see the module docstring."""
+    domain = task.domain
+    objects: dict[str, Object] = {o.name: o for o in task.objects}
+    by_op: dict[str, list[tuple[Object, ...]]] = {}
+    for name, args in steps:
+        if not domain.has_operator(name):
+            continue
+        op = domain.operator(name)
+        if len(args) != len(op.parameters) or any(a not in objects for a in args):
+            continue
+        grounding = tuple(objects[a] for a in args)
+        if grounding not in by_op.setdefault(name, []):
+            by_op[name].append(grounding)
+    if not by_op:
+        return task
+    taken = {p.name for p in domain.predicates}
+    new_predicates: list[Predicate] = []
+    facts: set[GroundAtom] = set()
+    start: Atom | None = None
+    if first_step_only:
+        start_pred = Predicate(_fresh("at-start", taken), (), PredicateKind.BASIC)
+        taken.add(start_pred.name)
+        new_predicates.append(start_pred)
+        start = Atom(start_pred, ())
+        facts.add(GroundAtom(start_pred, ()))
+    operators: list[Operator] = []
+    for op in domain.operators:
+        groundings = by_op.get(op.name)
+        if groundings:
+            pred = Predicate(_fresh(PREFIX + op.name, taken), op.parameters, PredicateKind.STATIC)
+            taken.add(pred.name)
+            new_predicates.append(pred)
+            facts.update(GroundAtom(pred, g) for g in groundings)
+            guard: Formula = Not(Atom(pred, op.parameters))
+            if start is not None:
+                guard = Or((Not(start), guard))
+            op = replace(op, precondition=And((op.precondition, guard)))
+        if start is not None:
+            op = replace(op, effects=(*op.effects, EffectClause(delete=(start,))))
+        operators.append(op)
+    requirements = domain.requirements
+    needs = (":disjunctive-preconditions", ":negative-preconditions") if first_step_only \
+        else (":negative-preconditions",)
+    if ":adl" not in requirements:
+        requirements = (*requirements, *(r for r in needs if r not in requirements))
+    new_domain = replace(domain, requirements=requirements, predicates=(*domain.predicates, *new_predicates),
+                         operators=tuple(operators))
+    return Task(new_domain, replace(task.problem, init=task.problem.init | facts))
+
+
+def _fresh(name: str, taken: set[str]) -> str:
+    if name not in taken:
+        return name
+    i = 2
+    while f"{name}-{i}" in taken:
+        i += 1
+    return f"{name}-{i}"
