@@ -48,6 +48,7 @@ from .world import FeatureDicts, World, feature_dicts, object_features, state_fr
 if TYPE_CHECKING:
     from PIL import Image
 
+    from .families import TaskFamily
     from .registry import EnvSpec
 
 Classifier = GivenClassifier
@@ -213,6 +214,19 @@ class Env(ABC):
 
     @abstractmethod
     def render(self, state: State) -> Image.Image: ...
+
+    # -- evaluation beyond the standard splits -------------------------------------------------
+    def task_families(self) -> list[TaskFamily]:
+        """Named goal-shift task families (``envs2d.families``): by default ``one-goal-atom`` and
+        ``goal-subset``; an env adds its own (``super().task_families()`` plus its entries)."""
+        from .families import generic_families
+
+        return generic_families(self)
+
+    def side_effects(self, init: State, final: State) -> list[str]:
+        """What an episode from ``init`` to ``final`` did that no task of the env wants (a toy on the
+        floor, a box tipped over), one phrase each; by default nothing. Read by evaluation only."""
+        return []
 
     # -- oracle (demonstrations and evaluation only) ----------------------------------------
     @property

@@ -30,6 +30,7 @@ from .world import FeatureDicts, World, object_features, state_from_dicts
 if TYPE_CHECKING:
     from PIL import Image
 
+    from .families import TaskFamily
     from .render import Canvas, SceneFigure
 
 TABLE_X = (0.0, 16.0)
@@ -168,6 +169,44 @@ class BlocksEnv(InPlaceEnv):
                 break
         state = state_from_dicts(objects, w, self.feature_names)
         return EnvTask(self.name, split, objects, state, goal, f"{split}-{n}blocks", {"towers": towers})
+
+    # -- goal-shift families and side effects (evaluation) ---------------------------------------
+    def task_families(self) -> list[TaskFamily]:
+        """The generic families and two recombinations of the standard ``on`` goal atoms over the
+        same blocks (``docs/evaluation.md``)."""
+        from .families import TaskFamily, with_goal
+
+        def tower(split: str, rng: np.random.Generator) -> EnvTask:
+            t = self.sample_task(split, rng)
+            names = [o.name for o in t.objects if o.type == "block"]
+            for _ in range(100):
+                a, b, c = (names[int(i)] for i in rng.permutation(len(names))[:3])
+                goal = [("on", a, b), ("on", b, c)]
+                if not self.goal_reached(t.init, goal):
+                    return with_goal(t, goal, "tower-of-three")
+            raise RuntimeError("blocks family tower-of-three: every tower of three already stands")
+
+        def reversed_pairs(split: str, rng: np.random.Generator) -> EnvTask:
+            t = self.sample_task(split, rng)
+            return with_goal(t, [("on", g[2], g[1]) for g in t.goal], "reversed-pairs")
+
+        return [*super().task_families(),
+                TaskFamily("tower-of-three", "test init; goal: (on a b) (on b c) for three random blocks, not "
+                           "standing so yet", tower),
+                TaskFamily("reversed-pairs", "test init; goal: the standard pairs upside down ((on b a) for "
+                           "every standard (on a b))", reversed_pairs)]
+
+    def side_effects(self, init: State, final: State) -> list[str]:
+        """A block on the floor beside the table, or lying tilted (each only when it was not so at the
+        start)."""
+        out: list[str] = []
+        for o in final.objects_of_type("block"):
+            v0, v1 = object_features(init, o), object_features(final, o)
+            if v1["y"] < 0.0 <= v0["y"]:
+                out.append(f"{o.name} on the floor")
+            elif v1["held"] < 0.5 and not _upright(v1) and (v0["held"] > 0.5 or _upright(v0)):
+                out.append(f"{o.name} tipped over")
+        return out
 
     @staticmethod
     def _tower_xs(k: int, rng: np.random.Generator) -> list[float]:

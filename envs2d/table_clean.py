@@ -34,7 +34,7 @@ gripper, -0.8 on the floor), as a 3D tracker would report it.
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 from functools import partial
 from pathlib import Path
 from typing import TYPE_CHECKING, ClassVar
@@ -61,6 +61,9 @@ from .world import FeatureDicts, World, feature_dicts, object_features, state_fr
 if TYPE_CHECKING:
     from PIL import Image
 
+    from unipred_pddl.data import GoalAtom
+
+    from .families import FamilySampler, TaskFamily
     from .render import Canvas, Label, LegendEntry, SceneFigure
 
 TABLE = Rect.from_corners(0.0, 0.0, 10.0, 6.0)
@@ -205,7 +208,8 @@ class TableCleanEnv(InPlaceEnv):
         raise ValueError(f"unknown split {split!r} (expected 'train' or 'test')")
 
     def _task(
-        self, split: str, rng: np.random.Generator, n_toys: int, scenario: str, box_near: bool
+        self, split: str, rng: np.random.Generator, n_toys: int, scenario: str, box_near: bool,
+        n_boxed_at_least: int = 0,
     ) -> EnvTask:
         toys = [f"toy{i + 1}" for i in range(n_toys)]
         objects = (Object("robby", ("robot",)), *(Object(t, ("toy",)) for t in toys),
@@ -230,6 +234,7 @@ class TableCleanEnv(InPlaceEnv):
             held_toy = toys[n_boxed]
         elif scenario == "toys-in-box":
             n_boxed = int(rng.integers(n_toys - 1, n_toys + 1))
+        n_boxed = max(n_boxed, n_boxed_at_least)
         slots = rng.permutation(len(SLOTS))
         placed: list[tuple[float, float, float]] = []
         for i, (t, r) in enumerate(zip(toys, radii, strict=True)):
@@ -258,6 +263,76 @@ class TableCleanEnv(InPlaceEnv):
         goal = (*(("in-box", t, "box1") for t in toys), ("clean", "table1"), ("towel-in-box", "towel1", "box1"))
         return EnvTask(self.name, split, objects, state, goal, f"{split}-{scenario}",
                        {"scenario": scenario, "box_near": box_near})
+
+    # -- goal-shift families and side effects (evaluation) ---------------------------------------
+    def task_families(self) -> list[TaskFamily]:
+        """The generic families, the goal subsets the standard goal is made of, and two initial-state
+        shifts (``docs/evaluation.md``)."""
+        from .families import TaskFamily
+
+        return [*super().task_families(),
+                TaskFamily("clean-only", "test init; goal: (clean table1) only (no toy or towel atom)",
+                           self._family_goal("clean-only", lambda t, out: [g for g in t.goal if g[0] == "clean"])),
+                TaskFamily("one-toy-in-box", "test init with a toy out of the box; goal: that one toy in the box",
+                           self._family_goal("one-toy-in-box", lambda t, out: out[:1], need_out=True)),
+                TaskFamily("toys-in-box", "test init with a toy out of the box; goal: every toy in the box, "
+                           "nothing else", self._family_goal(
+                               "toys-in-box", lambda t, out: [g for g in t.goal if g[0] == "in-box"],
+                               need_out=True)),
+                TaskFamily("clean-and-box", "test init with a toy on the table; goal: every toy in the box and "
+                           "the table clean, the towel anywhere", self._family_goal(
+                               "clean-and-box", lambda t, out: [g for g in t.goal if g[0] != "towel-in-box"],
+                               need_on_table=True)),
+                TaskFamily("start-toys-boxed", "init: every toy already in the box, hand empty, box near or far; "
+                           "standard goal", self._family_start("start-toys-boxed", "toys-in-box", boxed=True)),
+                TaskFamily("start-holding-towel", "init: the robot holds the towel (some toys boxed); standard goal",
+                           self._family_start("start-holding-towel", "holding-towel", boxed=False))]
+
+    def _family_goal(self, family: str, goal: Callable[[EnvTask, list[GoalAtom]], list[GoalAtom]],
+                     need_out: bool = False, need_on_table: bool = False) -> FamilySampler:
+        """Test tasks (resampled until one fits the family's need) with the goal ``goal(task, open
+        in-box atoms)``."""
+        from .families import with_goal
+
+        def sample(split: str, rng: np.random.Generator) -> EnvTask:
+            for _ in range(100):
+                t = self.sample_task(split, rng)
+                out = [g for g in t.goal if g[0] == "in-box" and not self.goal_reached(t.init, [g])]
+                on_table = [g for g in out if _toy_on_table(feature_dicts(t.init), g[1], ["box1"])]
+                if (need_out and not out) or (need_on_table and not on_table):
+                    continue
+                return with_goal(t, goal(t, out), family)
+            raise RuntimeError(f"table_clean family {family}: no fitting task in 100 draws")
+
+        return sample
+
+    def _family_start(self, family: str, scenario: str, boxed: bool) -> FamilySampler:
+        """Tasks of one test scenario (every toy boxed with ``boxed``) and the standard goal."""
+        from .families import with_goal
+
+        def sample(split: str, rng: np.random.Generator) -> EnvTask:
+            n_toys = 3 if split == "test" else 2
+            t = self._task(split, rng, n_toys=n_toys, scenario=scenario, box_near=bool(rng.random() < 0.5),
+                           n_boxed_at_least=n_toys if boxed else 0)
+            return with_goal(t, t.goal, family)
+
+        return sample
+
+    def side_effects(self, init: State, final: State) -> list[str]:
+        """A toy or the towel on the floor, a toy out of the box it was in, a box tipped over (each only
+        when it was not so at the start)."""
+        out: list[str] = []
+        w0, w1 = feature_dicts(init), feature_dicts(final)
+        boxes = [o.name for o in final.objects_of_type("box")]
+        for o in final.objects:
+            if o.type in ("toy", "towel") and w1[o.name]["z"] <= FLOOR_Z + 1e-6 < w0[o.name]["z"]:
+                out.append(f"{o.name} on the floor")
+            if o.type == "toy" and _toy_in_a_box(w0, o.name, boxes) and not _toy_in_a_box(w1, o.name, boxes) \
+                    and w1[o.name]["held"] < 0.5:
+                out.append(f"{o.name} out of the box")
+            if o.type == "box" and w0[o.name]["upright"] > 0.5 > w1[o.name]["upright"]:
+                out.append(f"{o.name} tipped over")
+        return out
 
     # -- transition -----------------------------------------------------------------------------
     def finish_step(self, world: World, action: Action) -> None:
