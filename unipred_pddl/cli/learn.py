@@ -291,14 +291,24 @@ def _empty_pool_hint(out: Path, proposer: str) -> str:
 def eval_cmd(
     run: Annotated[Path, typer.Argument(help="run folder written by `unipred learn`")],
     split: Annotated[str, typer.Option(help="task distribution: train or test")] = "test",
-    tasks: Annotated[int, typer.Option(help="number of sampled tasks")] = 50,
+    tasks: Annotated[int | None, typer.Option(
+        help="number of sampled tasks (default 50; 30 per family with --family; 10 rollouts with --check-model)",
+        show_default=False)] = None,
     seed: Annotated[int, typer.Option(help="task k uses seed (seed, 1000000 + k)")] = 0,
     planner: Annotated[str, typer.Option(
         help="task planner: builtin, or fd (Fast Downward; results in eval_<split>_fd.json/.md)")] = "builtin",
     domain: Annotated[str | None, typer.Option(help=_DOMAIN_OVERRIDE_HELP)] = None,
+    family: Annotated[list[str] | None, typer.Option(
+        help="a goal-shift task family of the environment (docs/evaluation.md), or all; repeatable. "
+             "Learned and oracle success and side effects per family, eval_family_<name>.json")] = None,
+    check_model: Annotated[bool, typer.Option(
+        "--check-model", help="compare the learned operators with the oracle's on states of oracle rollouts "
+                              "and perturbations of them: applicability precision and recall per controller, "
+                              "given-predicate effects, effect consistency; writes eval_model_check.json")] = False,
 ) -> None:
     """Bilevel planning with the learned model on sampled tasks; writes eval_<split>.json and .md
-    (eval_<split>_fd.json and .md with --planner fd)."""
+    (eval_<split>_fd.json and .md with --planner fd). With --family, the goal-shift task families
+    instead (eval_family_<name>.json); with --check-model, the model check against the oracle."""
     from rich.console import Console
     from rich.progress import Progress
 
@@ -312,11 +322,18 @@ def eval_cmd(
         raise _err(f"--planner must be 'builtin' or 'fd', got {planner!r}")
     if not (run / "model" / "model.json").is_file():
         raise _err(f"{run}: no learned model (run `unipred learn --out {run}` first)")
-    cfg = EvalConfig(split, tasks, seed, BilevelConfig(planner="fd" if planner == "fd" else "builtin"))
+    if tasks is not None and tasks < 1:
+        raise _err(f"--tasks must be at least 1, got {tasks}")
+    bilevel = BilevelConfig(planner="fd" if planner == "fd" else "builtin")
     try:
         env = _model_env(run, domain)
     except InputError as e:
         raise _err(str(e)) from None
+    if family or check_model:
+        _eval_extra(run, env, family or [], check_model, tasks, split, seed, bilevel)
+        return
+    tasks = 50 if tasks is None else tasks
+    cfg = EvalConfig(split, tasks, seed, bilevel)
     with Progress(console=Console(stderr=True)) as bar:
         job = bar.add_task(f"eval {split}", total=tasks)
         try:
@@ -326,6 +343,51 @@ def eval_cmd(
         except Exception as e:
             raise _internal(e, run / "log.txt") from None
     print(markdown_table(res), end="")
+
+
+def _eval_extra(run: Path, env: Env, families: list[str], check_model: bool, tasks: int | None, split: str,
+                seed: int, bilevel: Any) -> None:
+    """``unipred eval --family`` / ``--check-model``: rich tables on the terminal, JSON in the run folder."""
+    from rich.console import Console
+    from rich.progress import Progress
+
+    from unipred_pddl.errors import InputError
+    from unipred_pddl.eval.families import (
+        FAMILY_TASKS,
+        evaluate_families_run,
+        families_rich_table,
+        select_families,
+    )
+    from unipred_pddl.eval.model_check import CHECK_TASKS, check_model_run, check_rich_tables
+
+    console = Console()
+    if not console.is_terminal:  # a log or a pipe: wide enough for every column
+        console = Console(width=160)
+    if families:
+        try:
+            chosen = select_families(env, families)
+        except InputError as e:
+            raise _err(str(e)) from None
+        n = FAMILY_TASKS if tasks is None else tasks
+        with Progress(console=Console(stderr=True)) as bar:
+            jobs = {f.name: bar.add_task(f"family {f.name}", total=n) for f in chosen}
+            try:
+                results = evaluate_families_run(run, [f.name for f in chosen], n, split, seed, bilevel, env,
+                                                progress=lambda name, k, ok: bar.advance(jobs[name]))
+            except InputError as e:
+                raise _err(str(e)) from None
+            except Exception as e:
+                raise _internal(e, run / "log.txt") from None
+        console.print(families_rich_table(results))
+    if check_model:
+        try:
+            res = check_model_run(run, CHECK_TASKS if tasks is None else tasks, seed, env)
+        except InputError as e:
+            raise _err(str(e)) from None
+        except Exception as e:
+            raise _internal(e, run / "log.txt") from None
+        for table in check_rich_tables(res):
+            console.print(table)
 
 
 def export_cmd(
