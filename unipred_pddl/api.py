@@ -5,7 +5,8 @@ demonstrations of an environment's oracle, or on a dataset folder, and returns a
 ``load_model`` reads a learned model back with its environment's given classifiers, ready to plan
 (``model.plan(state, goal)``: a symbolic plan) and act (``model.solve(env, task)``: bilevel
 planning and closed-loop execution in the simulator); ``evaluate`` and ``export`` are the
-``unipred eval`` / ``unipred export`` commands. The examples of ``docs/api.md`` run in the test
+``unipred eval`` / ``unipred export`` commands, ``evaluate_families`` and ``check_model`` are
+``unipred eval --family`` / ``--check-model``. The examples of ``docs/api.md`` run in the test
 suite. The environment is the only place the oracle lives: learning receives
 ``env.given_domain()`` (types, controllers, given predicates and their classifiers).
 
@@ -18,7 +19,7 @@ from __future__ import annotations
 
 import json
 import sys
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -154,6 +155,31 @@ def evaluate(run: Path | str, split: str = "test", tasks: int = 50, seed: int = 
         raise InputError(f"planner must be 'builtin' or 'fd', got {planner!r}")
     cfg = EvalConfig(split, tasks, seed, BilevelConfig(planner="fd" if planner == "fd" else "builtin"))
     return evaluate_run(run, cfg, env)
+
+
+def evaluate_families(run: Path | str, families: Sequence[str] = ("all",), tasks: int = 30, split: str = "test",
+                      seed: int = 0, planner: str = "builtin", env: Env | None = None) -> list[dict[str, Any]]:
+    """``unipred eval --family``: the learned model and the oracle on ``tasks`` tasks of each named
+    goal-shift task family (``all``: every family of the environment; docs/evaluation.md); writes
+    ``RUN/eval_family_<name>.json`` and ``RUN/eval_families.md``, returns one result per family
+    (``success_rate``, ``oracle_success_rate``, ``side_effect_rate``, ``per_task``, ...)."""
+    from unipred_pddl.eval.families import evaluate_families_run
+    from unipred_pddl.learning.bilevel import BilevelConfig
+
+    if planner not in ("builtin", "fd"):
+        raise InputError(f"planner must be 'builtin' or 'fd', got {planner!r}")
+    return evaluate_families_run(run, list(families), tasks, split, seed,
+                                 BilevelConfig(planner="fd" if planner == "fd" else "builtin"), env)
+
+
+def check_model(run: Path | str, tasks: int = 10, seed: int = 0, env: Env | None = None) -> dict[str, Any]:
+    """``unipred eval --check-model``: the learned operators against the oracle's on states of
+    ``tasks`` oracle rollouts and random walks from them (applicability precision and recall per
+    controller, given-predicate effects, effect consistency; docs/evaluation.md); writes
+    ``RUN/eval_model_check.json`` / ``.md`` and returns the results."""
+    from unipred_pddl.eval.model_check import check_model_run
+
+    return check_model_run(run, tasks, seed, env)
 
 
 def export(run: Path | str, out: Path | str, tasks: int = 10, split: str = "test", seed: int = 0,
