@@ -40,6 +40,7 @@ from .geometry import Rect, is_clear, static_space
 if TYPE_CHECKING:
     import pymunk
 
+    from .families import TaskFamily
     from .render import SceneFigure
 
 ITEMS = ("bolt", "screw", "nail")
@@ -188,6 +189,21 @@ class ToolsEnv(Env):
     # -- method's view ------------------------------------------------------------------------
     def classifiers(self) -> Mapping[str, Classifier]:
         return {"fits": _fits, **{g.name: _fastened for g in GOALS}}
+
+    # -- goal-shift families (evaluation) ------------------------------------------------------
+    def task_families(self) -> list[TaskFamily]:
+        """The generic families and ``one-board``: the standard goal atoms with every item on one
+        board (``docs/evaluation.md``)."""
+        from .families import TaskFamily, with_goal
+
+        def one_board(split: str, rng: np.random.Generator) -> EnvTask:
+            t = self.sample_task(split, rng)
+            boards = [o.name for o in t.objects if o.type == "contraption"]
+            board = boards[int(rng.integers(len(boards)))]
+            return with_goal(t, [(g[0], g[1], board) for g in t.goal], "one-board")
+
+        return [*super().task_families(),
+                TaskFamily("one-board", "test init; goal: every item fastened to one random board", one_board)]
 
     # -- tasks --------------------------------------------------------------------------------
     def sample_task(self, split: str, rng: np.random.Generator) -> EnvTask:
