@@ -175,3 +175,47 @@ def evaluate_families_run(run_dir: Path | str, families: Sequence[str], tasks: i
         results.append(res)
     write_text(run_dir / f"{summary_file_stem(bilevel.planner)}.md", families_markdown(results))
     return results
+
+
+def oracle_families(domains: Sequence[str], tasks: int = FAMILY_TASKS, split: str = "test",
+                    seed: int = 0) -> list[dict[str, Any]]:
+    """The oracle alone on ``tasks`` tasks of every family of each env: success, side-effect rate."""
+    from envs2d.oracle import OracleSolver
+    from envs2d.registry import make_env
+
+    rows = []
+    for name in domains:
+        env = make_env(name)
+        solver = OracleSolver(env)
+        for fam in env.task_families():
+            t0 = time.perf_counter()
+            ok = side = 0
+            for k, task in enumerate(fam.tasks(split, tasks, seed)):
+                res = solver.solve(task, np.random.default_rng([seed, k, 1]))
+                ok += env.goal_reached(res.states[-1], task.goal)
+                side += bool(env.side_effects(task.init, res.states[-1]))
+            rows.append({"env": name, "family": fam.name, "tasks": tasks, "oracle_success_rate": ok / tasks,
+                         "oracle_side_effect_rate": side / tasks, "seconds": time.perf_counter() - t0})
+    return rows
+
+
+def main(argv: list[str] | None = None) -> None:
+    """``python -m unipred_pddl.eval.families [DOMAIN ...]``: the oracle's success on every family
+    (a family the oracle does not solve at 95% or more is not a family)."""
+    import argparse
+
+    ap = argparse.ArgumentParser(description="oracle success on every goal-shift task family")
+    ap.add_argument("domains", nargs="*", default=["table_clean", "blocks", "satellites", "tools", "packing"])
+    ap.add_argument("--tasks", type=int, default=FAMILY_TASKS)
+    ap.add_argument("--split", default="test")
+    ap.add_argument("--seed", type=int, default=0)
+    args = ap.parse_args(argv)
+    print("| env | family | tasks | oracle success | oracle side effects | s |")
+    print("|---|---|---:|---:|---:|---:|")
+    for r in oracle_families(args.domains, args.tasks, args.split, args.seed):
+        print(f"| {r['env']} | {r['family']} | {r['tasks']} | {100 * r['oracle_success_rate']:.0f}% | "
+              f"{100 * r['oracle_side_effect_rate']:.0f}% | {r['seconds']:.1f} |", flush=True)
+
+
+if __name__ == "__main__":
+    main()
