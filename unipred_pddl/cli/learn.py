@@ -17,6 +17,7 @@ from unipred_pddl.errors import EXIT_BAD_INPUT, EXIT_FAILED
 
 if TYPE_CHECKING:
     from envs2d import Env
+    from unipred_pddl.learning.bilevel import BilevelConfig
     from unipred_pddl.learning.config import LearnConfig
 
 C = TypeVar("C")
@@ -346,7 +347,7 @@ def eval_cmd(
 
 
 def _eval_extra(run: Path, env: Env, families: list[str], check_model: bool, tasks: int | None, split: str,
-                seed: int, bilevel: Any) -> None:
+                seed: int, bilevel: BilevelConfig) -> None:
     """``unipred eval --family`` / ``--check-model``: rich tables on the terminal, JSON in the run folder."""
     from rich.console import Console
     from rich.progress import Progress
