@@ -40,7 +40,10 @@ def toy() -> tuple:
 
 def test_batched_training_equals_sequential(toy: tuple) -> None:
     _, index = toy
-    cfg = TrainConfig(epochs=15, seed=3)
+    # absolute positions kept: with them hidden, "holding" is read off the held flag alone and is
+    # learned in a few epochs, after which Adam amplifies float noise of ~0 gradients; the pose test
+    # below checks the same equivalence with positions hidden
+    cfg = TrainConfig(epochs=15, seed=3, relative_positions=False)
     hyps = [HOLDING, ONLY_ADD, WRONG, HOLDING.with_scope(("pick", "place"))]
     batched = train_hypotheses(Trainer(index, cfg), hyps)
     seq = train_sequential(Trainer(index, cfg), hyps)

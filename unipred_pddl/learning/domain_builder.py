@@ -54,7 +54,10 @@ def assemble(
     data = [p.name for p in given if p.kind is not PredicateKind.STATIC]
     if not derived_aware:
         data += [f.name for f in forms]
-    ops = learn_operators(controllers, demos, state_preds, hyps, data, precondition_support)
+    # derived-aware: the absence of a learned predicate may be a precondition too (its negation is a
+    # derived form that needs no selection); the ablation keeps prior work's positive preconditions
+    negated = [b.name for b in basics] if derived_aware else []
+    ops = learn_operators(controllers, demos, state_preds, hyps, data, precondition_support, negated)
     axioms: list[Axiom] = [f.axiom for f in forms] if derived_aware else []
     preds = [*given, *(b.predicate for b in basics), *(f.predicate for f in forms)]
     domain = build_domain(name, types, preds, ops, axioms)

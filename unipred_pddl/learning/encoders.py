@@ -135,10 +135,19 @@ class PointNetEncoder(FeatureExtractor):
 
     def forward(self, inputs: Mapping[str, torch.Tensor]) -> torch.Tensor:
         pts = inputs["points"]
+        inverse: torch.Tensor | None = None
         if self.centre:
             pts = pts - pts.mean(dim=-2, keepdim=True)
-        h = self.point_mlp(self.pnorm(pts))  # [M, P, out]
+            # a rigid object shows the same centred set in every state: embed each distinct set once
+            key = torch.round(pts.reshape(pts.shape[0], -1) * 1e4)
+            _, inverse = torch.unique(key, dim=0, return_inverse=True)
+            first = torch.zeros(int(inverse.max()) + 1 if inverse.numel() else 0, dtype=torch.int64)
+            first.scatter_(0, inverse, torch.arange(inverse.shape[0]))
+            pts = pts[first]
+        h = self.point_mlp(self.pnorm(pts))  # [M or distinct sets, P, out]
         emb = self.post(h.max(dim=-2).values)
+        if inverse is not None:
+            emb = emb[inverse]
         if self.fnorm is None:
             return emb
         return torch.cat([emb, self.fnorm(inputs["features"])], dim=-1)

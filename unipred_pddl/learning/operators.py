@@ -28,6 +28,7 @@ from unipred_pddl.logic import (
     Atom,
     EffectClause,
     GroundAtom,
+    Not,
     Object,
     Operator,
     Predicate,
@@ -163,13 +164,17 @@ def learn_operators(
     hypotheses: Mapping[str, EffectHypothesis],
     data_effects: Sequence[str] = (),
     precondition_support: float = 1.0,
+    negated: Sequence[str] = (),
 ) -> tuple[Operator, ...]:
     """One operator per demonstrated controller over ``predicates`` (names grounded in ``demos``).
 
     Preconditions: the lifted atoms true before at least ``precondition_support`` of the
     controller's demonstrated steps (1.0: the intersection rule). Below 1, one misgrounded state
     of a learned classifier among hundreds no longer drops a precondition every other step shows
-    (Satellites' "sees the calibration target" before calibrate).
+    (Satellites' "sees the calibration target" before calibrate). For the predicates ``negated``
+    the same rule also reads absence: ``(not ψ(args))`` is a precondition when ψ(args) over the
+    controller's arguments was false before that share of its steps ("the hand holds nothing"
+    before a pick, where the positive atoms only say "no toy is held").
 
     ``hypotheses`` gives the effects of the basic predicates; ``data_effects`` names the predicates
     whose effects are read off the data (consistent lifted adds/deletes). Every other predicate
@@ -177,6 +182,12 @@ def learn_operators(
     """
     names = sorted(set(predicates))
     data_names = sorted(set(data_effects) & set(names))
+    neg_names = sorted(set(negated) & set(names))
+    params_all = {c.name: controller_variables(c) for c in controllers}
+    absent_candidates = {c.name: _lifted_candidates([demos.predicates[n] for n in neg_names], params_all[c.name],
+                                                    demos.hierarchy) for c in controllers}
+    absent: dict[str, frozenset[Atom] | None] = {c.name: None for c in controllers}
+    absent_seen: dict[str, dict[Atom, int]] = {c.name: {} for c in controllers}
     pre: dict[str, frozenset[Atom] | None] = {c.name: None for c in controllers}
     seen: dict[str, dict[Atom, int]] = {c.name: {} for c in controllers}
     steps: dict[str, int] = {c.name: 0 for c in controllers}
@@ -192,11 +203,16 @@ def learn_operators(
             lifted = _lift(before, binding)
             common = pre[cname]
             pre[cname] = lifted if common is None else common & lifted
+            missing = absent_candidates[cname] - lifted if neg_names else frozenset()
+            was_missing = absent[cname]
+            absent[cname] = missing if was_missing is None else was_missing & missing
             if precondition_support < 1.0:
                 steps[cname] += 1
                 counts = seen[cname]
                 for a in lifted:
                     counts[a] = counts.get(a, 0) + 1
+                for a in missing:
+                    absent_seen[cname][a] = absent_seen[cname].get(a, 0) + 1
             if data_names:
                 was = demos.state(i, t, data_names)
                 now = demos.state(i, t + 1, data_names)
@@ -227,16 +243,32 @@ def learn_operators(
             (add if e.kind is EffectKind.ADD else delete).add(Atom(pred, terms))
             if e.exclusive is not None:
                 exclusive.append(exclusive_delete(pred, terms, e.exclusive, h.types[e.exclusive], vs))
+        never = absent[c.name] or frozenset()
         if precondition_support < 1.0:
             need = precondition_support * steps[c.name] - 1e-9
             demonstrated = frozenset(a for a, k in seen[c.name].items() if k >= need)
-        required: list[Atom] = sorted(demonstrated, key=_atom_key)
+            never = frozenset(a for a, k in absent_seen[c.name].items() if k >= need)
+        required: list[Atom | Not] = [*sorted(demonstrated, key=_atom_key),
+                                      *(Not(a) for a in sorted(never, key=_atom_key))]
         precondition = conjunction(required)
         effect = EffectClause(tuple(sorted(add, key=_atom_key)), tuple(sorted(delete, key=_atom_key)))
         clauses = ((effect,) if (add or delete) else ()) + tuple(
             sorted(exclusive, key=lambda x: _atom_key(x.delete[0])))
         ops.append(Operator(c.name, vs, precondition, clauses))
     return tuple(ops)
+
+
+def _lifted_candidates(preds: Sequence[Predicate], params: Sequence[Variable],
+                       hierarchy: TypeHierarchy) -> frozenset[Atom]:
+    """Every atom of ``preds`` over distinct operator parameters of fitting types."""
+    out: list[Atom] = []
+    for p in preds:
+        pools = [[v for v in params if any(hierarchy.is_subtype(v.types[0], t) for t in pv.types)]
+                 for pv in p.parameters]
+        for combo in product(*pools):
+            if len(set(combo)) == len(combo):
+                out.append(Atom(p, tuple(combo)))
+    return frozenset(out)
 
 
 def exclusive_delete(pred: Predicate, terms: Sequence[Variable], free: int, free_type: str,

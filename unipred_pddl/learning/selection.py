@@ -20,6 +20,7 @@ its J and time, and why the search stopped.
 
 from __future__ import annotations
 
+import itertools
 import logging
 import math
 import time
@@ -49,6 +50,11 @@ class SelectionConfig:
     # "no block on it", over the given ``on``); the other forms of goal predicates ("every toy is
     # in the box") mostly restate the demonstrations' order and over-constrain the operators.
     given_forms: tuple[str, ...] = ("forall-not",)
+    # ... and only of a given predicate the demonstrations both make true and make false somewhere
+    # (``on`` in Blocks: stack and unstack). A goal predicate that only ever becomes true (a table
+    # wiped clean, a reading taken) measures progress towards the goal; its forms as preconditions
+    # would only restate the order in which the demonstrator reached the goal.
+    given_forms_reversible_only: bool = True
     # an operator's precondition: lifted atoms true before at least this share of its demonstrated
     # steps (1.0 is the plain intersection rule; learned classifiers misground a state now and then)
     precondition_support: float = 0.98
@@ -139,6 +145,17 @@ class Selector:
     def _order(self, name: str) -> str:
         return self._keys[name]
 
+    def _reversible(self, name: str) -> bool:
+        """Some demonstrated step makes an atom of ``name`` true and some step makes one false."""
+        added = deleted = False
+        for traj in self.demos.atoms[name]:
+            for before, after in itertools.pairwise(traj):
+                added = added or bool(after - before)
+                deleted = deleted or bool(before - after)
+                if added and deleted:
+                    return True
+        return False
+
     def _split(self, names: Sequence[str], forms: dict[str, DerivedForm]) -> tuple[list[LearnedPredicate],
                                                                                 list[DerivedForm]]:
         return ([self.pool[n] for n in names if n in self.pool], [forms[n] for n in names if n in forms])
@@ -161,6 +178,10 @@ class Selector:
         if cfg.given_forms:
             for p in self.given:
                 if p.kind is PredicateKind.STATIC:
+                    continue
+                if cfg.given_forms_reversible_only and not self._reversible(p.name):
+                    log.info("no derived forms of %s: the demonstrations never make it false again", p.name,
+                             extra={"stage": "selection"})
                     continue
                 for f in derived_forms(p):
                     if f.form in cfg.given_forms and f.name not in self.pool and f.name not in forms:
