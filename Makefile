@@ -7,7 +7,7 @@ PYTEST_WORKERS ?= 2
 # what mypy checks (configuration: [tool.mypy] in pyproject.toml)
 TYPED := unipred_pddl envs2d domains_pddl examples
 
-.PHONY: demo demo-pddl test test-all lint typecheck bench-pddl bench-planner bench-deadlines bench-learn bench-proposers clean
+.PHONY: demo demo-pddl test test-all lint typecheck bench-pddl bench-planner bench-deadlines bench-startup bench-learn bench-proposers clean
 
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PY) -m venv $(VENV)
@@ -52,6 +52,10 @@ bench-planner: $(STAMP)
 # unipred plan --timeout 5 with every planner on ten hard tasks: wall time max and median.
 bench-deadlines: $(STAMP)
 	$(BIN)/python -m unipred_pddl.eval.bench_deadlines
+
+# unipred plan against Fast Downward's driver on a 4-block task: start-up, median of 10 runs each.
+bench-startup: $(STAMP)
+	$(BIN)/python -m unipred_pddl.eval.bench_startup
 
 bench-learn: $(STAMP)
 	$(BIN)/python -m unipred_pddl.eval.bench_learn

@@ -86,7 +86,8 @@ def test_plan_process_does_not_import_torch() -> None:
     code = (
         "import sys\nfrom unipred_pddl.cli import main\n"
         f"assert main(['plan', {DOMAIN!r}, {TRAIN!r}]) == 0\n"
-        "heavy = [m for m in ('torch', 'pymunk', 'matplotlib', 'unified_planning', 'typer', 'numpy')\n"
+        "heavy = [m for m in ('torch', 'pymunk', 'matplotlib', 'unified_planning', 'typer', 'click', 'rich',\n"
+        "                     'numpy')\n"
         "         if m in sys.modules]\n"
         "print('HEAVY', heavy)\n"
     )
@@ -219,5 +220,136 @@ def test_plan_help_documents_the_fd_flags(capsys: pytest.CaptureFixture[str]) ->
     from unipred_pddl.cli.plan import run
 
     assert run("plan", ["--help"]) == 0
-    text = " ".join(capsys.readouterr().out.split())
+    text = _words(capsys.readouterr().out)
     assert "--fd-search SEARCH" in text and "--fd-alias ALIAS" in text and "--show-aliases" in text
+
+
+# --------------------------------------------------------------------------- one table, two parsers
+
+
+def _words(text: str) -> str:
+    """Help text with rich's panel borders removed and whitespace collapsed, so a help text that
+    wraps over several rows reads as one phrase."""
+    return " ".join(text.translate({ord(c): " " for c in "│╭╮╰╯─"}).split())
+
+
+# name, flags, kind (argument, flag, value, help), value type, default, metavar, help text, required
+Row = tuple[str, tuple[str, ...], str, str, object, str | tuple[str, ...] | None, str | None, bool]
+
+
+def _argparse_rows(command: str) -> list[Row]:
+    """Every parameter of the argparse parser."""
+    import argparse
+
+    from unipred_pddl.cli.plan import COMMANDS
+    from unipred_pddl.cli.spec import argparse_parser
+
+    rows: list[Row] = []
+    for a in argparse_parser(COMMANDS[command])._actions:
+        type_name = getattr(a.type, "__name__", repr(a.type))
+        if not a.option_strings:
+            rows.append((a.dest, (), "argument", type_name, None, a.metavar, a.help, True))
+        elif isinstance(a, argparse._StoreTrueAction):
+            rows.append((a.dest, tuple(a.option_strings), "flag", "bool", False, None, a.help, False))
+        elif a.dest == "help":
+            rows.append((a.dest, tuple(a.option_strings), "help", "bool", False, None, a.help, False))
+        else:
+            rows.append((a.dest, tuple(a.option_strings), "value", type_name, a.default, a.metavar, a.help,
+                         a.required))
+    return rows
+
+
+def _typer_rows(command: str) -> list[Row]:
+    """The same rows read from the click command that the typer app runs and documents."""
+    import click
+    import typer
+    from rich.text import Text
+
+    group = typer.main.get_command(app)
+    cmd = group.commands[command]  # type: ignore[attr-defined]
+    ctx = cmd.make_context(command, [], parent=group.make_context("unipred", [command]), resilient_parsing=True)
+    rows: list[Row] = []
+    for p in cmd.get_params(ctx):
+        help_text = Text.from_markup(p.help).plain if p.help else p.help  # as rich renders it
+        kind_of_type = "Path" if isinstance(p.type, click.Path) else "str"
+        if isinstance(p, click.Argument):
+            rows.append((p.name, (), "argument", kind_of_type, None, p.human_readable_name, help_text, p.required))
+        elif "--help" in p.opts:
+            rows.append(("help", tuple(p.opts), "help", "bool", False, None, help_text, False))
+        elif p.is_flag:
+            rows.append((p.name, tuple(p.opts), "flag", "bool", p.default, None, help_text, p.required))
+        else:
+            rows.append((p.name, tuple(p.opts), "value", kind_of_type, p.default, p.metavar, help_text, p.required))
+    return rows
+
+
+@pytest.mark.parametrize("command", ["plan", "validate"])
+def test_argparse_and_typer_expose_the_same_parameters(command: str) -> None:
+    ours, theirs = _argparse_rows(command), _typer_rows(command)
+    assert sorted(ours, key=str) == sorted(theirs, key=str)
+    assert [r[0] for r in ours if r[2] == "argument"] == [r[0] for r in theirs if r[2] == "argument"]
+
+
+def test_both_parsers_hand_the_same_values_to_the_command(monkeypatch: pytest.MonkeyPatch) -> None:
+    from unipred_pddl.cli import plan as plan_module
+
+    seen: list[dict[str, object]] = []
+
+    def record(**values: object) -> int:
+        seen.append(values)
+        return 0
+
+    monkeypatch.setattr(plan_module, "plan_cmd", record)
+    for argv in ([DOMAIN, TRAIN], [DOMAIN, TRAIN, "--timeout", "-5", "--json"], ["--timeout=inf", DOMAIN, TRAIN],
+                 [DOMAIN, "--planner", "fd", TRAIN, "--fd-search", "astar(blind())", "--validate"],
+                 ["--fd-alias", "--json", "--heuristic", "hff", "--", DOMAIN, TRAIN]):
+        seen.clear()
+        assert plan_module.run("plan", list(argv)) == 0
+        res = runner.invoke(app, ["plan", *argv])
+        assert res.exit_code == 0, res.output
+        assert len(seen) == 2 and seen[0] == seen[1], argv
+
+
+@pytest.mark.parametrize("argv", [[DOMAIN], [DOMAIN, TRAIN, "--bogus"], [DOMAIN, TRAIN, "--timeout"],
+                                  [DOMAIN, TRAIN, "--json=yes"], [DOMAIN, TRAIN, "--plan", "fd"],
+                                  [DOMAIN, TRAIN, "extra"]])
+def test_both_parsers_reject_the_same_usage_with_exit_2(argv: list[str]) -> None:
+    from unipred_pddl.cli.plan import run
+
+    assert run("plan", argv) == 2
+    assert runner.invoke(app, ["plan", *argv]).exit_code == 2
+
+
+@pytest.mark.parametrize(("command", "help_flag"), [("plan", "--help"), ("validate", "-h")])
+def test_help_lists_every_option_with_its_help_text(command: str, help_flag: str) -> None:
+    import os
+
+    env = {k: v for k, v in os.environ.items() if k not in ("FORCE_COLOR", "TERMINAL_WIDTH")}
+    proc = subprocess.run([sys.executable, "-m", "unipred_pddl.cli", command, help_flag], capture_output=True,
+                          text=True, env={**env, "COLUMNS": "100", "NO_COLOR": "1"}, timeout=60)
+    assert proc.returncode == 0, proc.stderr
+    text = _words(proc.stdout)
+    positional = " ".join(str(r[5]) for r in _argparse_rows(command) if r[2] == "argument")
+    assert f"Usage: unipred {command} [OPTIONS] {positional}" in text  # the typer style of every command
+    for name, flags, kind, _, default, metavar, help_text, _ in _argparse_rows(command):
+        if kind == "argument":
+            assert f"{name} PATH {help_text} [required]" in text
+        else:
+            shown = f"{' '.join(flags)} {metavar} {help_text}" if kind == "value" else f"{' '.join(flags)} {help_text}"
+            assert shown in text
+            if kind == "value" and default is not None:
+                assert f"{shown} [default: {default}]" in text
+
+
+@pytest.mark.parametrize("command", ["plan", "validate"])
+def test_the_run_path_imports_neither_typer_click_rich_nor_torch(command: str, tmp_path: Path) -> None:
+    plan = tmp_path / "plan.txt"
+    plan.write_text("(pick-toy-from-table robby toy1 table1)\n")
+    argv = [DOMAIN, TRAIN] + ([str(plan)] if command == "validate" else [])
+    proc = subprocess.run([sys.executable, "-X", "importtime", "-m", "unipred_pddl.cli", command, *argv],
+                          capture_output=True, text=True, timeout=60)
+    assert proc.returncode == (0 if command == "plan" else 1), proc.stdout + proc.stderr
+    imported = {ln.split("|")[-1].strip().split(".")[0] for ln in proc.stderr.splitlines()
+                if ln.startswith("import time:")}
+    assert "unipred_pddl" in imported
+    assert not imported & {"typer", "click", "rich", "torch"}

@@ -61,7 +61,7 @@ def test_inf_means_no_limit(small_pair: tuple[Path, Path], capsys: pytest.Captur
 
 def test_help_says_which_timeouts_are_allowed(capsys: pytest.CaptureFixture[str]) -> None:
     assert run("plan", ["--help"]) == 0
-    text = " ".join(capsys.readouterr().out.split())
+    text = " ".join(capsys.readouterr().out.replace("│", " ").split())  # rich help: a panel of rows
     assert "inf for none" in text and "0, negative or nan is an error" in text
 
 

@@ -1,10 +1,12 @@
 """The ``unipred`` command. Each sub-command group lives in its own module and registers here.
 
 Start-up stays light: ``unipred plan`` and ``unipred validate`` run on a plain-argparse fast
-path (typer/click alone cost more than a small task takes to plan), and every module imports
-heavy dependencies (torch, pymunk) inside the command functions that need them. The typer
-application, built on first use, lists and runs every command, the fast ones included.
-``unipred --version`` (and ``--version`` after a fast command) is answered without typer too.
+path (typer, click and rich alone cost more than a small task takes to plan), and every module
+imports heavy dependencies (torch, pymunk) inside the command functions that need them. The typer
+application, built on first use, lists, documents and runs every command, the fast ones included:
+their argparse parser and their typer command are generated from one table each
+(``cli/spec.py``), and their ``--help`` is the typer command's. ``unipred --version`` (and
+``--version`` after a fast command) is answered without typer too. ``-h`` is ``--help`` everywhere.
 
 Global options (before the command): ``-v`` / ``--verbose`` shows debug events (e.g. every
 selection candidate's score), ``-q`` / ``--quiet`` only warnings and errors; they set the level of
@@ -71,7 +73,10 @@ def get_app() -> Any:
 
         import typer
 
+        from .spec import HELP_FLAGS
+
         app = typer.Typer(no_args_is_help=True, add_completion=False,
+                          context_settings={"help_option_names": list(HELP_FLAGS)},
                           help="unipred-pddl: learn symbolic world models from demonstrations; plan with PDDL.",
                           pretty_exceptions_show_locals=False)
 

@@ -3,8 +3,10 @@
 Exit codes (``unipred_pddl.errors``): 0 solved (or plan valid); 1 not solved / timeout (or plan
 invalid), a planner that is not installed, or an internal error; 2 bad input (``InputError``: a
 PDDL file, an unknown planner, engine or heuristic, a ``--timeout`` that is not a positive number
-of seconds). Parsed with argparse, not typer: this is the path users time against Fast Downward,
-and nothing here imports typer, torch, numpy or unified-planning unless the chosen planner needs it.
+of seconds). One table per command (:data:`PLAN`, :data:`VALIDATE`) generates both its argparse
+parser, which runs it from the shell (this is the path users time against Fast Downward: nothing
+here imports typer, click, rich, torch, numpy or unified-planning unless the chosen planner needs
+it), and its typer command, which lists it, renders its ``--help`` and runs it inside the app.
 
 ``--timeout`` is one deadline for the whole command (Fast Downward's ``--overall-time-limit``):
 it starts before the files are read, the reader is checked before and after it runs, and the
@@ -17,7 +19,6 @@ unified-planning engine and is killed at the deadline (``up:<engine>``). On expi
 
 from __future__ import annotations
 
-import argparse
 import json
 import math
 import sys
@@ -25,6 +26,7 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any, Literal
 
 from ..errors import EXIT_BAD_INPUT, EXIT_FAILED, EXIT_OK, InputError, ToolMissingError
+from .spec import Command, Param, add_typer_command, parse_args
 
 if TYPE_CHECKING:
     from ..planning.deadline import Deadline
@@ -225,14 +227,14 @@ def _num(x: Any) -> str:
     return str(x)
 
 
-def validate_cmd(domain: Path, problem: Path, plan_file: Path, as_json: bool = False) -> int:
+def validate_cmd(domain: Path, problem: Path, plan: Path, as_json: bool = False) -> int:
     """Check a plan: simulate it with the derived closure; report the first failing step."""
     from ..pddl_io import read_plan
     from ..planning.validate import validate_plan
 
     task = _read(domain, problem, as_json)
     try:
-        steps = read_plan(plan_file, task)
+        steps = read_plan(plan, task)
     except InputError as e:
         raise _fail(_input_message(e), as_json) from None
     except OSError as e:
@@ -245,47 +247,48 @@ def validate_cmd(domain: Path, problem: Path, plan_file: Path, as_json: bool = F
     return EXIT_OK if report.valid else EXIT_FAILED
 
 
-def _parser(command: str) -> argparse.ArgumentParser:
-    if command == "plan":
-        ap = argparse.ArgumentParser(prog="unipred plan", description="Plan a PDDL task; print the plan and stats.")
-        ap.add_argument("domain", type=Path, help="PDDL domain file")
-        ap.add_argument("problem", type=Path, help="PDDL problem file")
-        ap.add_argument("--planner", default="gbfs", help="gbfs | astar | fd | up:<engine> (default gbfs)")
-        ap.add_argument("--heuristic", default="hadd+hff",
-                        help="hadd+hff | hff | hadd | hmax | goalcount | blind (built-in; default hadd+hff)")
-        ap.add_argument("--timeout", default="60",
-                        help="one time limit in seconds for the whole command (reading, grounding, search); "
-                             "a positive number, or inf for none (default 60); 0, negative or nan is an error")
-        ap.add_argument("--validate", action="store_true", help="check the plan with our validator")
-        ap.add_argument("--fd-search", metavar="SEARCH", default=None,
-                        help="with --planner fd: Fast Downward search, passed to its driver as --search, e.g. "
-                             "'astar(lmcut())' (default 'lazy_greedy([ff()], preferred=[ff()])', which accepts "
-                             "axioms; lmcut and other heuristics reject domains with :derived)")
-        ap.add_argument("--fd-alias", metavar="ALIAS", default=None,
-                        help="with --planner fd: a Fast Downward configuration alias, passed as --alias, e.g. "
-                             "lama-first or seq-opt-lmcut (the driver lists them with --show-aliases; an unknown "
-                             "one is an error listing them)")
-    else:
-        ap = argparse.ArgumentParser(prog="unipred validate",
-                                     description="Check a plan; report the first failing step.")
-        ap.add_argument("domain", type=Path, help="PDDL domain file")
-        ap.add_argument("problem", type=Path, help="PDDL problem file")
-        ap.add_argument("plan", type=Path, help="plan file: one (action args...) per line")
-    ap.add_argument("--json", dest="as_json", action="store_true", help="print one JSON object")
-    return ap
+PLAN = Command("plan", "Plan a PDDL task; print the plan and stats.", (
+    Param("domain", "PDDL domain file", kind="path"),
+    Param("problem", "PDDL problem file", kind="path"),
+    Param("planner", "gbfs | astar | fd | up:<engine>", "--planner", default="gbfs", metavar="PLANNER"),
+    Param("heuristic", "heuristic of gbfs and astar: hadd+hff | hff | hadd | hmax | goalcount | blind",
+          "--heuristic", default="hadd+hff", metavar="HEURISTIC"),
+    Param("timeout", "one time limit in seconds for the whole command (reading, grounding, search): a positive "
+          "number, or inf for none; 0, negative or nan is an error", "--timeout", default="60", metavar="SECONDS"),
+    Param("validate", "check the plan with our validator", "--validate", kind="flag"),
+    Param("as_json", "print one JSON object", "--json", kind="flag"),
+    Param("fd_search", "with --planner fd: Fast Downward search, passed to its driver as --search, e.g. "
+          "'astar(lmcut())' (default 'lazy_greedy([ff()], preferred=[ff()])', which accepts axioms; lmcut and "
+          "other heuristics reject domains with :derived)", "--fd-search", metavar="SEARCH"),
+    Param("fd_alias", "with --planner fd: a Fast Downward configuration alias, passed as --alias, e.g. lama-first "
+          "or seq-opt-lmcut (the driver lists them with --show-aliases; an unknown one is an error listing them)",
+          "--fd-alias", metavar="ALIAS"),
+))
+VALIDATE = Command("validate", "Check a plan; report the first failing step.", (
+    Param("domain", "PDDL domain file", kind="path"),
+    Param("problem", "PDDL problem file", kind="path"),
+    Param("plan", "plan file: one (action args...) per line", kind="path"),
+    Param("as_json", "print one JSON object", "--json", kind="flag"),
+))
+COMMANDS = {c.name: c for c in (PLAN, VALIDATE)}
 
 
 def run(command: str, argv: list[str]) -> int:
-    """Parse ``argv`` for ``plan`` or ``validate`` and run it; returns the exit code."""
+    """Parse ``argv`` for ``plan`` or ``validate`` with argparse and run it; returns the exit code."""
     try:
-        ns = _parser(command).parse_args(argv)
-    except SystemExit as e:  # argparse: --help (0) or a usage error (2)
+        values = parse_args(COMMANDS[command], argv)
+    except SystemExit as e:  # --help (0) or a usage error (2)
         return int(e.code or 0)
+    return execute(command, values)
+
+
+def execute(command: str, values: dict[str, Any]) -> int:
+    """Run ``plan`` or ``validate`` with parsed ``values`` (one per parameter of its table, from
+    either parser); returns the exit code. An unexpected exception is an internal error (exit 1)."""
     try:
         if command == "plan":
-            return plan_cmd(ns.domain, ns.problem, ns.planner, ns.heuristic, ns.timeout, ns.validate, ns.as_json,
-                            ns.fd_search, ns.fd_alias)
-        return validate_cmd(ns.domain, ns.problem, ns.plan, ns.as_json)
+            return plan_cmd(**values)
+        return validate_cmd(**values)
     except _Exit as e:
         return e.code
     except Exception as e:  # a bug, not bad input: say so, with the traceback to report
@@ -293,24 +296,14 @@ def run(command: str, argv: list[str]) -> int:
 
         traceback.print_exc()
         message = f"internal error: {type(e).__name__}: {e}"
-        if ns.as_json:
+        if values.get("as_json"):
             print(json.dumps({"status": "internal-error", "error": message}))
         print(message, file=sys.stderr)
         return EXIT_FAILED
 
 
 def register(app: Any) -> None:
-    """List the fast commands in the typer app too; they keep their own argparse parsing."""
-    import typer
-
-    def passthrough(command: str) -> Any:
-        def cmd(ctx: Any) -> None:
-            raise typer.Exit(run(command, list(ctx.args)))
-
-        cmd.__annotations__ = {"ctx": typer.Context, "return": None}  # typer reads the real class
-        cmd.__doc__ = _parser(command).description
-        return cmd
-
-    settings = {"allow_extra_args": True, "ignore_unknown_options": True, "help_option_names": []}
-    for command in ("plan", "validate"):
-        app.command(command, context_settings=settings, add_help_option=False)(passthrough(command))
+    """Add ``plan`` and ``validate`` to the typer app, built from the same tables as their
+    argparse parsers."""
+    for table in COMMANDS.values():
+        add_typer_command(app, table, execute)
