@@ -106,18 +106,47 @@ def test_ablation_treats_derived_candidates_like_basic_ones(setting) -> None:
 
 def test_given_goal_predicates_offer_their_forall_not_forms(setting) -> None:
     env, ds, demos, cands = setting
-    res = Selector("tc", ds.types, ds.controllers, demos, env.given_predicates, cands,
-                   SelectionConfig(max_selected=1)).run()
-    first = set(res.curve[0].candidates)
     goal = [p for p in env.given_predicates if p.kind is not PredicateKind.STATIC]
+    forall_not = {p.name: {f.name for f in derived_forms(p) if f.form == "forall-not"} for p in goal}
+    everything = Selector("tc", ds.types, ds.controllers, demos, env.given_predicates, cands,
+                          SelectionConfig(max_selected=1, given_forms_reversible_only=False)).run()
+    first = set(everything.curve[0].candidates)
     # "nothing stands in this relation to x" for every argument of every goal predicate ...
-    want = {f.name for p in goal for f in derived_forms(p) if f.form == "forall-not"}
+    want = set().union(*forall_not.values())
     assert want and want <= first
     # ... and no other form of them (their other forms mostly restate the demonstrations' order)
     assert not any(f.name in first for p in goal for f in derived_forms(p) if f.form != "forall-not")
     off = Selector("tc", ds.types, ds.controllers, demos, env.given_predicates, cands,
                    SelectionConfig(max_selected=1, given_forms=())).run()
     assert set(off.curve[0].candidates) == first - want
+    # by default only of the goal predicates the demonstrations make false again: the towel leaves
+    # the box (pick-towel-from-box), while no toy ever leaves it and the table never gets dirty again
+    default = set(Selector("tc", ds.types, ds.controllers, demos, env.given_predicates, cands,
+                           SelectionConfig(max_selected=1)).run().curve[0].candidates)
+    assert default & want == forall_not["towel-in-box"]
+
+
+def test_operators_read_the_absence_of_a_learned_predicate(setting) -> None:
+    """Derived-aware: "the hand holds nothing" before every pick becomes (not (q-held ?r ?t)) — over
+    the operator's own arguments only; the ablation keeps positive preconditions."""
+    from unipred_pddl.logic import Not
+
+    env, ds, demos, cands = setting
+    by = {c.name: c for c in cands}
+    aware = assemble("tc", ds.types, ds.controllers, demos, env.given_predicates,
+                     [by["q-held"], by["q-ontable"]], [], True)
+    pick = _ops(aware)["pick-toy-from-table"]
+    negated = {(n.body.predicate.name, *(t.name for t in n.body.terms))
+               for n in pick.precondition.parts if isinstance(n, Not)}
+    assert ("q-held", "?r", "?t") in negated  # the toy about to be picked is not held yet
+    assert not any(a[0] == "q-ontable" for a in negated)  # it lies on the table before every pick
+    place = _ops(aware)["place-toy-in-box"]
+    assert not any(isinstance(n, Not) and n.body.predicate.name == "q-held"
+                   for n in getattr(place.precondition, "parts", ()))  # held before every place
+    ablation = assemble("tc", ds.types, ds.controllers, demos, env.given_predicates,
+                        [by["q-held"], by["q-ontable"]], [], False)
+    assert not any(isinstance(n, Not) for op in ablation.domain.operators
+                   for n in getattr(op.precondition, "parts", ()))
 
 
 def test_one_misgrounded_state_does_not_drop_a_precondition_below_full_support(setting) -> None:
