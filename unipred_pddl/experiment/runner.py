@@ -81,12 +81,16 @@ class ExperimentConfig:
 
     @staticmethod
     def from_tree(tree: Mapping[str, Any], source: str = "config") -> ExperimentConfig:
+        import re
+
         from unipred_pddl.learning.config_io import ConfigError, config_from_json
 
         try:
-            return config_from_json(ExperimentConfig, dict(tree), source)
-        except ConfigError as e:
-            raise ExperimentError(str(e)) from None
+            return config_from_json(ExperimentConfig, dict(tree), "ExperimentConfig")
+        except ConfigError as e:  # "ExperimentConfig: unknown option seed (...)" -> "SOURCE: seed: unknown option (...)"
+            msg = re.sub(r"^(\S+): unknown option (\S+) \(", r"\1.\2: unknown option (", str(e))
+            msg = re.sub(r"^ExperimentConfig[.:]\s*", "", msg)
+            raise ExperimentError(f"{source}: {msg}") from None
 
 
 def read_config(path: Path) -> dict[str, Any]:
