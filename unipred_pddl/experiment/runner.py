@@ -87,7 +87,7 @@ class ExperimentConfig:
 
         try:
             return config_from_json(ExperimentConfig, dict(tree), "ExperimentConfig")
-        except ConfigError as e:  # "ExperimentConfig: unknown option seed (...)" -> "SOURCE: seed: unknown option (...)"
+        except ConfigError as e:  # "ExperimentConfig: unknown option seed (..)" -> "SOURCE: seed: unknown option (..)"
             msg = re.sub(r"^(\S+): unknown option (\S+) \(", r"\1.\2: unknown option (", str(e))
             msg = re.sub(r"^ExperimentConfig[.:]\s*", "", msg)
             raise ExperimentError(f"{source}: {msg}") from None
