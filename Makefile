@@ -7,7 +7,7 @@ PYTEST_WORKERS ?= 2
 # what mypy checks (configuration: [tool.mypy] in pyproject.toml)
 TYPED := unipred_pddl envs2d domains_pddl examples
 
-.PHONY: demo demo-pddl test test-all lint typecheck bench-pddl bench-planner bench-deadlines bench-learn bench-proposers clean
+.PHONY: demo demo-pddl test test-all lint typecheck bench-pddl bench-planner bench-deadlines bench-learn bench-proposers bench-paper clean
 
 $(STAMP): pyproject.toml
 	test -x $(BIN)/python || $(PY) -m venv $(VENV)
@@ -58,6 +58,11 @@ bench-learn: $(STAMP)
 
 bench-proposers: $(STAMP)
 	$(BIN)/python -m unipred_pddl.eval.bench_proposers
+
+# The paper's grid (examples/experiments/paper.toml: 5 domains x seeds 0-4 x every method) into
+# runs/paper; resumable (a rerun computes only the unfinished cells). Many hours on 2 CPUs.
+bench-paper: $(STAMP)
+	$(BIN)/unipred experiment --config examples/experiments/paper.toml --out runs/paper
 
 clean:
 	rm -rf $(VENV) .pytest_cache .ruff_cache .mypy_cache

@@ -24,7 +24,7 @@ _app: Any = None
 verbosity = 0  # set by the -v / -q options: -1 quiet, 0 normal, 1 verbose
 
 # top-level module of an optional dependency -> the extra that installs it (pyproject.toml)
-EXTRAS = {"torch": "learn", "pymunk": "learn", "matplotlib": "learn", "PIL": "learn", "pddl": "pddl"}
+EXTRAS = {"torch": "learn", "pymunk": "learn", "matplotlib": "learn", "PIL": "learn", "pddl": "pddl", "ray": "dist"}
 
 
 def version_line() -> str:
