@@ -101,10 +101,11 @@ def test_the_paper_config_holds_the_paper_grid_and_flags_override_it() -> None:
     cfg = ExperimentConfig.from_tree(read_config(REPO / "examples" / "experiments" / "paper.toml"))
     assert cfg.domains == ("satellites", "blocks", "tools", "packing", "table_clean")
     assert cfg.seeds == (0, 1, 2, 3, 4) and cfg.tasks == 50 and cfg.out == "runs/paper"
-    assert set(cfg.methods) == {"unipred", "no-derived-aware", "ivntr", "unipred-llm", "random", "oracle"}
+    assert set(cfg.methods) == {"unipred", "no-derived-aware", "ivntr", "unipred-llm", "gnn-bc", "transformer-bc",
+                                "random", "oracle"}
     assert {d: cfg.demos_for(d) for d in cfg.domains} == {"satellites": 500, "blocks": 500, "tools": 500,
                                                           "packing": 50, "table_clean": 50}
-    assert len(cfg.cells()) == 5 * 5 * 6
+    assert len(cfg.cells()) == 5 * 5 * 8
     assert cfg.cells()[0].folder == Path("runs/paper/satellites/unipred/seed0")
     with pytest.raises(ExperimentError, match="seed: unknown option"):
         ExperimentConfig.from_tree({"seed": 1})

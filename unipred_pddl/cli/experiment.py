@@ -50,7 +50,7 @@ def experiment_cmd(
     domains: Annotated[str | None, typer.Option(help="comma-separated domains (default: the paper's five)")] = None,
     seeds: Annotated[str | None, typer.Option(help="seeds, e.g. 0,1 or 0-4 (default: 0-4)")] = None,
     methods: Annotated[str | None, typer.Option(
-        help="comma-separated methods (default: unipred,no-derived-aware,ivntr,unipred-llm,random,oracle)")] = None,
+        help="comma-separated methods (default: every built-in one; --list-methods)")] = None,
     demos: Annotated[int | None, typer.Option(
         help="demonstrations per learning cell (default: the paper's count per domain)")] = None,
     tasks: Annotated[int | None, typer.Option(help="evaluation tasks per split, train and test (default: 50)")] = None,

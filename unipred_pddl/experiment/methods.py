@@ -14,6 +14,7 @@ Built-in methods:
 * ``no-derived-aware``: the same with ``selection.derived_aware = False`` (the prior-work ablation);
 * ``ivntr``: see :class:`IVNTR`;
 * ``unipred-llm``: the LLM proposer; skipped (with its reason) unless an endpoint is configured;
+* ``gnn-bc`` and ``transformer-bc`` (``experiment.bc``): behaviour cloning of the demonstrations;
 * ``random``: random valid ground controllers, no training;
 * ``oracle``: the environment's oracle bilevel planner (``envs2d.oracle``), an upper bound and a
   check of the task sets; evaluation only.

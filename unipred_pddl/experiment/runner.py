@@ -31,7 +31,8 @@ from .methods import Cell, failure_cause, get_method, method_folder, method_name
 
 log = logging.getLogger("unipred.experiment")
 
-DEFAULT_METHODS = ("unipred", "no-derived-aware", "ivntr", "unipred-llm", "random", "oracle")
+DEFAULT_METHODS = ("unipred", "no-derived-aware", "ivntr", "unipred-llm", "gnn-bc", "transformer-bc", "random",
+                   "oracle")
 DEFAULT_DOMAINS = ("satellites", "blocks", "tools", "packing", "table_clean")
 SPLITS = ("train", "test")
 STATUSES = ("done", "skipped", "failed")
