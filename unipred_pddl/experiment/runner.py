@@ -190,13 +190,14 @@ def run_cell(cell: Cell) -> dict[str, Any]:
         reason = f"{type(e).__name__}: {e}".replace("\n", " ")
         (cell.folder / "error.txt").write_text("".join(traceback.format_exception(e)))
         row = _row(cell, "failed", reason=reason)
+        seconds = time.perf_counter() - t0
         _write_cell(cell.folder, {**doc, "status": "failed", "finished": _now(), "reason": reason, "row": row,
-                                  "seconds": time.perf_counter() - t0})
-        return {**row, "computed": True}
+                                  "seconds": seconds})
+        return {**row, "computed": True, "seconds": seconds}
     row = _row(cell, "done", metrics, evals)
-    _write_cell(cell.folder, {**doc, "status": "done", "finished": _now(), "row": row,
-                              "seconds": time.perf_counter() - t0})
-    return {**row, "computed": True}
+    seconds = time.perf_counter() - t0
+    _write_cell(cell.folder, {**doc, "status": "done", "finished": _now(), "row": row, "seconds": seconds})
+    return {**row, "computed": True, "seconds": seconds}
 
 
 def _evaluation(method: Any, cell: Cell, split: str) -> dict[str, Any]:
@@ -274,10 +275,12 @@ class GridState:
         return sum(self.durations) / len(self.durations) * left / max(1, self.slots)
 
     def add(self, row: Mapping[str, Any], seconds: float | None) -> None:
+        """Count a finished cell; a computed one's own time (``row["seconds"]``, else ``seconds``) feeds the ETA."""
         status = row["status"]
         setattr(self, status, getattr(self, status) + 1)
-        if seconds is not None and row.get("computed") and status == "done":
-            self.durations.append(seconds)
+        took = row.get("seconds", seconds)
+        if isinstance(took, (int, float)) and row.get("computed") and status == "done":
+            self.durations.append(float(took))
 
 
 Display = Callable[[GridState, str], None]
