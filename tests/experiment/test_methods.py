@@ -138,3 +138,13 @@ def test_the_cli_start_up_does_not_import_the_experiment_code() -> None:
             "print(sorted(m for m in ('unipred_pddl.experiment', 'ray', 'torch', 'numpy') if m in sys.modules))")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True, cwd=REPO).stdout
     assert out.strip() == "[]"
+
+
+def test_a_bad_grid_is_refused_before_any_cell_runs(tmp_path: Path) -> None:
+    from unipred_pddl.errors import InputError
+
+    with pytest.raises(InputError, match="unknown environment 'nowhere'"):
+        run_grid(toy(tmp_path, domains=("table_clean", "nowhere")))
+    with pytest.raises(ExperimentError, match="at least 1"):
+        run_grid(toy(tmp_path, tasks=0))
+    assert not (tmp_path / "table_clean").exists()

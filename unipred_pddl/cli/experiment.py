@@ -105,8 +105,6 @@ def experiment_cmd(
             demos=demos, tasks=tasks, budget=budget, out=None if out is None else str(out), address=address,
             cpus_per_cell=cpus_per_cell, ray_cpus=ray_cpus, ray=ray,
             plugins=(*cfg.plugins, *(plugin or [])) if plugin else None)
-        if (cfg.demos is not None and cfg.demos < 1) or cfg.tasks < 1 or cfg.budget <= 0:
-            raise _err("--demos and --tasks must be at least 1 and --budget above 0")
         with _display() as show:
             rows = run_grid(cfg, show)
     except InputError as e:

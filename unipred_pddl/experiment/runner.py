@@ -118,11 +118,21 @@ def import_plugins(modules: Sequence[str]) -> None:
 
 
 def check_methods(config: ExperimentConfig) -> None:
+    """Every method registered, every domain buildable, sizes that make sense: before any cell runs."""
     known = set(method_names())
     unknown = [m for m in config.methods if m not in known]
     if unknown:
         raise ExperimentError(f"unknown method{'s' if len(unknown) > 1 else ''} {', '.join(unknown)} "
                               f"(known: {', '.join(method_names())})")
+    if not config.domains or not config.seeds or not config.methods:
+        raise ExperimentError("the grid is empty: give at least one domain, seed and method")
+    if (config.demos is not None and config.demos < 1) or config.tasks < 1 or config.budget <= 0 \
+            or config.max_steps < 1 or config.cpus_per_cell <= 0:
+        raise ExperimentError("demos, tasks and max_steps must be at least 1, budget and cpus_per_cell above 0")
+    from envs2d.registry import env_factory
+
+    for d in config.domains:
+        env_factory(d)  # UnknownEnvError (bad input) names the known ones
 
 
 # -- one cell ---------------------------------------------------------------------------------------------
