@@ -62,6 +62,7 @@ bench-proposers: $(STAMP)
 # The paper's grid (examples/experiments/paper.toml: 5 domains x seeds 0-4 x every method) into
 # runs/paper; resumable (a rerun computes only the unfinished cells). Many hours on 2 CPUs.
 bench-paper: $(STAMP)
+	@$(BIN)/python -c "import ray" 2>/dev/null || echo "ray is not installed: the cells run one after another (for Ray: $(BIN)/python -m pip install -e '.[dist]')"
 	$(BIN)/unipred experiment --config examples/experiments/paper.toml --out runs/paper
 
 clean:
