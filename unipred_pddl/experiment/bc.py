@@ -1,8 +1,9 @@
 """Behaviour-cloning baselines: object-centric policies trained on the same oracle demonstrations.
 
 A state is a set of object tokens: the object's type (one-hot), its feature vector (standardised,
-zero-padded to the longest type; point sets and image crops are not read) and, for every argument position of every goal predicate, whether
-the object stands there in a goal atom. An encoder turns the tokens into object embeddings:
+zero-padded to the longest type; point sets and image crops are not read) and, for every argument
+position of every goal predicate, whether the object stands there in a goal atom. An encoder turns
+the tokens into object embeddings:
 
 * ``gnn-bc``: message passing over the complete object graph (each round: every object receives
   the mean of its neighbours' messages and updates its embedding residually);
