@@ -66,13 +66,14 @@ def test_no_learning_module_reaches_an_oracle() -> None:
 
 def test_outside_evaluation_the_oracle_only_makes_demonstrations() -> None:
     """``envs2d.oracle`` is imported for its solver and classifiers in ``unipred_pddl/eval`` (and by
-    the CLI's oracle and eval commands); elsewhere only its demonstration makers are imported."""
+    the CLI's oracle and eval commands, and the experiment runner's ``oracle`` method, the upper
+    bound of a grid); elsewhere only its demonstration makers are imported."""
     root = LEARNING.parent
     demos = {"demo_source", "collect_demos"}
     bad = {}
     for f in sorted(root.rglob("*.py")):
         rel = f.relative_to(root)
-        if rel.parts[0] in ("eval", "cli"):
+        if rel.parts[0] in ("eval", "cli", "experiment"):
             continue
         for node in ast.walk(ast.parse(f.read_text(), str(f))):
             if isinstance(node, ast.ImportFrom) and node.module == "envs2d.oracle":
