@@ -19,7 +19,7 @@ import sys
 from typing import Any
 
 _FAST = ("plan", "validate")
-_GROUPS = ("plan", "envs", "learn", "plot")
+_GROUPS = ("plan", "envs", "learn", "plot", "pretrain")
 _app: Any = None
 verbosity = 0  # set by the -v / -q options: -1 quiet, 0 normal, 1 verbose
 

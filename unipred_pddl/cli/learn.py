@@ -70,6 +70,7 @@ FLAG_PATHS = {
     "domain": "data.domain", "data": "data.data", "demos": "data.demos", "proposer": "proposer.name",
     "seed": "seed", "derived_aware": "selection.derived_aware", "sampler_epochs": "samplers.epochs",
     "epochs": "invention.train.epochs", "auto_encoders": "invention.auto_encoders",
+    "image_encoder": "invention.image_encoder",
     "target": "invention.target", "max_trainings": "invention.max_trainings",
     "no_completion": "proposer.llm.no_completion", "no_feedback": "proposer.llm.no_feedback",
     "single_shot": "proposer.llm.single_shot", "no_semantics": "proposer.llm.no_semantics",
@@ -80,7 +81,7 @@ FLAG_PATHS = {
 }
 # The effective defaults the help texts state (tests/cli/test_learn_config.py checks them against the tree).
 DEFAULTS = {"domain": "table_clean", "demos": 50, "seed": 0, "derived_aware": True, "sampler_epochs": 250,
-            "epochs": 100, "auto_encoders": False}
+            "epochs": 100, "auto_encoders": False, "image_encoder": "builtin"}
 
 
 def learn_cmd(
@@ -108,8 +109,12 @@ def learn_cmd(
     epochs: Annotated[int | None, typer.Option(help="training epochs of each classifier (default: 100)")] = None,
     auto_encoders: Annotated[bool | None, typer.Option(
         "--auto-encoders/--no-auto-encoders",
-        help="per-type encoders chosen from the data: pointnet for point sets, cnn for image crops (Packing) "
-             "(default: off)")] = None,
+        help="per-type encoders chosen from the data: pointnet for point sets, --image-encoder for image crops "
+             "(Packing) (default: off)")] = None,
+    image_encoder: Annotated[str | None, typer.Option(
+        help="encoder of types with image crops: builtin (the shipped frozen encoder), builtin:FILE (weights of "
+             "`unipred pretrain-encoder`), dino:FILE (local DINO-style weights, frozen) or cnn (trained with each "
+             "classifier) (default: builtin)")] = None,
     target: Annotated[int | None, typer.Option(
         help="stop invention once this many predicates are accepted (default: until the proposer is done)")] = None,
     max_trainings: Annotated[int | None, typer.Option(

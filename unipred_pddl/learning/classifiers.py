@@ -44,6 +44,7 @@ from unipred_pddl.logic import GroundAtom, Object, Predicate, PredicateKind, Var
 
 from .effects import EffectHypothesis
 from .encoders import (
+    FROZEN,
     EncoderConfig,
     FeatureExtractor,
     _Standardise,
@@ -272,13 +273,17 @@ class Trainer:
 
     def _named(self, g: SignatureGroundings, pairs: Iterable[tuple[int, int]]
                ) -> Iterator[tuple[int, int, tuple[str, ...], tuple[str, ...]]]:
-        """Argument pairs with their types' feature names, skipping ``dino`` arguments (their
-        "features" start with embeddings, not named features)."""
+        """Argument pairs with their types' feature names, skipping arguments whose "features" do not
+        start with the named ones (``dino``: embeddings first; ``builtin`` without features)."""
         for i, j in pairs:
             ti, tj = g.arg_types[i], g.arg_types[j]
-            if self.config.encoder(ti).kind == "dino" or self.config.encoder(tj).kind == "dino":
+            if not (self._named_first(ti) and self._named_first(tj)):
                 continue
             yield i, j, tuple(self.index.tables[ti].feature_names), tuple(self.index.tables[tj].feature_names)
+
+    def _named_first(self, t: str) -> bool:
+        enc = self.config.encoder(t)
+        return enc.kind != "dino" and (enc.kind != "builtin" or enc.with_features)
 
     def _fit_pairs(self, prep: _Prepared) -> None:
         g = prep.groundings
@@ -527,7 +532,7 @@ class LearnedClassifier:
                         if p is None:
                             raise ValueError(f"classifier needs a point set for {o.name}")
                         pts.append(_resample_points(p, self.num_points[t]))
-                    if self.encoders[t].kind in ("cnn", "dino"):
+                    if self.encoders[t].kind in ("cnn", *FROZEN):
                         c = s.crops.get(o.name)
                         if c is None:
                             raise ValueError(f"classifier needs a crop for {o.name}")

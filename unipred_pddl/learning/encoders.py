@@ -10,6 +10,10 @@ float [M, 3, H, W] in [0, 1] where the modality needs them — and return [M, ou
   set, optionally concatenated with its features (Tools);
 - ``cnn``: a small CNN on the object's RGB crop, optionally with its features (Packing, Table Clean
   image mode);
+- ``builtin``: the package's own frozen image encoder (``image_encoder.py``: a spatial-keypoint
+  convolutional autoencoder pretrained self-supervised on unlabeled crops; no download, no GPU), or
+  one rebuilt by ``unipred pretrain-encoder`` (``image_weights``); its features of the crop are
+  computed once per dataset and then treated as features, appended after the named ones;
 - ``dino``: a frozen pretrained ViT (DINO / DINOv2 key layout, timm naming) loaded from a local file
   the user has; its CLS embedding of the crop is computed once per dataset and then treated as
   features (never downloads anything).
@@ -29,17 +33,20 @@ import numpy as np
 import torch
 from torch import nn
 
-KINDS = ("vector", "pointnet", "cnn", "dino")
+KINDS = ("vector", "pointnet", "cnn", "builtin", "dino")
+FROZEN = ("builtin", "dino")  # kinds whose crop embeddings are computed once and read as features
+IMAGE_ENCODERS = ("builtin", "cnn", "dino:PATH", "builtin:PATH")  # choices of ``image_encoder_config``
 
 
 @dataclass(frozen=True)
 class EncoderConfig:
     """How objects of one type are embedded."""
 
-    kind: str = "vector"  # vector | pointnet | cnn | dino
+    kind: str = "vector"  # vector | pointnet | cnn | builtin | dino
     out_dim: int = 32  # embedding size of the pointnet / cnn branch
     hidden: int = 32  # hidden width of the branch
-    with_features: bool = True  # concatenate the standardised feature vector (pointnet, cnn, dino)
+    with_features: bool = True  # concatenate the standardised feature vector (pointnet, cnn, builtin, dino)
+    image_weights: str | None = None  # builtin: a weights file of `unipred pretrain-encoder` (None: the shipped)
     dino_path: str | None = None  # local state dict (dino)
     dino_heads: int | None = None  # attention heads (default: embed_dim // 64, at least 1)
 
@@ -310,19 +317,26 @@ def raw_inputs(config: EncoderConfig, features: np.ndarray, points: np.ndarray |
                crops: np.ndarray | None, type_name: str = "") -> dict[str, np.ndarray]:
     """The arrays an extractor of ``config`` reads, from one type's table (or one state's objects).
 
-    For ``dino`` the crops are embedded here (once) and become features."""
+    For ``builtin`` and ``dino`` the crops are embedded here (once per array; the caller keeps the
+    result, e.g. ``Trainer`` per dataset type) and become features: ``builtin`` appends them after the
+    named features (whose columns keep their places), ``dino`` puts them first."""
     out: dict[str, np.ndarray] = {"features": np.asarray(features, np.float32)}
     if config.kind == "pointnet":
         if points is None:
             raise ValueError(f"type {type_name}: encoder 'pointnet' needs a point set for every object "
                              "in every state (dataset arrays points/<object>)")
         out["points"] = np.asarray(points, np.float32)
-    elif config.kind in ("cnn", "dino"):
+    elif config.kind in ("cnn", *FROZEN):
         if crops is None:
             raise ValueError(f"type {type_name}: encoder '{config.kind}' needs an RGB crop of one size for "
                              "every object in every state (dataset arrays crops/<object>)")
         if config.kind == "cnn":
             out["crops"] = np.asarray(crops, np.uint8)
+        elif config.kind == "builtin":
+            from .image_encoder import image_adapter
+
+            emb = image_adapter(config.image_weights).embed(np.asarray(crops, np.uint8))
+            out["features"] = (np.concatenate([out["features"], emb], axis=1) if config.with_features else emb)
         else:
             emb = dino_adapter(_given(config.dino_path), config.dino_heads).embed(np.asarray(crops, np.uint8))
             out["features"] = (np.concatenate([emb, out["features"]], axis=1) if config.with_features else emb)
@@ -339,7 +353,7 @@ def to_tensors(raw: Mapping[str, np.ndarray]) -> dict[str, torch.Tensor]:
 def build_extractor(config: EncoderConfig, raw: Mapping[str, np.ndarray]) -> FeatureExtractor:
     """An extractor with its standardisation fitted on ``raw`` (see ``raw_inputs``)."""
     fm, fs = feature_stats(raw["features"])
-    if config.kind in ("vector", "dino"):
+    if config.kind in ("vector", *FROZEN):
         return VectorEncoder(fm, fs)
     feats = (fm, fs) if config.with_features else (None, None)
     if config.kind == "pointnet":
@@ -351,7 +365,7 @@ def build_extractor(config: EncoderConfig, raw: Mapping[str, np.ndarray]) -> Fea
 def empty_extractor(config: EncoderConfig, feature_dim: int) -> FeatureExtractor:
     """An extractor of the right shapes whose buffers a saved state dict will overwrite."""
     z, o = np.zeros(feature_dim, np.float32), np.ones(feature_dim, np.float32)
-    if config.kind in ("vector", "dino"):
+    if config.kind in ("vector", *FROZEN):
         return VectorEncoder(z, o)
     feats = (z, o) if config.with_features else (None, None)
     if config.kind == "pointnet":
@@ -359,15 +373,31 @@ def empty_extractor(config: EncoderConfig, feature_dim: int) -> FeatureExtractor
     return CropCNNEncoder(config.hidden, config.out_dim, *feats)
 
 
-def auto_encoders(tables: Mapping[str, Any]) -> dict[str, EncoderConfig]:
+def image_encoder_config(choice: str = "builtin") -> EncoderConfig:
+    """The encoder of a type with crops for a user's choice: ``builtin`` (the shipped frozen
+    encoder), ``builtin:PATH`` (one rebuilt by ``unipred pretrain-encoder``), ``cnn`` (a small CNN
+    trained with each classifier) or ``dino:PATH`` (a local DINO-style state dict)."""
+    kind, sep, path = choice.partition(":")
+    if kind == "builtin":
+        return EncoderConfig("builtin", image_weights=path or None)
+    if kind == "cnn" and not sep:
+        return EncoderConfig("cnn")
+    if kind == "dino" and path:
+        return EncoderConfig("dino", dino_path=path)
+    raise ValueError(f"image encoder must be one of {', '.join(IMAGE_ENCODERS)}, got {choice!r}")
+
+
+def auto_encoders(tables: Mapping[str, Any], image_encoder: str = "builtin") -> dict[str, EncoderConfig]:
     """A default per type from what the data holds: ``pointnet`` where every object of the type has a
-    point set, ``cnn`` where it has a crop, else ``vector`` (features are always concatenated)."""
+    point set, ``image_encoder_config(image_encoder)`` where it has a crop (default: the built-in
+    frozen encoder), else ``vector`` (features are always concatenated)."""
     out: dict[str, EncoderConfig] = {}
+    image = image_encoder_config(image_encoder)
     for t, tab in sorted(tables.items()):
         if getattr(tab, "points", None) is not None:
             out[t] = EncoderConfig("pointnet")
         elif getattr(tab, "crops", None) is not None:
-            out[t] = EncoderConfig("cnn")
+            out[t] = image
         else:
             out[t] = EncoderConfig("vector")
     return out

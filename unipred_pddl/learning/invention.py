@@ -38,7 +38,7 @@ from unipred_pddl.logic import Predicate
 from .classifiers import LearnedClassifier, TrainConfig, Trainer, train_hypotheses
 from .config_io import config_to_json
 from .effects import EffectHypothesis
-from .encoders import auto_encoders
+from .encoders import auto_encoders, image_encoder_config
 from .grounding_index import DatasetIndex
 from .learned_predicate import LearnedPredicate, PredicateFolderError, load_predicates, save_predicates
 from .loss import score_from_loss
@@ -78,9 +78,15 @@ class InventionConfig:
     # atoms) so sparse predicates cannot match by both being mostly false.
     dedupe_given: bool = True
     given_agreement: float = 0.99
-    # per-type encoders chosen from the data (pointnet for point sets, cnn for crops) unless
-    # train.encoders names the type
+    # per-type encoders chosen from the data (pointnet for point sets, `image_encoder` for crops)
+    # unless train.encoders names the type
     auto_encoders: bool = False
+    # the encoder of types with crops under auto_encoders: builtin (the shipped frozen encoder),
+    # builtin:PATH (weights of `unipred pretrain-encoder`), cnn (trained per classifier) or dino:PATH
+    image_encoder: str = "builtin"
+
+    def __post_init__(self) -> None:
+        image_encoder_config(self.image_encoder)  # raises on a bad choice
 
     def score(self, loss: float) -> float:
         return score_from_loss(loss, self.score_best, self.score_worst)
@@ -179,7 +185,7 @@ def invent_predicates(
     index = index or DatasetIndex(dataset)
     tcfg = config.train
     if config.auto_encoders:
-        tcfg = replace(tcfg, encoders={**auto_encoders(index.tables), **dict(tcfg.encoders)})
+        tcfg = replace(tcfg, encoders={**auto_encoders(index.tables, config.image_encoder), **dict(tcfg.encoders)})
     trainer = Trainer(index, tcfg)
     if checkpoint is not None and PredicatePool.exists(checkpoint):
         pool = PredicatePool.load(checkpoint)
@@ -305,6 +311,8 @@ def invent_predicates(
              m["iterations"], m["tau_predinv_s"], stop, extra={"stage": "invention"})
     pool.entries[:] = [e.renamed(n) for e, n in zip(pool.entries, learned_predicate_names(
         [e.hypothesis for e in pool.entries], given_names, m.get("proposed_names")), strict=True)]
+    # which encoder each accepted predicate reads its arguments' types with
+    m["encoders"] = {e.name: {t: enc.kind for t, enc in sorted(e.classifier.encoders.items())} for e in pool.entries}
     extra = getattr(proposer, "metrics", None)  # e.g. LLM calls and tokens of the llm proposer
     if callable(extra):
         m.update(extra())
