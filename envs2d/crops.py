@@ -3,7 +3,8 @@
 Crops come from what an environment's ``observe`` shows: the initial states of tasks sampled from
 a split (the train split by default; the test split is never used for pretraining) and the states
 of random controller executions from them (random ground controllers with parameters drawn
-uniformly from their boxes; an infeasible one changes nothing). No oracle, plan, atom or hidden
+uniformly from their boxes; each step takes the first one that changes the state, so items do get
+picked and placed and dividers moved). No oracle, plan, atom or hidden
 state is read: only pixels.
 """
 
@@ -36,6 +37,19 @@ def random_action(env: Env, state: State, rng: np.random.Generator) -> Action | 
     return None
 
 
+def random_step(env: Env, state: State, rng: np.random.Generator, tries: int = 40) -> State:
+    """The state after a random action that changes something: random ground controllers are tried
+    until one does (infeasible ones change nothing), at most ``tries`` of them."""
+    for _ in range(tries):
+        a = random_action(env, state, rng)
+        if a is None:
+            break
+        nxt = env.step(state, a)
+        if any(not np.array_equal(nxt.features[o], state.features[o]) for o in state.features):
+            return nxt
+    return state
+
+
 def _resize(crop: np.ndarray, size: int) -> np.ndarray:
     if crop.shape[:2] == (size, size):
         return crop
@@ -66,10 +80,7 @@ def collect_crops(envs: Sequence[str], samples: int, seed: int = 0, split: str =
             state = task.init
             for step in range(steps + 1):
                 if step:
-                    a = random_action(env, state, rng)
-                    if a is None:
-                        break
-                    state = env.step(state, a)
+                    state = random_step(env, state, rng)
                 obs = env.observe(state)
                 if not obs.crops:
                     raise ValueError(f"{name}: its observations have no object crops")

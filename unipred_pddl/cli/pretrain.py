@@ -1,7 +1,7 @@
 """``unipred pretrain-encoder``: rebuild the built-in frozen image encoder from unlabeled crops.
 
 The shipped weights (``unipred_pddl/learning/weights/image_encoder.pt`` and its ``.json``) are what
-this command writes with its defaults; on one CPU thread it takes about five minutes and gives the
+this command writes with its defaults; on one CPU thread it takes 5 to 10 minutes and gives the
 same weights for the same seed. torch and the environments are imported inside the command.
 """
 

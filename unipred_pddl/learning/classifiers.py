@@ -544,7 +544,14 @@ class LearnedClassifier:
             f = np.stack(feats).astype(np.float32) if feats else np.zeros((0, k), np.float32)
             p_arr = np.stack(pts) if pts else None
             c_arr = np.stack(crops) if crops else None
-            inputs[t] = to_tensors(raw_inputs(self.encoders[t], f, p_arr, c_arr, t))
+            raw = raw_inputs(self.encoders[t], f, p_arr, c_arr, t)
+            got = int(raw["features"].shape[1])
+            if self.encoders[t].kind in FROZEN and got != self.feature_dims.get(t, got):
+                raise ValueError(f"classifier over {self.types}: type {t} was embedded with "
+                                 f"{self.feature_dims[t]} inputs at training, the '{self.encoders[t].kind}' encoder "
+                                 f"now gives {got}; its weights changed since (relearn, or pass the weights it was "
+                                 "trained with, e.g. --image-encoder builtin:FILE)")
+            inputs[t] = to_tensors(raw)
         return inputs, offsets
 
     def probabilities_batch(self, states: Sequence[State]) -> list[tuple[list[tuple[Object, ...]], np.ndarray]]:

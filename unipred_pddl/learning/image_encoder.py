@@ -48,11 +48,17 @@ class ImageEncoderSpec:
 
     size: int = 64  # crops are resized to size x size
     channels: tuple[int, int] = (16, 32)  # widths of the first two convolutions
-    keypoints: int = 32  # score maps: features are 3 * keypoints
+    keypoints: int = 32  # score maps: 3 * keypoints features (positions and amounts)
+    grid: tuple[int, int] = (4, 4)  # rows x columns of the pooled grid of every map's activation ((0, 0): none)
+
+    @property
+    def code_dim(self) -> int:
+        """What the decoder reads: keypoint positions and amounts."""
+        return 3 * self.keypoints
 
     @property
     def out_dim(self) -> int:
-        return 3 * self.keypoints
+        return self.code_dim + self.keypoints * self.grid[0] * self.grid[1]
 
 
 @dataclass(frozen=True)
@@ -91,19 +97,34 @@ class KeypointEncoder(nn.Module):
         self.register_buffer("ys", grid.repeat_interleave(m), persistent=False)
         self.out_dim = spec.out_dim
 
-    def forward(self, x: torch.Tensor) -> torch.Tensor:
-        h = self.conv(x - 0.5).flatten(2)  # [N, K, M*M]
+    def _code(self, maps: torch.Tensor) -> torch.Tensor:
+        h = maps.flatten(2)  # [N, K, M*M]
         p = torch.softmax(h * self.log_temperature.exp().unsqueeze(-1), dim=-1)
         kx, ky = p @ self.xs, p @ self.ys
         amount = torch.relu(h).mean(-1)
         return torch.cat([kx, ky, amount], dim=-1)
+
+    def code(self, x: torch.Tensor) -> torch.Tensor:
+        """The autoencoder's bottleneck [N, 3K]: keypoint x, keypoint y, amount."""
+        return self._code(self.conv(x - 0.5))
+
+    def forward(self, x: torch.Tensor) -> torch.Tensor:
+        """The frozen features [N, out_dim]: the code, then each map's mean activation over a
+        coarse grid (row-major per map), which keeps where several things lie when a map's
+        keypoint can only say where one does."""
+        maps = self.conv(x - 0.5)
+        out = self._code(maps)
+        gh, gw = self.spec.grid
+        if gh and gw:
+            out = torch.cat([out, nn.functional.adaptive_avg_pool2d(torch.relu(maps), (gh, gw)).flatten(1)], -1)
+        return out
 
 
 class _Decoder(nn.Module):
     def __init__(self, spec: ImageEncoderSpec, hidden: int) -> None:
         super().__init__()
         self.m = spec.size // 2
-        self.net = nn.Sequential(nn.Linear(spec.out_dim, hidden), nn.ReLU(), nn.Linear(hidden, 3 * self.m * self.m))
+        self.net = nn.Sequential(nn.Linear(spec.code_dim, hidden), nn.ReLU(), nn.Linear(hidden, 3 * self.m * self.m))
 
     def forward(self, z: torch.Tensor) -> torch.Tensor:
         return torch.sigmoid(self.net(z)).view(-1, 3, self.m, self.m)
@@ -156,7 +177,7 @@ def pretrain_encoder(crops: np.ndarray, spec: ImageEncoderSpec = ImageEncoderSpe
             total = 0.0
             for s in range(0, n, config.batch):
                 idx = perm[s:s + config.batch]
-                rec = dec(enc(x_all[idx]))
+                rec = dec(enc.code(x_all[idx]))
                 tgt = target_all[idx]
                 loss = ((rec - tgt) ** 2).mean() + config.gradient_weight * _gradient_difference(rec, tgt)
                 opt.zero_grad()
@@ -202,7 +223,9 @@ def load_encoder(path: Path | str) -> KeypointEncoder:
     if meta.get("format") != FORMAT or meta.get("format_version") != FORMAT_VERSION:
         raise ValueError(f"{meta_path}: not a {FORMAT} file of version {FORMAT_VERSION}")
     s = meta["spec"]
-    spec = ImageEncoderSpec(int(s["size"]), (int(s["channels"][0]), int(s["channels"][1])), int(s["keypoints"]))
+    grid = s.get("grid", (0, 0))
+    spec = ImageEncoderSpec(int(s["size"]), (int(s["channels"][0]), int(s["channels"][1])), int(s["keypoints"]),
+                            (int(grid[0]), int(grid[1])))
     enc = KeypointEncoder(spec)
     enc.load_state_dict(torch.load(path, map_location="cpu", weights_only=True))
     enc.eval()

@@ -312,7 +312,8 @@ def invent_predicates(
     pool.entries[:] = [e.renamed(n) for e, n in zip(pool.entries, learned_predicate_names(
         [e.hypothesis for e in pool.entries], given_names, m.get("proposed_names")), strict=True)]
     # which encoder each accepted predicate reads its arguments' types with
-    m["encoders"] = {e.name: {t: enc.kind for t, enc in sorted(e.classifier.encoders.items())} for e in pool.entries}
+    m["encoders"] = {e.name: {t: enc.kind for t, enc in sorted(getattr(e.classifier, "encoders", {}).items())}
+                     for e in pool.entries}
     extra = getattr(proposer, "metrics", None)  # e.g. LLM calls and tokens of the llm proposer
     if callable(extra):
         m.update(extra())

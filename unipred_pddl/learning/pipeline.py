@@ -11,7 +11,7 @@ Run folder layout::
     RUN/stages/<stage>.json   a finished stage's summary (JSON; the selection stage's is its result)
     RUN/stages/invention_pool the basic pool (classifiers saved through their own save/load)
     RUN/model/                the LearnedModel (model.json, classifiers/, domain.pddl: data, no code)
-    RUN/metrics.json          classifier_trainings, tau_predinv_s, tau_predsel_s, tau_skill_s, ...,
+    RUN/metrics.json          classifier_trainings, tau_predinv_s, tau_predsel_s, tau_skill_s, encoders, ...,
                               unipred_version and git_commit of the code that wrote it
 
 A stage whose checkpoint exists is loaded, not recomputed, so an interrupted run resumes at the
@@ -341,11 +341,15 @@ def _run_stages(run: Run, config: LearnConfig, given: GivenDomain, demos: DemoSo
             say("invention", f"{why} (allowed: the model holds only the given predicates)")
         tau = time.perf_counter() - t0 + float(stats.get("resumed_seconds", 0.0))
         save_predicates(pool, run.folder / "stages" / "invention_pool")
+        # which encoder each learned predicate reads each argument type with (vector, builtin, ...)
+        encoders = {b.name: {t: e.kind for t, e in sorted(getattr(b.classifier, "encoders", {}).items())}
+                    for b in pool}
         run.save_stage("invention", {"pool": [{"name": b.name, "hypothesis": b.hypothesis.to_json(),
-                                               "val_loss": None if math.isnan(b.val_loss) else b.val_loss}
+                                               "val_loss": None if math.isnan(b.val_loss) else b.val_loss,
+                                               "encoders": encoders[b.name]}
                                               for b in pool], "stats": stats, "seconds": tau})
         metrics.update(classifier_trainings=int(stats.get("classifier_trainings", 0)), tau_predinv_s=tau,
-                       pool_size=len(pool))
+                       pool_size=len(pool), encoders=encoders)
         metrics.update({k: v for k, v in stats.items()  # LLM calls/tokens, accepted per iteration
                         if k.startswith(("llm_", "offline_")) or k == "accepted_per_iteration"})
         run.write_metrics(metrics)
