@@ -34,7 +34,7 @@ def test_a_tiny_pretraining_run_writes_loadable_weights(tmp_path: Path) -> None:
                             "source": meta["data"]["source"]}
     assert meta["command"].startswith("unipred pretrain-encoder --out FILE --envs packing --samples 12")
     enc = load_encoder(out)
-    assert ImageFeatureAdapter(enc).embed(np.zeros((2, 64, 64, 3), np.uint8)).shape == (2, 96)
+    assert ImageFeatureAdapter(enc).embed(np.zeros((2, 64, 64, 3), np.uint8)).shape == (2, 608)
 
 
 def test_pretrain_encoder_bad_input_exits_2(tmp_path: Path) -> None:

@@ -26,7 +26,7 @@ from unipred_pddl.learning.image_encoder import (
     save_encoder,
 )
 
-TINY = ImageEncoderSpec(size=32, channels=(8, 8), keypoints=8)
+TINY = ImageEncoderSpec(size=32, channels=(8, 8), keypoints=8, grid=(2, 2))  # 24 + 32 features
 
 
 def box_crops(n: int, left_px: int, seed: int, size: int = 64) -> np.ndarray:
@@ -77,12 +77,12 @@ def test_pretraining_is_deterministic_and_files_round_trip(tmp_path: Path) -> No
         assert torch.equal(v, b.state_dict()[k]), k
     path = save_encoder(tmp_path / "enc.pt", a, {"note": "test"})
     meta = json.loads(path.with_suffix(".json").read_text())
-    assert meta["spec"]["keypoints"] == 8 and meta["out_dim"] == 24 and meta["note"] == "test"
+    assert meta["spec"]["keypoints"] == 8 and meta["out_dim"] == 56 and meta["note"] == "test"
     torch.load(path, weights_only=True)  # plain tensors only
     back = load_encoder(path)
     x = box_crops(5, 10, seed=6)
     e1, e2 = ImageFeatureAdapter(a).embed(x), ImageFeatureAdapter(back).embed(x)
-    assert e1.shape == (5, 24) and e1.dtype == np.float32
+    assert e1.shape == (5, 56) and e1.dtype == np.float32
     assert np.array_equal(e1, e2)
     with pytest.raises(FileNotFoundError):
         load_encoder(tmp_path / "missing.pt")
@@ -93,14 +93,15 @@ def test_features_have_the_documented_shape_and_are_deterministic() -> None:
     ad = ImageFeatureAdapter(KeypointEncoder(ImageEncoderSpec()).eval())
     x = box_crops(7, 12, seed=7)
     e = ad.embed(x)
-    assert e.shape == (7, 96)
+    assert e.shape == (7, 608)  # 32 keypoint x, 32 keypoint y, 32 amounts, 32 maps x 4 x 4 grid cells
     assert np.all(np.abs(e[:, :64]) <= 1.0)  # keypoint positions lie in [-1, 1]
+    assert np.all(e[:, 64:] >= 0.0)  # amounts and grid cells are mean ReLU activations
     assert np.array_equal(ad.embed(x[::-1]), e[::-1])  # cached or not, the same numbers
     fresh = ImageFeatureAdapter(ad.encoder)
     assert np.allclose(fresh.embed(x), e, atol=1e-6)
     small = box_crops(3, 6, seed=8, size=32)  # other sizes are resized to the native 64 x 64
-    assert ad.embed(small).shape == (3, 96)
-    assert ad.embed(np.zeros((0, 64, 64, 3), np.uint8)).shape == (0, 96)
+    assert ad.embed(small).shape == (3, 608)
+    assert ad.embed(np.zeros((0, 64, 64, 3), np.uint8)).shape == (0, 608)
 
 
 def test_the_shipped_weights_embed_packing_crops() -> None:
@@ -108,7 +109,7 @@ def test_the_shipped_weights_embed_packing_crops() -> None:
 
     path = builtin_weights_path()
     meta = json.loads(path.with_suffix(".json").read_text())
-    assert path.stat().st_size < 2_000_000 and meta["out_dim"] == 96
+    assert path.stat().st_size < 2_000_000 and meta["out_dim"] == 608
     assert meta["data"]["split"] == "train" and "packing" in meta["data"]["envs"]
     env = make_env("packing")
     task = env.sample_task("train", np.random.default_rng(0))
@@ -116,7 +117,7 @@ def test_the_shipped_weights_embed_packing_crops() -> None:
     crops = np.stack([obs.crops[n] for n in sorted(obs.crops)])
     assert crops.shape[1:] == (64, 64, 3)
     e = image_adapter().embed(crops)
-    assert e.shape == (crops.shape[0], 96) and np.all(np.isfinite(e))
+    assert e.shape == (crops.shape[0], 608) and np.all(np.isfinite(e))
     assert image_adapter() is image_adapter(path)
 
 
@@ -141,7 +142,7 @@ def test_builtin_encoder_trains_a_head_on_frozen_features_computed_once(tmp_path
     r = train_hypotheses(trainer, [HELD])[0]
     train_hypotheses(trainer, [HELD])
     assert len(calls) == 1  # one pass over the dataset's crops, then reused by every training
-    assert r.classifier.feature_dims["ball"] == 2 + 96
+    assert r.classifier.feature_dims["ball"] == 2 + 608
     assert r.val_loss < 0.2
     r.classifier.save(tmp_path / "c.pt")
     back = LearnedClassifier.load(tmp_path / "c.pt")
@@ -172,7 +173,7 @@ def test_a_classifier_refuses_image_features_of_other_weights(tmp_path: Path) ->
     r = train_hypotheses(Trainer(index, TrainConfig(epochs=2, encoders={"ball": enc})), [HELD])[0]
     s = index.dataset.trajectories[0].states[1]
     r.classifier.probabilities(s)
-    save_encoder(path, KeypointEncoder(ImageEncoderSpec(size=32, channels=(8, 8), keypoints=4)))
+    save_encoder(path, KeypointEncoder(ImageEncoderSpec(size=32, channels=(8, 8), keypoints=4, grid=(0, 0))))
     image_encoder._ADAPTERS.clear()
     with pytest.raises(ValueError, match="weights changed"):
         r.classifier.probabilities(s)

@@ -56,7 +56,7 @@ def test_interrupted_run_resumes_and_retrains_nothing_finished(tmp_path: Path) -
     for k in ("classifier_trainings", "tau_predinv_s", "tau_predsel_s", "tau_skill_s", "selected_predicates"):
         assert k in metrics
     assert metrics["classifier_trainings"] == 6
-    assert metrics["encoders"] and all(set(e.values()) == {"vector"} for e in metrics["encoders"].values())
+    assert set(metrics["encoders"]) == {b.name for b in learned_pool()}  # per learned predicate: type -> kind
     sel = json.loads((run / "stages" / "selection.json").read_text())
     assert metrics["selected_predicates"] == [*sel["basic"], *(d["name"] for d in sel["derived"])]
     assert metrics["selected_predicates"] and metrics["selection_curve"][0]["added"] is None
