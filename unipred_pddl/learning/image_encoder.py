@@ -241,9 +241,10 @@ def builtin_weights_path() -> Path:
 
 class ImageFeatureAdapter:
     """A frozen image encoder with ``embed(crops)``; embeddings of crops seen before come from a
-    cache keyed by the crop's bytes (classifiers embed the same observed crops many times)."""
+    cache keyed by the crop's bytes (classifiers embed the same observed crops many times); the
+    cache keeps the ``cache_size`` most recent (20,000 x 608 floats: about 50 MB)."""
 
-    def __init__(self, encoder: KeypointEncoder, cache_size: int = 200_000) -> None:
+    def __init__(self, encoder: KeypointEncoder, cache_size: int = 20_000) -> None:
         self.encoder = encoder
         self.dim = encoder.out_dim
         self.size = encoder.spec.size
