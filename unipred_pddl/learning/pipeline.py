@@ -11,7 +11,7 @@ Run folder layout::
     RUN/stages/<stage>.json   a finished stage's summary (JSON; the selection stage's is its result)
     RUN/stages/invention_pool the basic pool (classifiers saved through their own save/load)
     RUN/model/                the LearnedModel (model.json, classifiers/, domain.pddl: data, no code)
-    RUN/metrics.json          classifier_trainings, tau_predinv_s, tau_predsel_s, tau_skill_s, ...,
+    RUN/metrics.json          classifier_trainings, tau_predinv_s, tau_predsel_s, tau_skill_s, encoders, ...,
                               unipred_version and git_commit of the code that wrote it
 
 A stage whose checkpoint exists is loaded, not recomputed, so an interrupted run resumes at the
@@ -36,7 +36,7 @@ import json
 import logging
 import math
 import time
-from collections.abc import Callable, Iterator, Mapping, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
@@ -341,12 +341,15 @@ def _run_stages(run: Run, config: LearnConfig, given: GivenDomain, demos: DemoSo
             say("invention", f"{why} (allowed: the model holds only the given predicates)")
         tau = time.perf_counter() - t0 + float(stats.get("resumed_seconds", 0.0))
         save_predicates(pool, run.folder / "stages" / "invention_pool")
+        # which encoder each learned predicate reads each argument type with (vector, builtin, ...)
+        encoders = {b.name: {t: e.kind for t, e in sorted(getattr(b.classifier, "encoders", {}).items())}
+                    for b in pool}
         run.save_stage("invention", {"pool": [{"name": b.name, "hypothesis": b.hypothesis.to_json(),
-                                               "val_loss": None if math.isnan(b.val_loss) else b.val_loss}
+                                               "val_loss": None if math.isnan(b.val_loss) else b.val_loss,
+                                               "encoders": encoders[b.name]}
                                               for b in pool], "stats": stats, "seconds": tau})
         metrics.update(classifier_trainings=int(stats.get("classifier_trainings", 0)), tau_predinv_s=tau,
-                       pool_size=len(pool))
-        metrics["predicate_encoders"] = {b.name: _encoder_kinds(b.classifier) for b in pool}
+                       pool_size=len(pool), encoders=encoders)
         metrics.update({k: v for k, v in stats.items()  # LLM calls/tokens, accepted per iteration
                         if k.startswith(("llm_", "offline_")) or k == "accepted_per_iteration"})
         run.write_metrics(metrics)
@@ -394,12 +397,3 @@ def _run_stages(run: Run, config: LearnConfig, given: GivenDomain, demos: DemoSo
     model = LearnedModel.load(run.model_dir, given.given_classifiers)
     say("skills", f"{len(model.domain.operators)} operators")
     return model
-
-
-def _encoder_kinds(classifier: object) -> dict[str, str]:
-    """Which encoder kind a learned classifier embeds each of its argument types with."""
-    encoders = getattr(classifier, "encoders", None)
-    types = getattr(classifier, "arg_types", ())
-    if not isinstance(encoders, Mapping):
-        return {}
-    return {t: encoders[t].kind for t in types if t in encoders}
