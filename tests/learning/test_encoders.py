@@ -80,3 +80,17 @@ def test_auto_encoders_follow_the_data(rich: DatasetIndex) -> None:
 
     enc = auto_encoders(rich.tables)
     assert enc["ball"].kind == "pointnet" and enc["robot"].kind == "vector"
+
+
+def test_a_point_set_classifier_grounds_states_without_objects_of_its_type(rich: DatasetIndex) -> None:
+    """States with no object of an argument type have no groundings: nothing to embed, no error."""
+    from dataclasses import replace as dc_replace
+
+    enc = EncoderConfig("pointnet", out_dim=8, hidden=8)
+    cfg = TrainConfig(epochs=2, batch_transitions=16, seed=0, encoders={"ball": enc})
+    clf = train_hypotheses(Trainer(rich, cfg), [HELD])[0].classifier
+    s = rich.dataset.trajectories[0].states[0]
+    robot_only = dc_replace(s, objects=tuple(o for o in s.objects if o.type != "ball"),
+                            points={k: v for k, v in s.points.items() if k == "r"})
+    got = clf.probabilities_batch([robot_only, robot_only])
+    assert [len(g) for g, _ in got] == [0, 0] and all(p.shape == (0,) for _, p in got)

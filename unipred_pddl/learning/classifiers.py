@@ -596,12 +596,12 @@ class LearnedClassifier:
         """For each state: its groundings and their probabilities (one forward pass for all)."""
         if not states:
             return []
-        inputs, offsets = self._state_inputs(states)
         per = [self.groundings(s) for s in states]
-        idx = [[offsets[si][c[j].name] for si, gs in enumerate(per) for c in gs] for j in range(len(self.arg_types))]
         n = sum(len(g) for g in per)
-        if n == 0:
+        if n == 0:  # e.g. no object of an argument type in any of the states: nothing to embed
             return [(g, np.zeros(0, np.float32)) for g in per]
+        inputs, offsets = self._state_inputs(states)
+        idx = [[offsets[si][c[j].name] for si, gs in enumerate(per) for c in gs] for j in range(len(self.arg_types))]
         with torch.no_grad():
             z = self.net(inputs, [torch.as_tensor(np.asarray(i, np.int64)) for i in idx])
         p = torch.sigmoid(z).numpy().astype(np.float32)
