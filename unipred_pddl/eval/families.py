@@ -27,9 +27,10 @@ import numpy as np
 
 from unipred_pddl import git_commit, version
 from unipred_pddl.errors import InputError
+from unipred_pddl.eval.learned import open_run
 from unipred_pddl.learning.bilevel import BilevelConfig, BilevelPlanner
-from unipred_pddl.learning.model import LearnedModel, ModelFolderError
-from unipred_pddl.outputs import check_writable, write_text
+from unipred_pddl.learning.model import LearnedModel
+from unipred_pddl.outputs import write_text
 
 if TYPE_CHECKING:
     from envs2d import Env
@@ -154,16 +155,7 @@ def evaluate_families_run(run_dir: Path | str, families: Sequence[str], tasks: i
     ``RUN/eval_family_<name>.json`` per family and ``RUN/eval_families.md``."""
     bilevel = bilevel or BilevelConfig()
     run_dir = Path(run_dir)
-    model_dir = run_dir / "model"
-    if not (model_dir / "model.json").is_file():
-        raise ModelFolderError(f"{run_dir}: no learned model (expected {model_dir}/model.json)")
-    check_writable(run_dir)
-    if env is None:
-        from unipred_pddl.api import model_env
-
-        env = model_env(model_dir, domain)
-    model = LearnedModel.load(model_dir, env.classifiers())
-    model.check_env(env)
+    model, env = open_run(run_dir, env, domain)
     results = []
     for fam in select_families(env, families):
         def tick(k: int, ok: bool, name: str = fam.name) -> None:

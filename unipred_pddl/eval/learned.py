@@ -98,6 +98,26 @@ def eval_file_stem(split: str, planner: str = "builtin") -> str:
     return f"eval_{split}" if planner == "builtin" else f"eval_{split}_{planner}"
 
 
+def open_run(run_dir: Path, env: Env | None = None, domain: str | None = None,
+             announce: Callable[[str], None] | None = None) -> tuple[LearnedModel, Env]:
+    """The model of a finished run folder and the environment to evaluate it in, checked against
+    each other; the folder must be writable (before evaluating: the results must not be lost).
+    Without ``env``, the environment the model records is built again (``api.model_env``;
+    ``domain`` overrides the record, ``announce`` hears which environment is built)."""
+    model_dir = run_dir / "model"
+    if not (model_dir / "model.json").is_file():
+        raise ModelFolderError(f"{run_dir}: no learned model (expected {model_dir}/model.json; "
+                               "has `unipred learn` finished?)")
+    check_writable(run_dir)
+    if env is None:
+        from unipred_pddl.api import model_env
+
+        env = model_env(model_dir, domain, announce)
+    model = LearnedModel.load(model_dir, env.classifiers())
+    model.check_env(env)
+    return model, env
+
+
 def evaluate_run(run_dir: Path | str, config: EvalConfig = EvalConfig(), env: Env | None = None,
                  progress: Callable[[int, bool], None] | None = None, domain: str | None = None,
                  announce: Callable[[str], None] | None = None) -> dict[str, Any]:
@@ -107,17 +127,7 @@ def evaluate_run(run_dir: Path | str, config: EvalConfig = EvalConfig(), env: En
     Without ``env``, the environment the model records is built again (``api.model_env``;
     ``domain`` overrides the record, ``announce`` hears which environment is built)."""
     run_dir = Path(run_dir)
-    model_dir = run_dir / "model"
-    if not (model_dir / "model.json").is_file():
-        raise ModelFolderError(f"{run_dir}: no learned model (expected {model_dir}/model.json; "
-                               "has `unipred learn` finished?)")
-    check_writable(run_dir)  # before evaluating: the results must not be lost
-    if env is None:
-        from unipred_pddl.api import model_env
-
-        env = model_env(model_dir, domain, announce)
-    model = LearnedModel.load(model_dir, env.classifiers())
-    model.check_env(env)
+    model, env = open_run(run_dir, env, domain, announce)
     res = evaluate_model(model, env, config, progress)
     stem = eval_file_stem(config.split, config.bilevel.planner)
     write_text(run_dir / f"{stem}.json", json.dumps(res, indent=1) + "\n")

@@ -39,9 +39,10 @@ import numpy as np
 
 from unipred_pddl import git_commit, version
 from unipred_pddl.data import Action, State
-from unipred_pddl.learning.model import LearnedModel, ModelFolderError
+from unipred_pddl.eval.learned import open_run
+from unipred_pddl.learning.model import LearnedModel
 from unipred_pddl.logic import And, Domain, GroundAtom, Object, PredicateKind, Problem, Task
-from unipred_pddl.outputs import check_writable, write_text
+from unipred_pddl.outputs import write_text
 
 if TYPE_CHECKING:
     from envs2d import Env
@@ -259,16 +260,7 @@ def check_model_run(run_dir: Path | str, tasks: int = CHECK_TASKS, seed: int = 0
     from envs2d.oracle import OracleSolver
 
     run_dir = Path(run_dir)
-    model_dir = run_dir / "model"
-    if not (model_dir / "model.json").is_file():
-        raise ModelFolderError(f"{run_dir}: no learned model (expected {model_dir}/model.json)")
-    check_writable(run_dir)
-    if env is None:
-        from unipred_pddl.api import model_env
-
-        env = model_env(model_dir, domain)
-    model = LearnedModel.load(model_dir, env.classifiers())
-    model.check_env(env)
+    model, env = open_run(run_dir, env, domain)
     t0 = time.perf_counter()
     solver = OracleSolver(env)
     oracle = OracleView(solver)
