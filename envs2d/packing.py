@@ -33,6 +33,7 @@ from .base import Classifier, ControllerHandler, Env, EnvTask, Oracle, Sampler, 
 from .geometry import Rect, is_clear, static_space
 
 if TYPE_CHECKING:
+    from .families import TaskFamily
     from .render import SceneFigure
 
 TABLE_W, TABLE_H = 24.0, 10.0
@@ -133,11 +134,17 @@ class PackingEnv(Env):
                 return task
         raise RuntimeError("packing: could not sample a feasible task")
 
-    def _try_task(self, split: str, rng: np.random.Generator) -> EnvTask | None:
+    def _try_task(self, split: str, rng: np.random.Generator, *, n_items: int | None = None,
+                  n_prepacked: int | None = None, narrow_boxes: bool = False) -> EnvTask | None:
+        """One draw of a task of ``split``, or None when it does not fit. The keywords are for the
+        task families: a fixed number of items or of pre-packed items, every box with a narrow
+        region (``narrow_boxes``); without them the draws are those of the standard tasks."""
         n_boxes = 2 if split == "train" else 3
-        # train leans to 3 items so that demonstrations often need a divider move
-        n_items = (2 if rng.random() < 0.3 else 3) if split == "train" else int(rng.integers(4, 7))
-        n_prepacked = int(rng.integers(0, 2)) if split == "test" else 0
+        if n_items is None:
+            # train leans to 3 items so that demonstrations often need a divider move
+            n_items = (2 if rng.random() < 0.3 else 3) if split == "train" else int(rng.integers(4, 7))
+        if n_prepacked is None:
+            n_prepacked = int(rng.integers(0, 2)) if split == "test" else 0
         boxes = [Object(f"box{i + 1}", ("box",)) for i in range(n_boxes)]
         items = [Object(f"item{i + 1}", ("item",)) for i in range(n_items)]
         robot = Object("robot", ("robot",))
@@ -149,7 +156,8 @@ class PackingEnv(Env):
             w, d = float(rng.uniform(*BOX_W)), float(rng.uniform(*BOX_D))
             size[b.name] = (w, d)
             x = slot * (i + 0.5)
-            mode = int(rng.choice(3, p=(0.2, 0.4, 0.4)))  # 0 both wide, 1 left narrow, 2 right narrow
+            # 0 both wide, 1 left narrow, 2 right narrow
+            mode = 1 + int(rng.integers(2)) if narrow_boxes else int(rng.choice(3, p=(0.2, 0.4, 0.4)))
             if mode == 0:
                 reach = w / 2 - DIVIDER / 2 - WIDE - 0.05
                 div = x + float(rng.uniform(-reach, reach))
@@ -201,6 +209,66 @@ class PackingEnv(Env):
         return EnvTask(self.name, split, objects, state, goal,
                        name=f"packing-{split}-{n_boxes}boxes-{n_items}items",
                        meta={"prepacked": n_prepacked})
+
+    # -- goal-shift families and side effects (evaluation) ---------------------------------------
+    def task_families(self) -> list[TaskFamily]:
+        """The generic families (``one-goal-atom`` is one item packed) and three initial-state shifts
+        with the standard goal: an item in the hand, an item already packed, dividers that must move
+        (``docs/evaluation.md``). ``packed`` is unary, so no goal recombines items and boxes."""
+        from .families import TaskFamily, with_goal
+
+        def drawn(split: str, rng: np.random.Generator, family: str, **kw: Any) -> EnvTask:
+            for _ in range(1000):
+                task = self._try_task(split, rng, **kw)
+                if task is not None:
+                    return with_goal(task, task.goal, family)
+            raise RuntimeError(f"packing family {family}: could not sample a feasible task")
+
+        def start_holding(split: str, rng: np.random.Generator) -> EnvTask:
+            t = self.sample_task(split, rng)
+            loose = [o for o in t.init.objects_of_type("item") if self._box_of(t.init, o) is None]
+            item = loose[int(rng.integers(len(loose)))]
+            # as after a pick at the item's centre: the hand over the item, the item where it lay
+            init = t.init.with_features({"robot": {"x": t.init.get(item, "x"), "y": t.init.get(item, "y"),
+                                                   "hand_empty": 0.0}, item.name: {"held": 1.0}})
+            return with_goal(replace(t, init=init), t.goal, "start-holding")
+
+        def start_one_packed(split: str, rng: np.random.Generator) -> EnvTask:
+            return drawn(split, rng, "start-one-packed", n_prepacked=1)
+
+        def dividers_to_move(split: str, rng: np.random.Generator) -> EnvTask:
+            n_boxes = 2 if split == "train" else 3
+            # more items than wide regions: at least one divider has to move
+            n_items = int(rng.integers(n_boxes + 1, 2 * n_boxes + 1))
+            return drawn(split, rng, "dividers-to-move", n_items=n_items, n_prepacked=0, narrow_boxes=True)
+
+        return [*super().task_families(),
+                TaskFamily("start-holding", "a standard task with one item (off the boxes) in the robot's hand "
+                           "at the start", start_holding),
+                TaskFamily("start-one-packed", "exactly one item already packed at the start (train has none, "
+                           "test none or one); standard goal", start_one_packed),
+                TaskFamily("dividers-to-move", "every box with one narrow region and more items than wide "
+                           "regions, none packed: at least one divider must move; standard goal",
+                           dividers_to_move)]
+
+    def side_effects(self, init: State, final: State) -> list[str]:
+        """Two items in one region of a box (a region holds one item; placing does not check that the
+        region is empty, so two small items fit side by side in a wide one, and a divider moved past
+        an item puts it beside another), each only when that region did not hold two at the start.
+        Nothing else can go wrong: packed items cannot be picked, an item is only ever let go inside
+        a box and nothing pushes items on the table."""
+        out: list[str] = []
+        for b in final.objects_of_type("box"):
+            before, after = self._crowded_sides(init, b), self._crowded_sides(final, b)
+            out += [f"two items in the {side} region of {b.name}" for side in after if side not in before]
+        return out
+
+    def _crowded_sides(self, state: State, box: Object) -> list[str]:
+        """The sides of ``box``'s divider with more than one item."""
+        div = state.get(box, "divider")
+        xs = [state.get(i, "x") for i in self._items_in(state, box)]
+        return [side for side, n in (("left", sum(x < div for x in xs)), ("right", sum(x >= div for x in xs)))
+                if n > 1]
 
     @staticmethod
     def _row_positions(widths: Sequence[float], rng: np.random.Generator) -> list[float] | None:

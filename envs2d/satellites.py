@@ -17,6 +17,7 @@ target.
 from __future__ import annotations
 
 from collections.abc import Mapping
+from dataclasses import replace
 from functools import partial
 from typing import TYPE_CHECKING, ClassVar
 
@@ -32,6 +33,7 @@ from .world import FeatureDicts, World, feature_dicts, state_from_dicts
 if TYPE_CHECKING:
     from PIL import Image
 
+    from .families import TaskFamily
     from .render import Canvas, SceneFigure
 
 WORLD = 10.0
@@ -66,6 +68,14 @@ CONTROLLERS = (
     ControllerSpec("take-infrared-reading", ST, ParamSpace(), ("?s", "?t")),
     ControllerSpec("take-geiger-reading", ST, ParamSpace(), ("?s", "?t")),
 )
+
+def _possible_readings(w: FeatureDicts) -> list[str]:
+    """The instruments some satellite carries whose chemical (if any) some satellite shoots: the
+    reading kinds a task of this world can ask for."""
+    sats = [s for s, v in w.items() if "theta" in v]
+    return [k for k in INSTRUMENTS if any(w[s][f"has_{k}"] > 0.5 for s in sats)
+            and (NEEDS[k] is None or any(w[s][f"shoots_{NEEDS[k]}"] > 0.5 for s in sats))]
+
 
 def _seg_hits_circle(a: np.ndarray, b: np.ndarray, c: np.ndarray, r: float) -> bool:
     ab = b - a
@@ -132,8 +142,7 @@ class SatellitesEnv(InPlaceEnv):
                         "id": float(i), **{f"has_{k}": float(k == inst) for k in INSTRUMENTS},
                         "shoots_x": float(rng.random() < 0.5), "shoots_y": float(rng.random() < 0.5),
                         "calib_id": float(rng.integers(n_tgt)), "calibrated": 0.0}
-            possible = [k for k in INSTRUMENTS if any(w[s][f"has_{k}"] > 0.5 for s in sats)
-                        and (NEEDS[k] is None or any(w[s][f"shoots_{NEEDS[k]}"] > 0.5 for s in sats))]
+            possible = _possible_readings(w)
             if not possible:
                 continue
             goal = tuple((f"{possible[int(rng.integers(len(possible)))]}-reading", t) for t in tgts)
@@ -141,6 +150,49 @@ class SatellitesEnv(InPlaceEnv):
                 break
         state = state_from_dicts(objects, w, self.feature_names)
         return EnvTask(self.name, split, objects, state, goal, f"{split}-{n_sat}sat-{n_tgt}tgt")
+
+    # -- goal-shift families and side effects (evaluation) ---------------------------------------
+    def task_families(self) -> list[TaskFamily]:
+        """The generic families, one reading kind only, every kind of reading on one target, and the
+        satellites calibrated from the start (``docs/evaluation.md``)."""
+        from .families import TaskFamily, with_goal
+
+        def one_instrument(split: str, rng: np.random.Generator) -> EnvTask:
+            t = self.sample_task(split, rng)
+            kinds = sorted({g[0] for g in t.goal})
+            kind = kinds[int(rng.integers(len(kinds)))]
+            return with_goal(t, [g for g in t.goal if g[0] == kind], "one-instrument")
+
+        def every_reading_one_target(split: str, rng: np.random.Generator) -> EnvTask:
+            # resampled until two kinds are possible: with one kind the family is one-goal-atom
+            for _ in range(100):
+                t = self.sample_task(split, rng)
+                kinds = _possible_readings(feature_dicts(t.init))
+                if len(kinds) >= 2:
+                    tgts = [o.name for o in t.objects if o.type == "target"]
+                    tgt = tgts[int(rng.integers(len(tgts)))]
+                    return with_goal(t, [(f"{k}-reading", tgt) for k in kinds], "every-reading-one-target")
+            raise RuntimeError("satellites family every-reading-one-target: no task with two reading kinds")
+
+        def start_calibrated(split: str, rng: np.random.Generator) -> EnvTask:
+            t = self.sample_task(split, rng)
+            init = t.init.with_features({o.name: {"calibrated": 1.0} for o in t.objects if o.type == "satellite"})
+            return with_goal(replace(t, init=init), t.goal, "start-calibrated")
+
+        return [*super().task_families(),
+                TaskFamily("one-instrument", "a standard task; its goal: the standard readings of one kind "
+                           "(camera, infrared or geiger) only", one_instrument),
+                TaskFamily("every-reading-one-target", "a standard init where two or more kinds of reading are "
+                           "possible; goal: every possible kind of reading of one random target",
+                           every_reading_one_target),
+                TaskFamily("start-calibrated", "a standard task with every satellite calibrated at the start",
+                           start_calibrated)]
+
+    def side_effects(self, init: State, final: State) -> list[str]:
+        """None: no controller undoes a reading, a calibration or a chemical, nothing collides
+        (``move-to`` stops short of other bodies) and satellites stay within the world (``move-to``
+        clips the destination), so every state an episode reaches is one some task may want."""
+        return []
 
     # -- transition -----------------------------------------------------------------------------
     def controller_handlers(self) -> Mapping[str, ControllerHandler]:

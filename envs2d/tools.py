@@ -205,6 +205,22 @@ class ToolsEnv(Env):
         return [*super().task_families(),
                 TaskFamily("one-board", "test init; goal: every item fastened to one random board", one_board)]
 
+    def side_effects(self, init: State, final: State) -> list[str]:
+        """An item left loose on a board: seated there but not fastened (only when it was not so at
+        the start). A seated item can never be picked again, so it stays in the way on that board
+        and can only ever be fastened there. Nothing else can go wrong: fastened items never move
+        or come loose, and items and tools are only let go inside a board or the table."""
+        out: list[str] = []
+        boards = final.objects_of_type("contraption")
+        for o in final.objects:
+            if o.type not in ITEMS:
+                continue
+            for b in boards:
+                if (_placed(final, (o, b)) and final.get(o, "fastened") < 0.5
+                        and not (_placed(init, (o, b)) and init.get(o, "fastened") < 0.5)):
+                    out.append(f"{o.name} loose on {b.name}")
+        return out
+
     # -- tasks --------------------------------------------------------------------------------
     def sample_task(self, split: str, rng: np.random.Generator) -> EnvTask:
         if split == "train":
