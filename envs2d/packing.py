@@ -225,7 +225,14 @@ class PackingEnv(Env):
             raise RuntimeError(f"packing family {family}: could not sample a feasible task")
 
         def start_holding(split: str, rng: np.random.Generator) -> EnvTask:
-            t = self.sample_task(split, rng)
+            # resampled until the rest still fits once the held item is placed: a divider moves
+            # only with the hand empty and nothing puts an item back on the table
+            for _ in range(100):
+                t = self.sample_task(split, rng)
+                if self._room_after_placing_one(t.init):
+                    break
+            else:
+                raise RuntimeError("packing family start-holding: no task with room for a held item")
             loose = [o for o in t.init.objects_of_type("item") if self._box_of(t.init, o) is None]
             item = loose[int(rng.integers(len(loose)))]
             # as after a pick at the item's centre: the hand over the item, the item where it lay
@@ -244,12 +251,34 @@ class PackingEnv(Env):
 
         return [*super().task_families(),
                 TaskFamily("start-holding", "a standard task with one item (off the boxes) in the robot's hand "
-                           "at the start", start_holding),
+                           "at the start, where the other items still fit once it is placed", start_holding),
                 TaskFamily("start-one-packed", "exactly one item already packed at the start (train has none, "
                            "test none or one); standard goal", start_one_packed),
                 TaskFamily("dividers-to-move", "every box with one narrow region and more items than wide "
                            "regions, none packed: at least one divider must move; standard goal",
                            dividers_to_move)]
+
+    def _room_after_placing_one(self, state: State) -> bool:
+        """Whether one loose item can be placed now (no divider moved) so that every other loose item
+        still fits, moving dividers of empty boxes as needed. A box takes at most one item per region
+        and its divider moves only while it is empty."""
+        takes: dict[str, int] = {}  # how many more items each box can take
+        options: list[tuple[str, int]] = []  # (box, what it still takes after one item put in now)
+        for b in state.objects_of_type("box"):
+            widths = self.region_widths(state, b)
+            inside = self._items_in(state, b)
+            if not inside:
+                takes[b.name] = 2
+                options += [(b.name, int(other >= WIDE)) for here, other in (widths, widths[::-1]) if here >= WIDE]
+            else:
+                left = state.get(inside[0], "x") < state.get(b, "divider")
+                free_wide = widths[1 if left else 0] >= WIDE and len(inside) == 1
+                takes[b.name] = int(free_wide)
+                if free_wide:
+                    options.append((b.name, 0))
+        loose = sum(self._box_of(state, i) is None for i in state.objects_of_type("item"))
+        total = sum(takes.values())
+        return any(total - takes[b] + after + 1 >= loose for b, after in options)
 
     def side_effects(self, init: State, final: State) -> list[str]:
         """Two items in one region of a box (a region holds one item; placing does not check that the
