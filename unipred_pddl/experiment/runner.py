@@ -253,6 +253,28 @@ def _row(cell: Cell, status: str, metrics: Mapping[str, Any] | None = None,
             "failures": ";".join(f"{k}:{v}" for k, v in sorted(causes.items())), "reason": reason}
 
 
+def _lost_cell(cell: Cell, error: Exception) -> dict[str, Any]:
+    """The row of a cell whose Ray task returned no row (its worker died, or the task did not start).
+
+    A worker that died mid-cell left ``cell.json`` saying ``running``: it is rewritten as ``failed``
+    with the reason, so the folder does not claim a run that no longer exists (the next run resumes
+    it, as any cell that is not done). A cell that the worker finished before the result was lost
+    is read back."""
+    row = finished_row(cell)
+    if row is not None:
+        return {**row, "computed": True}
+    reason = f"Ray task failed: {type(error).__name__}: {error}".replace("\n", " ")
+    row = _row(cell, "failed", reason=reason)
+    old = read_cell(cell.folder) or {}
+    doc = {**old, "spec": cell.spec(), "status": "failed", "finished": _now(), "reason": reason, "row": row}
+    doc.setdefault("computed", int(old.get("computed", 0)))
+    try:
+        _write_cell(cell.folder, doc)
+    except OSError as e:  # the row still says why; the cell runs again next time either way
+        log.warning("%s: cannot record the failure in cell.json (%s)", _name(cell), e)
+    return {**row, "computed": True}
+
+
 def _ray_cell(cell: dict[str, Any], plugins: list[str]) -> dict[str, Any]:
     """A cell as a Ray task: threads pinned, the plugins imported, then ``run_cell``."""
     pin_threads()
@@ -396,7 +418,11 @@ def _run_on_ray(config: ExperimentConfig, cells: list[Cell], todo: list[int], ro
     try:
         total_cpus = float(ray.cluster_resources().get("CPU", 1.0))
         state.slots = max(1, int(total_cpus // max(config.cpus_per_cell, 1e-9)))
-        remote = ray.remote(num_cpus=config.cpus_per_cell, max_retries=0)(_ray_cell)
+        # max_retries=0: Ray would otherwise rerun a cell whose worker died (up to 3 times by default),
+        # repeating a crash such as running out of memory and hiding it; instead the cell is reported
+        # failed now and the next run resumes it from its finished stages. retry_exceptions stays off:
+        # run_cell turns a method's exception into a failed row itself.
+        remote = ray.remote(num_cpus=config.cpus_per_cell, max_retries=0, retry_exceptions=False)(_ray_cell)
         pending = {remote.remote(cells[i].to_json(), list(config.plugins)): (i, time.perf_counter()) for i in todo}
         state.running = min(len(pending), state.slots)
         show(state, f"{len(pending)} cells sent to Ray ({state.slots} at a time)")
@@ -406,9 +432,8 @@ def _run_on_ray(config: ExperimentConfig, cells: list[Cell], todo: list[int], ro
                 i, t0 = pending.pop(ref)
                 try:
                     rows[i] = ray.get(ref)
-                except Exception as e:  # the worker died (killed, out of memory): the cell resumes next time
-                    rows[i] = {**_row(cells[i], "failed", reason=f"Ray task failed: {type(e).__name__}: {e}"),
-                               "computed": True}
+                except Exception as e:  # the worker died (killed, out of memory) or the task could not start
+                    rows[i] = _lost_cell(cells[i], e)
                 state.running = min(len(pending), state.slots)
                 state.add(rows[i], time.perf_counter() - t0)
                 show(state, f"{_name(cells[i])}: {_outcome(rows[i])}")
