@@ -148,3 +148,13 @@ def test_a_bad_grid_is_refused_before_any_cell_runs(tmp_path: Path) -> None:
     with pytest.raises(ExperimentError, match="at least 1"):
         run_grid(toy(tmp_path, tasks=0))
     assert not (tmp_path / "table_clean").exists()
+
+
+def test_the_budget_is_a_learned_methods_overall_deadline_per_task() -> None:
+    from unipred_pddl.experiment.methods import LearnedMethod, failure_cause
+
+    cfg = LearnedMethod.bilevel_config(7.5)
+    assert cfg.time_limit == 7.5 and cfg.planner_time_limit == 7.5
+    assert failure_cause("timeout: time limit 7.5 s reached during refinement") == "timeout"
+    assert failure_cause("timeout: time limit 7.5 s reached during skeleton planning") == "timeout"
+    assert failure_cause("could not refine step 0 (pick)") == "refinement"

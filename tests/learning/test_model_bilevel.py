@@ -2,10 +2,13 @@
 
 from __future__ import annotations
 
+import time
+
 import numpy as np
 import pytest
 from tc_pool import learned_pool, mixed_demos, sample_test_tasks
 
+from unipred_pddl.experiment.methods import failure_cause
 from unipred_pddl.learning.bilevel import BilevelConfig, BilevelPlanner
 from unipred_pddl.learning.model import LearnedModel
 from unipred_pddl.learning.pipeline import learn_from_pool
@@ -152,3 +155,47 @@ def test_a_step_that_cannot_be_refined_is_excluded_from_the_next_skeleton(learne
     assert with_memory.solved and with_memory.skeletons[1] != with_memory.skeletons[0]
     picks = [a.objects[1] for a in with_memory.actions if a.controller == "pick-toy-from-table"]
     assert picks[0] != first_pick and first_pick in picks
+
+
+class _NeverAsPlanned:
+    """The simulator, except that no action changes anything and each takes ``delay`` seconds:
+    every parameter sample fails, so refinement and replanning would run for minutes."""
+
+    def __init__(self, env, delay: float) -> None:
+        self.env, self.delay = env, delay
+
+    def __getattr__(self, name: str):
+        return getattr(self.env, name)
+
+    def step(self, state, action):
+        time.sleep(self.delay)
+        return state
+
+
+def test_the_task_deadline_stops_a_refinement_that_never_succeeds_with_cause_timeout(learned) -> None:
+    env, _, aware, _ = learned
+    (task, rng), = sample_test_tasks(env, 1)
+    # without the deadline: up to 51 skeletons x 100000 samples x 10 ms
+    cfg = BilevelConfig(samples_per_step=1000, max_samples=100_000, max_replans=50, time_limit=1.5)
+    t0 = time.perf_counter()
+    res = BilevelPlanner(aware, _NeverAsPlanned(env, 0.01), cfg).solve(task.init, task.goal, rng, task.name)
+    took = time.perf_counter() - t0
+    assert not res.solved and res.samples > 0 and len(res.skeletons) >= 1
+    assert res.reason.startswith("timeout:") and "during refinement" in res.reason, res.reason
+    assert failure_cause(res.reason) == "timeout"
+    assert 1.5 <= took < 1.5 + 1.0 and res.seconds <= took
+    # a deadline that passed before planning: the skeleton planning is cut, not reported as no plan
+    zero = BilevelPlanner(aware, env, BilevelConfig(time_limit=0.0)).solve(task.init, task.goal, rng, task.name)
+    assert not zero.solved and zero.reason == "timeout: time limit 0 s reached during skeleton planning"
+    assert failure_cause(zero.reason) == "timeout"
+
+
+def test_a_task_within_its_deadline_is_planned_as_without_one(learned) -> None:
+    env, _, aware, _ = learned
+    (task, _), = sample_test_tasks(env, 1, scenario="holding-toy")
+    runs = [BilevelPlanner(aware, env, BilevelConfig(time_limit=limit)).solve(task.init, task.goal,
+                                                                             np.random.default_rng(5), task.name)
+            for limit in (None, 60.0)]
+    assert runs[0].solved and runs[1].solved
+    assert runs[0].actions == runs[1].actions and runs[0].skeletons == runs[1].skeletons
+    assert runs[0].samples == runs[1].samples and runs[1].reason == ""

@@ -55,7 +55,8 @@ def experiment_cmd(
         help="demonstrations per learning cell (default: the paper's count per domain)")] = None,
     tasks: Annotated[int | None, typer.Option(help="evaluation tasks per split, train and test (default: 50)")] = None,
     budget: Annotated[float | None, typer.Option(
-        help="seconds per task: task-planning limit, a random rollout's time limit (default: 20)")] = None,
+        help="seconds per task: the overall planning deadline of a learned method (skeletons, refinement, "
+             "replanning), the oracle's task-planning limit, a random rollout's time limit (default: 20)")] = None,
     out: Annotated[Path | None, typer.Option(help="grid folder (default: runs/experiment); a rerun resumes it")] = None,
     config: Annotated[Path | None, typer.Option(
         "--config", help="experiment TOML file (examples/experiments/paper.toml); flags override it")] = None,

@@ -36,6 +36,7 @@ import numpy as np
 if TYPE_CHECKING:
     from envs2d.base import Env, EnvTask
     from envs2d.oracle import OracleSolver
+    from unipred_pddl.learning.bilevel import BilevelConfig
     from unipred_pddl.learning.config import LearnConfig
 
 EVAL_OFFSET = 1_000_000  # task k of an evaluation is seeded (seed, EVAL_OFFSET + k), as `unipred eval`
@@ -50,7 +51,7 @@ class Cell:
     seed: int
     demos: int
     tasks: int
-    budget: float  # seconds per task (task-planning limit, or the wall-clock limit of a rollout)
+    budget: float  # seconds per task (a learned method's overall planning deadline, or a rollout's limit)
     folder: Path
     learn: Mapping[str, Any] = field(default_factory=dict)  # LearnConfig overrides (a tree, as TOML)
     method_learn: Mapping[str, Any] = field(default_factory=dict)  # this method's own overrides, laid on top
@@ -202,15 +203,22 @@ class LearnedMethod(Method):
         run = learn(self.learn_config(cell), cell.folder, cell.env())
         return run.metrics
 
+    @staticmethod
+    def bilevel_config(budget: float) -> BilevelConfig:
+        """The planner settings of a task: ``budget`` bounds the whole task (skeleton planning,
+        refinement, replanning), and so each skeleton's search."""
+        from unipred_pddl.learning.bilevel import BilevelConfig
+
+        return BilevelConfig(planner_time_limit=budget, time_limit=budget)
+
     def evaluate(self, cell: Cell, split: str, tasks: int, seed: int, budget: float) -> dict[str, Any]:
         from unipred_pddl.eval.learned import EvalConfig, evaluate_model
-        from unipred_pddl.learning.bilevel import BilevelConfig
         from unipred_pddl.learning.model import LearnedModel
 
         env = cell.env()
         model = LearnedModel.load(cell.folder / "model", env.classifiers())
         model.check_env(env)
-        res = evaluate_model(model, env, EvalConfig(split, tasks, seed, BilevelConfig(planner_time_limit=budget)))
+        res = evaluate_model(model, env, EvalConfig(split, tasks, seed, self.bilevel_config(budget)))
         return summarize(split, [{"task": r["task"], "name": r["name"], "solved": r["solved"],
                                   "seconds": r["seconds"], "planning_seconds": r["planning_seconds"],
                                   "actions": r["actions"], "reason": r["reason"]} for r in res["per_task"]])
@@ -321,9 +329,10 @@ def failure_cause(reason: str) -> str:
     """A short cause for a failed task's reason: no-plan, refinement, execution, action-limit,
     timeout, or the reason's first words."""
     r = reason.lower()
-    for key, cause in (("no abstract plan", "no-plan"), ("refine", "refinement"), ("differs from the plan",
-                       "execution"), ("actions", "action-limit"), ("budget", "timeout"), ("time", "timeout"),
-                       ("no applicable", "no-controller")):
+    # "timeout" first: a deadline's reason names the phase it cut short ("... during refinement")
+    for key, cause in (("timeout", "timeout"), ("no abstract plan", "no-plan"), ("refine", "refinement"),
+                       ("differs from the plan", "execution"), ("actions", "action-limit"), ("budget", "timeout"),
+                       ("time", "timeout"), ("no applicable", "no-controller")):
         if key in r:
             return cause
     words = "".join(ch if ch.isalnum() else "-" for ch in r).strip("-").split("-")

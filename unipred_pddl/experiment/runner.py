@@ -56,7 +56,8 @@ class ExperimentConfig:
     demos: int | None = None  # demonstrations per learning cell; None: the paper's count per domain
     demos_per_domain: dict[str, int] = field(default_factory=dict)  # per-domain counts over the paper's
     tasks: int = 50  # evaluation tasks per split (train and test)
-    budget: float = 20.0  # seconds per task: task-planning limit, a random rollout's time limit
+    budget: float = 20.0  # seconds per task: a learned method's overall planning deadline, the oracle's
+    # task-planning limit, a random rollout's time limit
     max_steps: int = 100  # actions of a random rollout
     out: str = "runs/experiment"
     ray: bool | None = None  # None: on Ray when it is installed; False: in this process, one cell at a time

@@ -17,6 +17,11 @@ closed-loop planning").
    the abstract state it failed in, so replanning tries another skeleton instead of the planner's
    first choice again (failure discovery in the spirit of SeSamE). When no skeleton avoids the
    excluded steps, the planner plans without them.
+
+One wall-clock deadline per task (``BilevelConfig.time_limit``, in the spirit of Fast Downward's
+``--overall-time-limit``) covers all of it: grounding and every skeleton's search get the time that
+remains (a skeleton's search at most ``planner_time_limit``), each parameter sample first checks
+the clock, and when the deadline passes the task fails with a reason starting ``timeout:``.
 """
 
 from __future__ import annotations
@@ -32,6 +37,7 @@ import numpy as np
 
 from unipred_pddl.data import Action, GoalAtom, Simulator, State
 from unipred_pddl.logic import Task
+from unipred_pddl.planning.deadline import Deadline, DeadlineExceeded
 
 from .model import LearnedModel
 
@@ -42,6 +48,10 @@ class BilevelConfig:
     search: Literal["gbfs", "astar"] = "gbfs"  # built-in planner: gbfs or astar
     heuristic: str = "hff"  # its heuristic
     planner_time_limit: float = 20.0  # seconds per skeleton
+    # seconds per task, overall: skeleton planning, refinement and replanning together (None: no
+    # overall limit, only planner_time_limit per skeleton); a refined plan already executing is
+    # not interrupted, the next planning or sample after the limit fails the task ("timeout: ...")
+    time_limit: float | None = None
     samples_per_step: int = 10  # parameter samples tried per step before backtracking
     max_samples: int = 300  # per refinement of one skeleton
     max_replans: int = 3  # new skeletons after a failed refinement
@@ -92,22 +102,30 @@ class BilevelPlanner:
 
     # -- task planning ----------------------------------------------------------------------------
     def skeleton(self, state: State, goal: Sequence[Sequence[str]], name: str = "task",
-                 exclude: Iterable[tuple[str, tuple[str, ...]]] = ()) -> Skeleton | None:
-        """A skeleton from ``state`` that avoids the ground steps ``exclude`` (None: no plan)."""
+                 exclude: Iterable[tuple[str, tuple[str, ...]]] = (),
+                 deadline: Deadline | None = None) -> Skeleton | None:
+        """A skeleton from ``state`` that avoids the ground steps ``exclude`` (None: no plan).
+        ``deadline`` (the task's overall one) bounds grounding, and the search gets what remains of
+        it, at most ``planner_time_limit``; ``DeadlineExceeded`` once it passed."""
         from unipred_pddl.planning import SearchConfig, ground, search_ground
         from unipred_pddl.planning.exclusion import exclude_steps
 
+        overall = deadline if deadline is not None else Deadline.unlimited()
         t0 = time.perf_counter()
+        overall.check("skeleton planning")
         task = exclude_steps(self.model.task(self.env.observe(state), goal, name), exclude)
-        gt = ground(task)
+        gt = ground(task, overall)
+        left = overall.remaining()
+        limit = self.config.planner_time_limit if left is None else min(self.config.planner_time_limit, left)
         if self.config.planner == "fd":
-            steps = self._fd_plan(task)
+            steps = self._fd_plan(task, limit)
         else:
-            res = search_ground(gt, SearchConfig(self.config.search, self.config.heuristic,
-                                                 self.config.planner_time_limit))
+            res = search_ground(gt, SearchConfig(self.config.search, self.config.heuristic, limit))
             steps = [(s.operator, tuple(s.objects)) for s in res.plan] if res.solved and res.plan is not None \
                 else None
         if steps is None:
+            # a search cut short by the overall deadline is a timeout, not a task without a plan
+            overall.check("skeleton planning")
             return None
         basic = [(key, i) for key, i in gt.atom_index.items() if (gt.basic_mask >> i) & 1]
         s = gt.init
@@ -120,7 +138,7 @@ class BilevelPlanner:
             expected.append(frozenset(k for k, i in basic if (s >> i) & 1))
         return Skeleton(steps, expected, frozenset(k for k, _ in basic), time.perf_counter() - t0)
 
-    def _fd_plan(self, task: Task) -> list[tuple[str, tuple[str, ...]]] | None:
+    def _fd_plan(self, task: Task, limit: float) -> list[tuple[str, tuple[str, ...]]] | None:
         from unipred_pddl.pddl_io import write_domain, write_problem
         from unipred_pddl.planning.fd import solve_files
 
@@ -128,15 +146,17 @@ class BilevelPlanner:
             d, p = Path(tmp) / "domain.pddl", Path(tmp) / "problem.pddl"
             d.write_text(write_domain(task.domain))
             p.write_text(write_problem(task.problem, task.domain))
-            res = solve_files(d, p, timeout=self.config.planner_time_limit)
+            res = solve_files(d, p, timeout=limit)
         if res.status != "solved":
             return None
         return [(n, tuple(o)) for n, o in res.plan]
 
     # -- refinement -------------------------------------------------------------------------------
-    def refine(self, state: State, sk: Skeleton, rng: np.random.Generator
+    def refine(self, state: State, sk: Skeleton, rng: np.random.Generator, deadline: Deadline | None = None
                ) -> tuple[bool, list[Action], list[State], int]:
-        """Depth-first sampling with backtracking; on failure the longest refined prefix."""
+        """Depth-first sampling with backtracking; on failure the longest refined prefix. It
+        stops, as failed, once ``deadline`` passed (asked before every sample: one simulation is
+        the overrun)."""
         from unipred_pddl.planning.refinement import refine_backtracking
 
         def try_step(i: int, s: State, attempt: int) -> tuple[Action, State] | None:
@@ -150,7 +170,7 @@ class BilevelPlanner:
             return (a, s2) if (self.abstract(s2) & sk.universe) == sk.expected[i + 1] else None
 
         return refine_backtracking(state, len(sk.steps), try_step, self.config.samples_per_step,
-                                   self.config.max_samples)
+                                   self.config.max_samples, None if deadline is None else deadline.expired)
 
     # -- closed loop ------------------------------------------------------------------------------
     def solve(self, init: State, goal: Sequence[GoalAtom], rng: np.random.Generator, name: str = "task",
@@ -158,7 +178,22 @@ class BilevelPlanner:
         cfg = self.config
         world = world_step or self.env.step
         t0 = time.perf_counter()
+        deadline = Deadline(cfg.time_limit)
         out = EpisodeResult(False)
+        try:
+            self._episode(init, goal, rng, name, world, deadline, out)
+        except DeadlineExceeded as e:
+            out.solved = False
+            out.reason = f"timeout: {e}"
+        if out.solved:
+            out.reason = ""
+        out.seconds = time.perf_counter() - t0
+        return out
+
+    def _episode(self, init: State, goal: Sequence[GoalAtom], rng: np.random.Generator, name: str,
+                 world: Callable[[State, Action], State], deadline: Deadline, out: EpisodeResult) -> None:
+        """Plan, refine, execute and replan into ``out``; ``DeadlineExceeded`` when ``deadline`` passes."""
+        cfg = self.config
         state = init
         # ground steps that could not be refined, per abstract state they were tried in
         failed: dict[frozenset[tuple[str, ...]], set[tuple[str, tuple[str, ...]]]] = {}
@@ -168,16 +203,18 @@ class BilevelPlanner:
                 out.solved = True
                 break
             here = self.abstract(state)
-            sk = self.skeleton(state, goal, name, failed.get(here, set()))
+            sk = self.skeleton(state, goal, name, failed.get(here, set()), deadline)
             if sk is None and failed.get(here):
-                sk = self.skeleton(state, goal, name)  # no skeleton avoids them: try the old ones again
+                sk = self.skeleton(state, goal, name, deadline=deadline)  # none avoids them: try the old ones
             if sk is None:
                 out.reason = "no abstract plan from the current state"
                 break
             out.planning_seconds += sk.seconds
             out.skeletons.append(sk.steps)
-            ok, acts, _, used = self.refine(state, sk, rng)
+            ok, acts, _, used = self.refine(state, sk, rng, deadline)
             out.samples += used
+            if not ok:
+                deadline.check("refinement")  # cut short by the deadline: nothing of it is executed
             # the step after the longest refined prefix could not be refined where the prefix ends
             stuck = sk.steps[len(acts)] if cfg.exclude_failed_steps and not ok and len(acts) < len(sk.steps) \
                 else None
@@ -207,7 +244,3 @@ class BilevelPlanner:
                 break
         else:
             out.solved = self.env.goal_reached(state, goal)
-        if out.solved:
-            out.reason = ""
-        out.seconds = time.perf_counter() - t0
-        return out

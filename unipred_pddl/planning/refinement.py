@@ -19,13 +19,15 @@ def refine_backtracking(
     try_step: Callable[[int, S, int], tuple[A, S] | None],
     samples_per_step: int,
     max_samples: int,
+    stop: Callable[[], bool] | None = None,
 ) -> tuple[bool, list[A], list[S], int]:
     """Refine ``n_steps`` steps from ``state``.
 
     ``try_step(i, s, attempt)`` samples step ``i`` in ``s`` (``attempt`` counts earlier tries of
     that step since it was last reached) and returns the action and next state when the outcome
     is as the abstract plan expects, else None. A step that fails ``samples_per_step`` times sends
-    the search back one step. Returns (refined, actions, states, samples used); on failure the
+    the search back one step. ``stop()``, asked before every sample (a deadline that passed),
+    ends the search as failed. Returns (refined, actions, states, samples used); on failure the
     longest refined prefix.
     """
     states: list[S] = [state]
@@ -37,7 +39,7 @@ def refine_backtracking(
         i = len(actions)
         if i == n_steps:
             return True, actions, states, used
-        if used >= max_samples:
+        if used >= max_samples or (stop is not None and stop()):
             return False, best[0], best[1], used
         if tries[i] >= samples_per_step:
             if i == 0:
