@@ -30,7 +30,7 @@ import json
 import math
 import time
 from collections.abc import Iterable, Iterator, Mapping, Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any
 
@@ -81,6 +81,9 @@ class TrainConfig:
     # a predicate over two or more positioned arguments reads positions only relative to each other
     # (pair differences, pose inputs), not where the scene stands: its truth moves with the objects
     relative_positions: bool = True
+    # a predicate with a single positioned argument reads that argument's absolute x, y (False: no
+    # position at all; the invention loop tries that first, see InventionConfig.positions_when_needed)
+    lone_position: bool = True
 
     def encoder(self, type_name: str) -> EncoderConfig:
         return self.encoders.get(type_name, EncoderConfig())
@@ -340,16 +343,28 @@ class Trainer:
         prep.poses = tuple(poses)
         prep.pose_mean, prep.pose_std = feature_stats(q)
 
+    def variant(self, **changes: Any) -> Trainer:
+        """A trainer with other training options (``TrainConfig`` fields) on the same data: it shares
+        the prepared inputs and the train / validation split, so neither the seed, the split nor the
+        encoders may change."""
+        if {"seed", "val_fraction", "encoders", "pair_differences", "pose_features"} & set(changes):
+            raise ValueError(f"a trainer variant shares data and split; it cannot change {sorted(changes)}")
+        other = copy.copy(self)
+        other.config = replace(self.config, **changes)
+        return other
+
     def absolute_columns(self, arg_types: Sequence[str]) -> dict[str, tuple[int, ...]]:
         """Per argument type, the absolute position columns (``x`` and/or ``y``) a classifier over
         ``arg_types`` does not read directly: those of every type, when ``relative_positions`` is on,
-        at least two arguments are positioned and the pair or pose inputs carry their relations.
-        Arguments embedded from ``dino`` features keep theirs (no named features)."""
+        at least two arguments are positioned and the pair or pose inputs carry their relations; with
+        ``lone_position`` off, also those of a single positioned argument. Arguments embedded from
+        ``dino`` features keep theirs (no named features)."""
         if not self.config.relative_positions or not (self.config.pair_differences or self.config.pose_features):
             return {}
         cols = {t: tuple(i for i, n in enumerate(self.index.tables[t].feature_names) if n in ("x", "y"))
                 for t in set(arg_types) if self.config.encoder(t).kind != "dino"}
-        if sum(bool(cols.get(t)) for t in arg_types) < 2:
+        positioned = sum(bool(cols.get(t)) for t in arg_types)
+        if positioned == 0 or (positioned == 1 and self.config.lone_position):
             return {}
         return {t: c for t, c in sorted(cols.items()) if c}
 

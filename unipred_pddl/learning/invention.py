@@ -35,7 +35,7 @@ import numpy as np
 from unipred_pddl.data import Dataset, GivenClassifier, State
 from unipred_pddl.logic import Predicate
 
-from .classifiers import LearnedClassifier, TrainConfig, Trainer, train_hypotheses
+from .classifiers import LearnedClassifier, TrainConfig, Trainer, TrainResult, train_hypotheses
 from .config_io import config_to_json
 from .effects import EffectHypothesis
 from .encoders import auto_encoders, image_encoder_config
@@ -84,6 +84,19 @@ class InventionConfig:
     # the encoder of types with crops under auto_encoders: builtin (the shipped frozen encoder),
     # builtin:PATH (weights of `unipred pretrain-encoder`), cnn (trained per classifier) or dino:PATH
     image_encoder: str = "builtin"
+    # a predicate with a single positioned argument is trained first without that argument's
+    # absolute x, y, and again with them only when it is rejected so: where an object stands is
+    # read only where the data needs it (a height above a fixed table), never where a flag or a
+    # shape already explains the effects — such a classifier keeps its truth when the scene moves
+    positions_when_needed: bool = True
+    # a rejected hypothesis that fits its training transitions (train loss below accept_threshold)
+    # but misses the held-out ones by less than retry_band x accept_threshold is trained once more,
+    # from the same initial weights, with Adam weight decay retry_weight_decay (0: no retry). A
+    # near miss of that kind is overfitting — a decision boundary drawn tight around the training
+    # positives (Satellites' exclusive sees, 500 demonstrations, seeds 0-2: validation losses
+    # 0.0027 / 0.014 / 0.022 without weight decay, 0.00045 / 0.0022 / 0.0032 with 3e-4)
+    retry_weight_decay: float = 3e-4
+    retry_band: float = 10.0
 
     def __post_init__(self) -> None:
         image_encoder_config(self.image_encoder)  # raises on a bad choice
@@ -187,6 +200,7 @@ def invent_predicates(
     if config.auto_encoders:
         tcfg = replace(tcfg, encoders={**auto_encoders(index.tables, config.image_encoder), **dict(tcfg.encoders)})
     trainer = Trainer(index, tcfg)
+    first = trainer.variant(lone_position=False) if config.positions_when_needed and tcfg.lone_position else trainer
     if checkpoint is not None and PredicatePool.exists(checkpoint):
         pool = PredicatePool.load(checkpoint)
         say(f"resumed: {len(pool.history)} hypotheses tried, {len(pool)} accepted")
@@ -260,9 +274,13 @@ def invent_predicates(
         log.debug("iteration %d: training %d hypotheses (%s)", int(m["iterations"]) + 1, len(fresh), "; ".join(sigs),
                   extra={"stage": "invention", "progress": (int(m["classifier_trainings"]), planned())})
         t_iter = time.perf_counter()
-        results = train_hypotheses(trainer, fresh)
+        room = (None if config.max_trainings is None
+                else config.max_trainings - int(m["classifier_trainings"]) - len(fresh))
+        results, retrained = _train_with_retries(first, trainer, fresh, config, room)
         m["iterations"] = int(m["iterations"]) + 1
-        m["classifier_trainings"] = int(m["classifier_trainings"]) + len(results)
+        m["classifier_trainings"] = int(m["classifier_trainings"]) + len(results) + sum(retrained.values())
+        for k, n in retrained.items():
+            m[k] = int(m.get(k, 0)) + n
         new_acc = 0
         for r in results:
             score = config.score(r.val_loss)
@@ -320,6 +338,58 @@ def invent_predicates(
     if checkpoint is not None:
         pool.save(checkpoint, config)
     return pool
+
+
+def _train_with_retries(first: Trainer, trainer: Trainer, hypotheses: Sequence[EffectHypothesis],
+                        config: InventionConfig, room: int | None = None
+                        ) -> tuple[list[TrainResult], dict[str, int]]:
+    """Train ``hypotheses`` with ``first``; then, for the complete ones it leaves rejected, the
+    retries of ``InventionConfig``: with absolute positions (``trainer``) where ``first`` hid a
+    single argument's, then with weight decay where a result is a near miss that fits its training
+    transitions. Per hypothesis the first accepted result counts, else the lowest validation loss.
+    At most ``room`` retrainings in all (None: no cap). Also returns how many retrainings of each
+    kind ran (``retrained_with_positions``, ``retrained_with_weight_decay``)."""
+    results = list(train_hypotheses(first, hypotheses))
+    made_by = [first] * len(results)
+    counts = {"retrained_with_positions": 0, "retrained_with_weight_decay": 0}
+
+    def rejected(r: TrainResult) -> bool:
+        return r.hypothesis.is_complete and not r.val_loss < config.accept_threshold
+
+    def retry(todo: list[int], with_trainer: Callable[[int], Trainer], kind: str) -> None:
+        if room is not None:
+            todo = todo[: max(0, room - sum(counts.values()))]
+        groups: dict[int, list[int]] = {}
+        variants: dict[int, Trainer] = {}
+        for i in todo:
+            t = with_trainer(i)
+            variants.setdefault(id(t), t)
+            groups.setdefault(id(t), []).append(i)
+        for key, idx in groups.items():
+            again = train_hypotheses(variants[key], [hypotheses[i] for i in idx])
+            counts[kind] += len(again)
+            for i, r in zip(idx, again, strict=True):
+                if r.val_loss < results[i].val_loss:
+                    results[i], made_by[i] = r, variants[key]
+
+    if first is not trainer:
+        retry([i for i, r in enumerate(results) if rejected(r)
+               and first.absolute_columns(r.hypothesis.types) != trainer.absolute_columns(r.hypothesis.types)],
+              lambda i: trainer, "retrained_with_positions")
+    if config.retry_weight_decay > 0:
+        decayed: dict[int, Trainer] = {}
+
+        def with_decay(i: int) -> Trainer:
+            base = made_by[i]
+            if id(base) not in decayed:
+                decayed[id(base)] = base.variant(weight_decay=config.retry_weight_decay)
+            return decayed[id(base)]
+
+        retry([i for i, r in enumerate(results) if rejected(r) and r.train_loss < config.accept_threshold
+               and r.val_loss < config.retry_band * config.accept_threshold
+               and made_by[i].config.weight_decay != config.retry_weight_decay], with_decay,
+              "retrained_with_weight_decay")
+    return results, counts
 
 
 @dataclass(frozen=True)

@@ -1,0 +1,127 @@
+"""The invention loop's second trainings: absolute positions only where the data needs them, and
+weight decay for a near miss that fits its training transitions but not the held-out ones."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+from toyworld import make_dataset
+
+from unipred_pddl.data import Action, ControllerSpec, Dataset, ParamSpace, State, Trajectory
+from unipred_pddl.learning import ControllerEffect, DatasetIndex, EffectHypothesis, EffectKind
+from unipred_pddl.learning import invention as inv
+from unipred_pddl.learning.classifiers import TrainConfig, Trainer, TrainResult
+from unipred_pddl.logic import Object, Type
+
+ADD, DEL = EffectKind.ADD, EffectKind.DELETE
+HELD = EffectHypothesis(("ball",), (ControllerEffect("pick", ADD, (1,)), ControllerEffect("place", DEL, (1,))))
+ON_THE_RIGHT = EffectHypothesis(("robot",), (ControllerEffect("go-right", ADD, (0,)),
+                                             ControllerEffect("go-left", DEL, (0,))))
+CFG = inv.InventionConfig(train=TrainConfig(epochs=40, seed=0))
+
+ROBOT = Type("robot", ("object",), ("x", "y", "battery"))
+
+
+def line_world(n_traj: int = 24, steps: int = 10, seed: int = 0) -> Dataset:
+    """A robot on a line: ``go-right`` takes it to x in [0.6, 1], ``go-left`` to x in [0, 0.4],
+    ``wander`` moves it on its side. "On the right" is where it stands: nothing else tells it."""
+    rng = np.random.default_rng(seed)
+    r = Object("r", ("robot",))
+    names = {"robot": ROBOT.feature_names}
+    trajs = []
+    for _ in range(n_traj):
+        x, right = float(rng.uniform(0.0, 0.4)), False
+        vals = [x, 0.5, 1.0]
+
+        def state(v: list[float]) -> State:
+            return State((r,), {"r": np.asarray(v, np.float32)}, names)
+
+        states, actions = [state(vals)], []
+        for _ in range(steps):
+            pick = int(rng.integers(3))
+            if pick == 0 and not right:
+                x, right, name = float(rng.uniform(0.6, 1.0)), True, "go-right"
+            elif pick == 1 and right:
+                x, right, name = float(rng.uniform(0.0, 0.4)), False, "go-left"
+            else:
+                x, name = (float(rng.uniform(0.6, 1.0)) if right else float(rng.uniform(0.0, 0.4))), "wander"
+            vals = [x, 0.5, vals[2] - 0.01]  # the battery drains at every step, on either side
+            actions.append(Action(name, ("r",)))
+            states.append(state(vals))
+        trajs.append(Trajectory((r,), tuple(states), tuple(actions), ()))
+    ctrls = tuple(ControllerSpec(n, ("robot",), ParamSpace()) for n in ("go-right", "go-left", "wander"))
+    return Dataset("line", (ROBOT,), trajs, ctrls)
+
+
+def _trainers(ds: Dataset) -> tuple[Trainer, Trainer]:
+    trainer = Trainer(DatasetIndex(ds), CFG.train)
+    return trainer.variant(lone_position=False), trainer
+
+
+def test_a_one_argument_predicate_reads_no_position_when_a_flag_explains_it() -> None:
+    first, trainer = _trainers(make_dataset(n_traj=16, n_balls=3, steps=12, seed=0))
+    [r], counts = inv._train_with_retries(first, trainer, [HELD], CFG)
+    assert r.val_loss < CFG.accept_threshold
+    assert r.classifier.net.absolute_hidden == {"ball": (0,)}  # x unread: "held" is the held flag
+    assert counts == {"retrained_with_positions": 0, "retrained_with_weight_decay": 0}
+
+
+def test_a_one_argument_predicate_gets_its_position_back_when_only_the_position_explains_it() -> None:
+    first, trainer = _trainers(line_world())
+    blind = inv.train_hypotheses(first, [ON_THE_RIGHT])[0]
+    assert blind.val_loss >= CFG.accept_threshold  # without x nothing tells the two sides apart
+    [r], counts = inv._train_with_retries(first, trainer, [ON_THE_RIGHT], CFG)
+    assert counts["retrained_with_positions"] == 1
+    assert r.val_loss < CFG.accept_threshold and r.classifier.net.absolute_hidden == {}
+    off = inv._train_with_retries(trainer, trainer, [ON_THE_RIGHT], CFG)[1]
+    assert off["retrained_with_positions"] == 0  # positions from the start: nothing to retry
+
+
+def _result(h: EffectHypothesis, train: float, val: float) -> TrainResult:
+    return TrainResult(h, None, train, val, 0.0)  # type: ignore[arg-type]  # the retry logic reads losses only
+
+
+@pytest.mark.parametrize(("train", "val", "retried"), [
+    (1e-6, 0.02, True),  # fits the training transitions, misses the held-out ones by less than the band
+    (1e-6, 0.5, False),  # misses by far more than the band: a wrong hypothesis, not overfitting
+    (0.03, 0.04, False),  # does not fit its training transitions either
+    (1e-6, 0.001, False),  # accepted already
+])
+def test_weight_decay_retries_only_near_misses_that_fit_their_training_data(
+        monkeypatch: pytest.MonkeyPatch, train: float, val: float, retried: bool) -> None:
+    calls: list[float] = []
+
+    def fake(trainer: Trainer, hyps: list[EffectHypothesis]) -> list[TrainResult]:
+        wd = trainer.config.weight_decay
+        calls.append(wd)
+        return [_result(h, 3e-4, 0.002) if wd > 0 else _result(h, train, val) for h in hyps]
+
+    monkeypatch.setattr(inv, "train_hypotheses", fake)
+    trainer = Trainer(DatasetIndex(make_dataset(n_traj=4, n_balls=2, steps=4, seed=1)), CFG.train)
+    [r], counts = inv._train_with_retries(trainer, trainer, [HELD], CFG)
+    assert counts["retrained_with_weight_decay"] == int(retried)
+    assert calls == ([0.0, CFG.retry_weight_decay] if retried else [0.0])
+    assert math.isclose(r.val_loss, 0.002 if retried else val)
+    # the retry is kept only when it is better, and never beyond the training cap
+    assert inv._train_with_retries(trainer, trainer, [HELD], CFG, room=0)[1]["retrained_with_weight_decay"] == 0
+
+
+def test_a_worse_retry_keeps_the_first_result(monkeypatch: pytest.MonkeyPatch) -> None:
+    def fake(trainer: Trainer, hyps: list[EffectHypothesis]) -> list[TrainResult]:
+        return [_result(h, 1e-6, 0.03 if trainer.config.weight_decay > 0 else 0.02) for h in hyps]
+
+    monkeypatch.setattr(inv, "train_hypotheses", fake)
+    trainer = Trainer(DatasetIndex(make_dataset(n_traj=4, n_balls=2, steps=4, seed=1)), CFG.train)
+    [r], counts = inv._train_with_retries(trainer, trainer, [HELD], CFG)
+    assert counts["retrained_with_weight_decay"] == 1 and r.val_loss == 0.02
+
+
+def test_a_trainer_variant_shares_data_but_not_the_split() -> None:
+    trainer = Trainer(DatasetIndex(make_dataset(n_traj=4, n_balls=2, steps=4, seed=1)), CFG.train)
+    other = trainer.variant(weight_decay=1e-3)
+    assert other.config.weight_decay == 1e-3 and trainer.config.weight_decay == 0.0
+    assert other._prepared is trainer._prepared and (other.val_ids is trainer.val_ids)
+    with pytest.raises(ValueError, match="seed"):
+        trainer.variant(seed=3)
