@@ -11,6 +11,10 @@ For a basic ``P(x0, ..., xn-1)`` the forms are (paper, "Derived-aware Predicate 
 one quantifier over one argument at a time (the Table Clean "no toy on the table" concept is
 ``not-any-toy-on(?tab)``; names: ``learning.naming``). Quantifiers range over every object of the argument's type, as
 PDDL does, so the atoms computed here agree with the planners' closure of the exported axioms.
+
+A form may also *define a given predicate* (``DerivedForm.defining``): the same body under the given
+predicate's name and parameters, e.g. a given 0-ary ``all-lit`` := ∀l. lit(l) when the given
+classifier and the form agree on the demonstrations (selection decides, ``SelectionConfig.define_given``).
 """
 
 from __future__ import annotations
@@ -29,6 +33,7 @@ from unipred_pddl.logic import (
     Predicate,
     PredicateKind,
     Universe,
+    Variable,
     derived_closure,
 )
 
@@ -46,6 +51,7 @@ class DerivedForm:
     base: Predicate
     form: str  # one of FORMS
     argument: int | None = None  # the quantified argument (None for "not")
+    defines: str | None = None  # the given predicate this form defines (its predicate has that name)
 
     @property
     def name(self) -> str:
@@ -62,10 +68,40 @@ class DerivedForm:
         candidate like a basic one (grounded from its definition, changed only by effects)."""
         pred = self.predicate.with_kind(PredicateKind.BASIC)
         return DerivedForm(pred, Axiom(Atom(pred, self.axiom.head.terms), self.axiom.body), self.base,
-                           self.form, self.argument)
+                           self.form, self.argument, self.defines)
+
+    def defining(self, given: Predicate) -> DerivedForm:
+        """This form's definition as that of the given predicate ``given``: the head is ``given``
+        (kind ``DERIVED``) over its own parameters, matched by position to the form's (the types
+        must be the same), so the given goal atoms become derived atoms the planners close over."""
+        head = self.predicate.parameters
+        if tuple(v.types for v in given.parameters) != tuple(v.types for v in head):
+            raise ValueError(f"{self.name} cannot define {given.name}: parameter types "
+                             f"{[v.types for v in head]} differ from {[v.types for v in given.parameters]}")
+        pred = given.with_kind(PredicateKind.DERIVED)
+        params = list(given.parameters)
+        if self.argument is None:
+            body: Formula = Not(Atom(self.base, tuple(params)))
+        else:
+            taken = {v.name for v in params}
+            bound = self.base.parameters[self.argument]
+            name, k = bound.name, 0
+            while name in taken:  # named apart from the given predicate's parameters
+                k += 1
+                name = f"?q{k}"
+            var = Variable(name, bound.types)
+            terms = tuple([*params[:self.argument], var, *params[self.argument:]])
+            quant, _, neg = self.form.partition("-")
+            inner: Formula = Not(Atom(self.base, terms)) if neg else Atom(self.base, terms)
+            body = Forall((var,), inner) if quant == "forall" else Exists((var,), inner)
+        return DerivedForm(pred, Axiom(Atom(pred, given.parameters), body), self.base, self.form, self.argument,
+                           given.name)
 
     def to_json(self) -> dict:
-        return {"name": self.name, "base": self.base.name, "form": self.form, "argument": self.argument}
+        out = {"name": self.name, "base": self.base.name, "form": self.form, "argument": self.argument}
+        if self.defines is not None:
+            out["defines"] = self.defines
+        return out
 
 
 def form_name(base: Predicate, form: str, argument: int | None) -> str:
@@ -105,4 +141,10 @@ def form_from_json(d: dict, bases: Sequence[Predicate]) -> DerivedForm:
     by_name = {p.name: p for p in bases}
     if d["base"] not in by_name:
         raise ValueError(f"derived form {d['name']}: unknown base predicate {d['base']!r}")
-    return derived_form(by_name[d["base"]], d["form"], d.get("argument"))
+    form = derived_form(by_name[d["base"]], d["form"], d.get("argument"))
+    defines = d.get("defines")
+    if defines is None:
+        return form
+    if defines not in by_name:
+        raise ValueError(f"derived form {d['name']}: unknown given predicate {defines!r} it defines")
+    return form.defining(by_name[defines])

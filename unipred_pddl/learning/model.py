@@ -1,7 +1,8 @@
 """LearnedModel: classifiers + operators + derived axioms + samplers, saved, loaded, exported as PDDL.
 
 ``ground(state)`` gives the atoms the planners start from: the given (goal/static) predicates by
-the environment's classifiers, the selected basic predicates by their learned classifiers and, in
+the environment's classifiers (except a given predicate selection defined by a derived form: its
+atoms come from the closure), the selected basic predicates by their learned classifiers and, in
 the ``derived_aware=False`` ablation, the selected derived candidates from their definitions (they
 are plain predicates there). Derived atoms of a derived-aware model are left to the planners'
 closure (``ground(state, closure=True)`` adds them, for inspection).
@@ -102,7 +103,12 @@ class LearnedModel:
         cached = self.__dict__.get("_grounder_cache")
         if cached is None:
             cached = []
+            # a given predicate that a derived form defines is the planners' closure, never init
+            # atoms (PDDL: a derived predicate is not in a problem's init)
+            defined = {f.defines for f in self.derived if f.defines is not None}
             for p in self.given:
+                if p.name in defined:
+                    continue
                 if p.name not in self.given_classifiers:
                     raise ModelFolderError(f"no classifier for the given predicate {p.name}: load the model "
                                            "with its environment's classifiers (LearnedModel.load(folder, "

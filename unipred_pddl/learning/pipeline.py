@@ -50,6 +50,7 @@ from unipred_pddl.outputs import check_writable, write_text
 
 from .config import LearnConfig, derive_seeds
 from .config_io import config_to_json
+from .derived_forms import form_name
 from .domain_builder import assemble, learned_domain_name
 from .invention import run_for_pipeline
 from .learned_predicate import LearnedPredicate, load_predicates, save_predicates
@@ -129,7 +130,8 @@ def build_model(dataset: Dataset, given: GivenDomain, pool: Sequence[LearnedPred
     chosen = [b for b in pool if b.name in set(selection.basic)]
     demos = ground_demos(dataset, given, chosen)
     sym = assemble(learned_domain_name(given.name), dataset.types, dataset.controllers, demos,
-                   given.given_predicates, chosen, selection.derived, selection.derived_aware, precondition_support)
+                   given.given_predicates, chosen, selection.derived, selection.derived_aware, precondition_support,
+                   selection.definitions)
     samplers = learn_samplers(dataset, dataset.controllers, sampler_config)
     return LearnedModel(given.name, tuple(dataset.types), tuple(dataset.controllers), tuple(given.given_predicates),
                         chosen, sym.derived, sym.derived_aware, sym.domain, samplers, dict(given.given_classifiers),
@@ -369,6 +371,7 @@ def _run_stages(run: Run, config: LearnConfig, given: GivenDomain, demos: DemoSo
         tau = time.perf_counter() - t0
         run.save_stage("selection", {**sel.to_json(), "seconds": tau})
         metrics.update(tau_predsel_s=tau, selected_predicates=sel.selected, selection_J=sel.J,
+                       given_definitions={d.name: form_name(d.base, d.form, d.argument) for d in sel.definitions},
                        selection_curve=[{"step": 0, "added": None, "J": sel.empty_J}]
                        + [{"step": s.step, "added": s.added, "J": s.J} for s in sel.curve])
         run.write_metrics(metrics)
@@ -379,6 +382,8 @@ def _run_stages(run: Run, config: LearnConfig, given: GivenDomain, demos: DemoSo
         raise RunFolderError(f"{run.folder / 'stages' / 'selection.json'}: malformed ({type(e).__name__}: {e}); "
                              "delete it to recompute the selection") from None
     say("selection", f"selected: {', '.join(sel.selected) or '(none)'}")
+    for d in sel.definitions:
+        say("selection", f"{d.name} := {form_name(d.base, d.form, d.argument)} (a derived predicate)")
 
     # 4. operators + samplers
     if not run.done("skills"):
