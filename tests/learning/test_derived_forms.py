@@ -59,3 +59,23 @@ def test_as_basic_keeps_the_definition_under_a_basic_predicate() -> None:
     assert isinstance(b.axiom, Axiom) and b.axiom.body == f.axiom.body
     base = {GroundAtom(ON, (TOYS[0], TABLES[0]))}
     assert {a.key for a in b.atoms(base, U)} == {a.key for a in f.atoms(base, U)}
+
+
+def test_a_form_defines_a_given_predicate_over_its_own_parameters() -> None:
+    from unipred_pddl.learning.derived_forms import form_from_json
+
+    # the given predicate's parameter has the bound variable's name: it is named apart
+    cleared = Predicate("cleared", (Variable("?t", ("table",)),), PredicateKind.GOAL)
+    d = derived_form(ON, "forall-not", 0).defining(cleared)
+    assert d.name == "cleared" and d.defines == "cleared" and d.predicate.kind is PredicateKind.DERIVED
+    assert isinstance(d.axiom.body, Forall) and [v.name for v in d.axiom.body.variables] == ["?q1"]
+    assert d.axiom.head.terms == cleared.parameters
+    on = [GroundAtom(ON, (TOYS[0], TABLES[0]))]
+    assert {a.key for a in d.atoms(on, U)} == {("cleared", "tab2")}
+    assert form_from_json(d.to_json(), [ON, cleared]) == d
+    try:
+        derived_form(ON, "forall-not", 1).defining(cleared)  # a toy argument, not a table
+    except ValueError as e:
+        assert "parameter types" in str(e)
+    else:
+        raise AssertionError("a form over other types defined the predicate")

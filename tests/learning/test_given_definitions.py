@@ -226,3 +226,23 @@ def test_only_a_form_that_agrees_defines_the_goal() -> None:
     assert forms(all_lit) and not Selector("lamps", TYPES, CONTROLLERS, ground_demos(ds, GIVEN, pool()),
                                            GIVEN.given_predicates, pool(),
                                            SelectionConfig(define_given=False)).definitions(["lit"])
+
+
+def test_a_run_folder_records_the_definition_and_bilevel_fd_solves(tmp_path) -> None:
+    from unipred_pddl.learning.bilevel import BilevelConfig
+    from unipred_pddl.learning.config import DataConfig, LearnConfig
+    from unipred_pddl.learning.pipeline import run_pipeline
+
+    demos(6).save(tmp_path / "data")
+    cfg = LearnConfig(data=DataConfig(domain="lamps", data=str(tmp_path / "data")), samplers=FAST)
+    model = run_pipeline(tmp_path / "run", cfg, GIVEN, invent=lambda *a: (pool(), {"classifier_trainings": 1}))
+    stage = json.loads((tmp_path / "run" / "stages" / "selection.json").read_text())
+    assert stage["definitions"] == [{"name": "all-lit", "base": "lit", "form": "forall", "argument": 0,
+                                     "defines": "all-lit"}]
+    metrics = json.loads((tmp_path / "run" / "metrics.json").read_text())
+    assert metrics["given_definitions"] == {"all-lit": "every-lamp-lit"}
+    log = (tmp_path / "run" / "log.txt").read_text()
+    assert "all-lit defined as every-lamp-lit" in log and "all-lit := every-lamp-lit" in log
+    t = test_tasks(1, lamps=6)[0]
+    res = model.solve(LampSim(), t, config=BilevelConfig(planner="fd"))
+    assert res.solved, res.reason

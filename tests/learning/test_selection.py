@@ -177,3 +177,28 @@ def test_one_misgrounded_state_does_not_drop_a_precondition_below_full_support(s
     assert ("q-free", "?r") not in pick_pre(1.0)  # the plain intersection rule loses it
     assert ("q-free", "?r") in pick_pre(1.0 - 1.5 / picks)
     assert ("q-held", "?r", "?t") not in pick_pre(1.0 - 1.5 / picks)  # never true before a pick
+
+
+def test_given_predicates_a_controller_changes_directly_are_never_defined(setting) -> None:
+    """Every given predicate of Table Clean has plain effects that explain each demonstrated change
+    (wipe-table makes ``clean``, place-toy-in-box ``in-box``), so none is defined by a form."""
+    env, ds, demos, cands = setting
+    sel = Selector("tc", ds.types, ds.controllers, demos, env.given_predicates, cands)
+    assert sel.definitions([c.name for c in cands]) == []
+
+
+def test_a_defined_given_predicate_is_an_axiom_without_effects(setting) -> None:
+    """Forced here (selection would not define ``clean``): the definition replaces the plain
+    effect of wipe-table, since PDDL allows no derived predicate in an effect."""
+    env, ds, demos, cands = setting
+    by = {c.name: c for c in cands}
+    clean = next(p for p in env.given_predicates if p.name == "clean")
+    d = derived_form(by["q-ontable"].predicate, "forall-not", 0).defining(clean)
+    assert d.defines == "clean" and d.predicate.parameters == clean.parameters
+    m = assemble("tc", ds.types, ds.controllers, demos, env.given_predicates, [by["q-ontable"]], [], True,
+                 definitions=[d])
+    assert [ax.predicate.name for ax in m.domain.axioms] == ["clean"]
+    assert {p.name: p.kind for p in m.domain.predicates}["clean"] is PredicateKind.DERIVED
+    assert "clean" not in {a.predicate.name for e in _ops(m)["wipe-table"].effects for a in (*e.add, *e.delete)}
+    plain = assemble("tc", ds.types, ds.controllers, demos, env.given_predicates, [by["q-ontable"]], [], True)
+    assert "clean" in {a.predicate.name for e in _ops(plain)["wipe-table"].effects for a in e.add}
