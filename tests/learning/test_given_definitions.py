@@ -246,3 +246,35 @@ def test_a_run_folder_records_the_definition_and_bilevel_fd_solves(tmp_path) -> 
     t = test_tasks(1, lamps=6)[0]
     res = model.solve(LampSim(), t, config=BilevelConfig(planner="fd"))
     assert res.solved, res.reason
+
+
+@dataclass
+class _View:
+    """The learned model as the model check reads it (``eval.model_check.AbstractView``)."""
+
+    model: LearnedModel
+
+    @property
+    def domain(self):  # type: ignore[no-untyped-def]
+        return self.model.domain
+
+    def atoms_many(self, states: Sequence[State]) -> list:
+        return self.model.ground_many(states)
+
+
+def test_the_model_check_reads_a_defined_goal_from_the_closure(learned) -> None:
+    """Checked against itself, the defined model predicts every given effect: the next state's
+    ``all-lit`` is derived, not grounded, and the check reads it from the closure."""
+    from unipred_pddl.eval.model_check import check_model
+
+    ds, (model, _), _ = learned
+    env = type("LampsEnv", (), {"given_predicates": (ALL_LIT,), "controllers": CONTROLLERS})()
+    states, transitions = [], []
+    for tr in ds.trajectories:
+        for k, a in enumerate(tr.actions):
+            transitions.append((len(states), (a.controller, tuple(a.objects)), len(states) + 1))
+            states += [tr.states[k], tr.states[k + 1]]
+    res = check_model(_View(model), _View(model), env, states, transitions)  # type: ignore[arg-type]
+    total = res["total"]
+    assert total["predicted"] == len(transitions) > 0
+    assert total["given_effect_accuracy"] == 1.0 and total["effect_consistency"] == 1.0

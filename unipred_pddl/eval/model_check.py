@@ -207,6 +207,7 @@ def check_model(learned: AbstractView, oracle: AbstractView, env: Env, states: S
     own = set(learned_basic) if learned_basic is not None else \
         {p.name for p in ldom.predicates if p.kind is not PredicateKind.DERIVED}
     own |= goal_names
+    defined = {p.name for p in ldom.predicates if p.kind is PredicateKind.DERIVED} & goal_names
     l_atoms = learned.atoms_many(states)
     o_atoms = oracle.atoms_many(states)
     counts: dict[str, _Counts] = {c.name: _Counts() for c in env.controllers}
@@ -237,13 +238,16 @@ def check_model(learned: AbstractView, oracle: AbstractView, env: Env, states: S
         c.predicted += 1
         succ = gl.successor(gl.init, gl.operators[idx])
         pred_given = _keys(gl, succ, goal_names)
-        actual_given = frozenset(a.key for a in l_atoms[j] if a.predicate.name in goal_names)
+        # a given goal predicate the model defines by a derived form is not among the grounded
+        # atoms (PDDL derives it): read it from the closed state of the next state's grounding
+        closed = _keys(l_ground[j], l_ground[j].init, defined) if defined else frozenset()
+        actual_given = frozenset(a.key for a in l_atoms[j] if a.predicate.name in goal_names) | closed
         if pred_given == actual_given:
             c.given_ok += 1
         else:
             c.given_errors.append({"controller": [gc[0], *gc[1]], "predicted_only": sorted(pred_given - actual_given),
                                    "actual_only": sorted(actual_given - pred_given)})
-        if _keys(gl, succ, own) == frozenset(a.key for a in l_atoms[j] if a.predicate.name in own):
+        if _keys(gl, succ, own) == frozenset(a.key for a in l_atoms[j] if a.predicate.name in own) | closed:
             c.consistent += 1
     per = {name: c.to_json() for name, c in counts.items()}
     total = _Counts()
