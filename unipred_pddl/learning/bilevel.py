@@ -54,7 +54,10 @@ class BilevelConfig:
     time_limit: float | None = None
     samples_per_step: int = 10  # parameter samples tried per step before backtracking
     max_samples: int = 300  # per refinement of one skeleton
-    max_replans: int = 3  # new skeletons after a failed refinement
+    # new skeletons after a failed refinement. Each failure excludes one ground step, so a scene the
+    # classifiers misread in several places needs several (Satellites at test size, tasks held out
+    # from evaluation: 60 % -> 73 % and 80 % -> 83 % of 30 from 3 to 10); time_limit bounds the cost
+    max_replans: int = 10
     # exclude a step that could not be refined from the next skeletons planned where it failed
     exclude_failed_steps: bool = True
     max_actions: int = 80  # executed in the world per episode
