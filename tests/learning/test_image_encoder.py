@@ -177,3 +177,16 @@ def test_a_classifier_refuses_image_features_of_other_weights(tmp_path: Path) ->
     image_encoder._ADAPTERS.clear()
     with pytest.raises(ValueError, match="weights changed"):
         r.classifier.probabilities(s)
+
+
+def test_one_call_may_embed_more_distinct_crops_than_the_cache_keeps() -> None:
+    torch.manual_seed(0)
+    encoder = KeypointEncoder(ImageEncoderSpec()).eval()
+    ad = ImageFeatureAdapter(encoder, cache_size=4)
+    first = box_crops(3, 10, seed=1)
+    ad.embed(first)  # cached: the oldest entries when the next call overflows the cache
+    x = np.concatenate([first, box_crops(6, 14, seed=2), first[:1]])
+    e = ad.embed(x)
+    assert e.shape == (10, 608)
+    assert np.allclose(e, ImageFeatureAdapter(encoder).embed(x), atol=1e-6)
+    assert len(ad._cache) == 4

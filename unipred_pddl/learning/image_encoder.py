@@ -264,18 +264,27 @@ class ImageFeatureAdapter:
             return np.zeros((0, self.dim), np.float32)
         keys = [hashlib.blake2b(c.tobytes(), digest_size=16, person=str(c.shape).encode()[:16]).digest()
                 for c in crops]
-        todo = sorted({i for i, k in enumerate(keys) if k not in self._cache})
+        # this call's embeddings are collected before the cache evicts anything: one call may hold
+        # more distinct crops than the cache keeps
+        got: dict[bytes, np.ndarray] = {}
         first: dict[bytes, int] = {}
-        for i in todo:
-            first.setdefault(keys[i], i)
+        for i, k in enumerate(keys):
+            if k in got or k in first:
+                continue
+            hit = self._cache.get(k)
+            if hit is None:
+                first[k] = i
+            else:
+                got[k] = hit
+                self._cache.move_to_end(k)  # recently used: evicted last
         if first:
-            rows = list(first.values())
-            emb = self._forward(crops[rows])
+            emb = self._forward(crops[list(first.values())])
             for k, e in zip(first, emb, strict=True):
+                got[k] = e
                 self._cache[k] = e
             while len(self._cache) > self._cache_size:
                 self._cache.popitem(last=False)
-        return np.stack([self._cache[k] for k in keys])
+        return np.stack([got[k] for k in keys])
 
 
 _ADAPTERS: dict[str, ImageFeatureAdapter] = {}
