@@ -84,25 +84,6 @@ class Tokens:
     points: np.ndarray
 
 
-def _fixed_size(p: np.ndarray, n: int) -> np.ndarray:
-    """A point set of ``n`` points: evenly spaced indices over the original ones (deterministic; the
-    learning side's ``DatasetIndex`` resamples the same way)."""
-    if p.shape[0] == n:
-        return np.asarray(p, np.float32)
-    if p.shape[0] == 0:
-        return np.zeros((n, 2), np.float32)
-    return np.asarray(p[np.floor(np.linspace(0, p.shape[0], n, endpoint=False)).astype(np.int64)], np.float32)
-
-
-def _stats(x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Per-column mean and std; a constant column gets std 1 (it carries no information, and a tiny
-    std would blow up its noise at evaluation)."""
-    x = np.asarray(x, np.float64)
-    mean, std = x.mean(0), x.std(0)
-    std[std < 1e-6] = 1.0
-    return mean.astype(np.float32), std.astype(np.float32)
-
-
 def _image_adapter() -> ImageFeatureAdapter:
     from unipred_pddl.learning.image_encoder import image_adapter
 
@@ -193,14 +174,20 @@ class Featurizer:
             crops = [s.crops[o.name] for s in states for o in s.objects if o.type in image]
             emb = np.concatenate([adapter.embed(np.stack(crops[i:i + _EMBED_CHUNK]))
                                   for i in range(0, len(crops), _EMBED_CHUNK)])
-            self.image_mean, self.image_std = _stats(emb)
+            from unipred_pddl.learning.encoders import feature_stats
+
+            self.image_mean, self.image_std = feature_stats(emb)
         pointnet = set(self._of("pointnet"))
         if pointnet:
             sets = [self._centred(s.points[o.name]) for s in states for o in s.objects if o.type in pointnet]
-            self.point_mean, self.point_std = _stats(np.concatenate(sets))
+            from unipred_pddl.learning.encoders import feature_stats
+
+            self.point_mean, self.point_std = feature_stats(np.concatenate(sets))
 
     def _centred(self, p: np.ndarray) -> np.ndarray:
-        q = _fixed_size(np.asarray(p, np.float32), self.num_points)
+        from unipred_pddl.learning.grounding_index import _resample_points
+
+        q = _resample_points(np.asarray(p, np.float32), self.num_points)
         return q - q.mean(0, keepdims=True)
 
     def tokens(self, state: State, goal: Sequence[Sequence[str]]) -> Tokens:
