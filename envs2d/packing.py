@@ -1,14 +1,16 @@
 """Packing: put every item into a box; each box has a movable divider and two regions (image states).
 
 Seen from above. A box's interior is split by its divider into a left and a right region that hold
-at most one item each. Region widths are *not* features: a box shows only its pose and the x of its
-divider, and item sizes are not features either; both are visible in the rendered top-down image
+at most one item each. Region widths are *not* features: a box shows only its pose and where its
+divider stands on its rail (``divider_offset``, from the box's centre along x), and item sizes are
+not features either; both are visible in the rendered top-down image
 (``observe`` adds a 64x64 crop per box and item, 10 px per unit, centred on the object's pose, so
 sizes keep their scale). Sizes live in ``State.hidden`` for the simulator.
 
 A region is *wide* (at least 1.5 units: takes any item, items are 1.0-1.4 wide) or *narrow* (under
-0.95 units: takes none); a box of interior width 3.2-5.6 can always be made wide on both sides by
-moving its divider while it is empty. Physics (pymunk BB queries) decides every placement: the item
+0.95 units: takes none); a box of interior width 3.2-5.6 has at most one narrow region, and sliding
+its divider while it is empty (``widen-left`` pushes it right, ``widen-right`` left) can always make
+both wide. Physics (pymunk BB queries) decides every placement: the item
 must lie inside the interior, on the named side of the divider and clear of the divider and of
 other items; the divider must stay inside and clear of items. An infeasible action changes nothing.
 
@@ -52,7 +54,7 @@ CROP = 64
 
 TYPES: tuple[Type, ...] = (
     Type("robot", feature_names=("x", "y", "hand_empty")),
-    Type("box", feature_names=("x", "y", "divider")),
+    Type("box", feature_names=("x", "y", "divider_offset")),
     Type("item", feature_names=("x", "y", "held")),
 )
 
@@ -60,7 +62,11 @@ CONTROLLERS: tuple[ControllerSpec, ...] = (
     ControllerSpec("pick", ("robot", "item"), ParamSpace.of(dx=(-0.8, 0.8), dy=(-0.8, 0.8))),
     ControllerSpec("place-left", ("robot", "item", "box"), ParamSpace.of(dx=(0.0, 3.0), dy=(-0.8, 0.8))),
     ControllerSpec("place-right", ("robot", "item", "box"), ParamSpace.of(dx=(0.0, 3.0), dy=(-0.8, 0.8))),
-    ControllerSpec("move-divider", ("robot", "box"), ParamSpace.of(offset=(-2.8, 2.8))),
+    # slide the divider along its rail to ``offset`` (from the box's centre): widen-left pushes it
+    # right, widen-right pushes it left; a push the other way, or a divider that would leave the
+    # box or hit an item, changes nothing
+    ControllerSpec("widen-left", ("robot", "box"), ParamSpace.of(offset=(-2.8, 2.8))),
+    ControllerSpec("widen-right", ("robot", "box"), ParamSpace.of(offset=(-2.8, 2.8))),
 )
 
 PACKED = predicate("packed", "item", kind=PredicateKind.GOAL)
@@ -104,14 +110,19 @@ class PackingEnv(Env):
     def _divider_rect(self, state: State, box: Object, x: float | None = None) -> Rect:
         """The divider, at its own x or at ``x``: a thin wall across the whole interior."""
         interior = self._interior(state, box)
-        return Rect(state.get(box, "divider") if x is None else x, interior.cy, DIVIDER, interior.height)
+        return Rect(self._divider_x(state, box) if x is None else x, interior.cy, DIVIDER, interior.height)
+
+    @staticmethod
+    def _divider_x(state: State, box: Object) -> float:
+        """The divider's x in the world: the box's x plus the divider's offset along its rail."""
+        return state.get(box, "x") + state.get(box, "divider_offset")
 
     def _item_rect(self, state: State, item: Object, x: float | None = None, y: float | None = None) -> Rect:
         w, d = self._size(state, item.name)
         return Rect(state.get(item, "x") if x is None else x, state.get(item, "y") if y is None else y, w, d)
 
     def region_widths(self, state: State, box: Object) -> tuple[float, float]:
-        return _region_widths(self._interior(state, box), state.get(box, "divider"))
+        return _region_widths(self._interior(state, box), self._divider_x(state, box))
 
     def _items_in(self, state: State, box: Object) -> list[Object]:
         interior = self._interior(state, box)
@@ -165,7 +176,7 @@ class PackingEnv(Env):
                 narrow = float(rng.uniform(0.5, 0.9))
                 off = w / 2 - DIVIDER / 2 - narrow
                 div = x - off if mode == 1 else x + off
-            feats[b.name] = [x, BOX_Y, div]
+            feats[b.name] = [x, BOX_Y, div - x]
         for it in items:
             size[it.name] = (float(rng.uniform(*ITEM_W)), float(rng.uniform(*ITEM_D)))
         # pre-packed items (test): into a wide region of a random box, against its outer wall
@@ -174,7 +185,8 @@ class PackingEnv(Env):
             b = boxes[int(rng.integers(n_boxes))]
             if any(v[0] == b.name for v in packed_into.values()):
                 return None
-            bx, by, div = feats[b.name]
+            bx, by, off = feats[b.name]
+            div = bx + off
             w, d = size[b.name]
             wide_sides = [s for s, width in zip(("left", "right"), _region_widths(Rect(bx, BOX_Y, w, d), div),
                                                 strict=True) if width >= WIDE]
@@ -184,7 +196,8 @@ class PackingEnv(Env):
             feats[it.name] = [ix, by, 0.0]
             packed_into[it.name] = (b.name, side)
         for b in boxes:
-            bx, _, div = feats[b.name]
+            bx, _, off = feats[b.name]
+            div = bx + off
             sides = [s for bn, s in packed_into.values() if bn == b.name]
             wl, wr = _region_widths(Rect(bx, BOX_Y, *size[b.name]), div)
             if not sides:
@@ -271,7 +284,7 @@ class PackingEnv(Env):
                 takes[b.name] = 2
                 options += [(b.name, int(other >= WIDE)) for here, other in (widths, widths[::-1]) if here >= WIDE]
             else:
-                left = state.get(inside[0], "x") < state.get(b, "divider")
+                left = state.get(inside[0], "x") < self._divider_x(state, b)
                 free_wide = widths[1 if left else 0] >= WIDE and len(inside) == 1
                 takes[b.name] = int(free_wide)
                 if free_wide:
@@ -294,7 +307,7 @@ class PackingEnv(Env):
 
     def _crowded_sides(self, state: State, box: Object) -> list[str]:
         """The sides of ``box``'s divider with more than one item."""
-        div = state.get(box, "divider")
+        div = self._divider_x(state, box)
         xs = [state.get(i, "x") for i in self._items_in(state, box)]
         return [side for side, n in (("left", sum(x < div for x in xs)), ("right", sum(x >= div for x in xs)))
                 if n > 1]
@@ -317,7 +330,9 @@ class PackingEnv(Env):
     # -- physics ------------------------------------------------------------------------------
     def controller_handlers(self) -> Mapping[str, ControllerHandler]:
         return {"pick": self._pick, "place-left": partial(self._place, left=True),
-                "place-right": partial(self._place, left=False), "move-divider": self._move_divider}
+                "place-right": partial(self._place, left=False),
+                "widen-left": partial(self._move_divider, left=True),
+                "widen-right": partial(self._move_divider, left=False)}
 
     def _pick(self, state: State, robot: Object, item: Object, dx: float, dy: float) -> State:
         if state.get(robot, "hand_empty") < 0.5 or self._box_of(state, item) is not None:
@@ -334,7 +349,7 @@ class PackingEnv(Env):
         """Put the held item ``dx`` left (or right) of the divider, ``dy`` off the box's middle."""
         if state.get(item, "held") < 0.5:
             return state
-        div = state.get(box, "divider")
+        div = self._divider_x(state, box)
         x = div - dx if left else div + dx
         y = state.get(box, "y") + dy
         r = self._item_rect(state, item, x, y)
@@ -348,8 +363,11 @@ class PackingEnv(Env):
         return state.with_features({robot.name: {"x": rx, "y": ry, "hand_empty": 1.0},
                                     item.name: {"x": x, "y": y, "held": 0.0}})
 
-    def _move_divider(self, state: State, robot: Object, box: Object, offset: float) -> State:
+    def _move_divider(self, state: State, robot: Object, box: Object, offset: float, *, left: bool) -> State:
+        """Slide the divider to ``offset``: rightwards (the left region grows) or leftwards."""
         if state.get(robot, "hand_empty") < 0.5:
+            return state
+        if (offset <= state.get(box, "divider_offset")) if left else (offset >= state.get(box, "divider_offset")):
             return state
         x = state.get(box, "x") + offset
         r = self._divider_rect(state, box, x)
@@ -357,7 +375,8 @@ class PackingEnv(Env):
             return state
         if not is_clear(static_space([self._item_rect(state, i) for i in self._items_in(state, box)]), [r], GAP / 2):
             return state
-        return state.with_features({robot.name: {"x": x, "y": state.get(box, "y")}, box.name: {"divider": x}})
+        return state.with_features({robot.name: {"x": x, "y": state.get(box, "y")},
+                                    box.name: {"divider_offset": offset}})
 
     # -- observation and pictures -------------------------------------------------------------
     def observe(self, state: State) -> State:
@@ -420,7 +439,7 @@ class PackingEnv(Env):
             labels.append(Label(r.name, px(Rect(state.get(r, "x"), state.get(r, "y"), 0.3, 0.3))))
         for b in state.objects_of_type("box"):
             interior = self._interior(state, b)
-            div = state.get(b, "divider")
+            div = self._divider_x(state, b)
             for side, width in zip(("left", "right"), self.region_widths(state, b), strict=True):
                 kind = "wide" if width >= WIDE else "narrow" if width < NARROW else "medium"
                 x0 = interior.x0 if side == "left" else div + DIVIDER / 2
@@ -443,7 +462,7 @@ class PackingEnv(Env):
                 item, box = objs
                 if objs[0] not in self._items_in(state, box):
                     return False
-                return (state.get(item, "x") < state.get(box, "divider")) == left
+                return (state.get(item, "x") < self._divider_x(state, box)) == left
             return holds
 
         def wide(left: bool) -> Classifier:
@@ -457,7 +476,8 @@ class PackingEnv(Env):
             "right-wide": wide(False)}
         samplers: dict[str, Sampler] = {"pick": self._sample_pick, "place-left": self._sample_place(True),
                                         "place-right": self._sample_place(False),
-                                        "move-divider": self._sample_divider}
+                                        "widen-left": self._sample_divider,
+                                        "widen-right": self._sample_divider}
         return Oracle(self.oracle_pddl_path, cls, samplers)
 
     def _sample_pick(self, state: State, objs: tuple[Object, ...], rng: np.random.Generator) -> np.ndarray:
@@ -469,7 +489,7 @@ class PackingEnv(Env):
             item, box = objs[1], objs[2]
             w, d = self._size(state, item.name)
             interior = self._interior(state, box)
-            room = _region_widths(interior, state.get(box, "divider"))[0 if left else 1]
+            room = _region_widths(interior, self._divider_x(state, box))[0 if left else 1]
             lo = DIVIDER / 2 + w / 2 + 0.03
             hi = max(lo, DIVIDER / 2 + room - w / 2 - 0.03)
             dy_max = max(0.0, (interior.y1 - interior.y0) / 2 - d / 2 - 0.03)

@@ -3,7 +3,7 @@
 ; Every item must end up packed. A box's divider splits it into a left and a right region, each
 ; holding at most one item: placing needs the region empty, a derived predicate (no item in it:
 ; forall / not). A region takes an item only when it is wide (visible in the image, not a feature);
-; moving the divider makes both regions wide, and is possible only while the box is empty.
+; sliding the divider widens the narrow region, and is possible only while the box is empty.
 (define (domain packing)
   (:requirements :strips :typing :negative-preconditions :universal-preconditions :derived-predicates)
   (:types robot box item - object)
@@ -43,7 +43,14 @@
     :precondition (and (holding ?r ?i) (right-wide ?b) (right-empty ?b))
     :effect (and (in-right ?i ?b) (packed ?i) (hand-empty ?r) (not (holding ?r ?i))))
 
-  (:action move-divider
+  ; sliding the divider widens one region and leaves the other wide (a box is at least 3.2 wide,
+  ; so at most one region is narrow); it moves only while the box is empty
+  (:action widen-left
     :parameters (?r - robot ?b - box)
-    :precondition (and (hand-empty ?r) (left-empty ?b) (right-empty ?b))
-    :effect (and (left-wide ?b) (right-wide ?b))))
+    :precondition (and (hand-empty ?r) (left-empty ?b) (right-empty ?b) (not (left-wide ?b)))
+    :effect (left-wide ?b))
+
+  (:action widen-right
+    :parameters (?r - robot ?b - box)
+    :precondition (and (hand-empty ?r) (left-empty ?b) (right-empty ?b) (not (right-wide ?b)))
+    :effect (right-wide ?b)))

@@ -22,7 +22,12 @@
     :precondition (and)
     :effect (and))
 
-  (:action move-divider
+  (:action widen-left
+    :parameters (?r - robot ?b - box)
+    :precondition (and)
+    :effect (and))
+
+  (:action widen-right
     :parameters (?r - robot ?b - box)
     :precondition (and)
     :effect (and)))

@@ -167,7 +167,7 @@ def test_packing_side_effects_name_two_items_in_one_region() -> None:
     box = init.objects_of_type("box")[0]
     left, _ = env.region_widths(init, box)
     side = "left" if left >= WIDE else "right"
-    div = init.get(box, "divider")
+    div = init.get(box, "x") + init.get(box, "divider_offset")
     loose = [o for o in init.objects_of_type("item") if not env.goal_reached(init, [("packed", o.name)])]
     a, b = loose[:2]
     step = -1.0 if side == "left" else 1.0

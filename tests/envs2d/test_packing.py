@@ -95,7 +95,8 @@ def test_fit_checks() -> None:
                         s4 = ENV.step(s3, Action.make(f"place-{side}", ("robot", other, b.name), (dx, 0.0)))
                         assert s4.get(other, "held") == 1.0
                         # and the divider cannot move through the packed item
-                        s5 = ENV.step(s2, Action.make("move-divider", ("robot", b.name),
+                        widen = "widen-right" if side == "left" else "widen-left"
+                        s5 = ENV.step(s2, Action.make(widen, ("robot", b.name),
                                                       (s2.get(item, "x") - s2.get(b, "x"),)))
                         assert s5.equal(s2)
     # a grasp outside the item fails
@@ -104,18 +105,29 @@ def test_fit_checks() -> None:
     assert ENV.step(task.init, Action.make("pick", ("robot", item), (0.79, 0.0))).equal(task.init)
 
 
-def test_divider_moves_make_both_regions_wide() -> None:
+def test_widening_the_narrow_region_makes_both_regions_wide() -> None:
     ocls = ENV.oracle().classifiers
     rng = np.random.default_rng(0)
+    widened = 0
     for k in range(10):
         task, _ = _task("train", k)
         s = task.init
         for b in s.objects_of_type("box"):
-            p = ENV.oracle().samplers["move-divider"](s, (s.obj("robot"), b), rng)
-            s2 = ENV.step(s, Action.make("move-divider", ("robot", b.name), p))
+            left_wide, right_wide = ocls["left-wide"](s, (b,)), ocls["right-wide"](s, (b,))
+            assert left_wide or right_wide  # at most one region is narrow
+            if left_wide and right_wide:
+                continue
+            side = "left" if not left_wide else "right"
+            p = ENV.oracle().samplers[f"widen-{side}"](s, (s.obj("robot"), b), rng)
+            s2 = ENV.step(s, Action.make(f"widen-{side}", ("robot", b.name), p))
             assert ocls["left-wide"](s2, (b,)) and ocls["right-wide"](s2, (b,))
-            # pushing the divider out of the box fails
-            assert ENV.step(s, Action.make("move-divider", ("robot", b.name), (2.8,))).equal(s)
+            widened += 1
+            # pushing the divider the other way, or out of the box, fails
+            other = "right" if side == "left" else "left"
+            assert ENV.step(s, Action.make(f"widen-{other}", ("robot", b.name), p)).equal(s)
+            assert ENV.step(s, Action.make(f"widen-{side}", ("robot", b.name), (2.8 if side == "left" else -2.8,))
+                            ).equal(s)
+    assert widened > 0
 
 
 def test_given_and_derived_predicates() -> None:
@@ -125,8 +137,8 @@ def test_given_and_derived_predicates() -> None:
 
 
 def test_demonstrations_carry_crops_and_use_every_controller() -> None:
-    ds, stats = collect_demos(ENV, "train", 12, 0)
-    assert stats["failed"] == 0 and len(ds) == 12
+    ds, stats = collect_demos(ENV, "train", 30, 0)  # widen-right is the rarest (3 of 30)
+    assert stats["failed"] == 0 and len(ds) == 30
     used = {a.controller for tr in ds for a in tr.actions}
     assert used == {c.name for c in ENV.controllers}
     s = ds.trajectories[0].states[0]

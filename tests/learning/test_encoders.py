@@ -94,3 +94,36 @@ def test_a_point_set_classifier_grounds_states_without_objects_of_its_type(rich:
                             points={k: v for k, v in s.points.items() if k == "r"})
     got = clf.probabilities_batch([robot_only, robot_only])
     assert [len(g) for g, _ in got] == [0, 0] and all(p.shape == (0,) for _, p in got)
+
+
+def test_principal_components_of_frozen_features_are_whitened_and_leave_named_columns() -> None:
+    from unipred_pddl.learning.encoders import VectorEncoder, principal_basis
+
+    rng = np.random.default_rng(0)
+    named = rng.normal(size=(400, 2))
+    latent = rng.normal(size=(400, 2)) * [3.0, 1.0]  # two directions carry the image's variance
+    image = latent @ rng.normal(size=(2, 30)) + 0.01 * rng.normal(size=(400, 30))
+    z = np.c_[named, image].astype(np.float32)
+    z = (z - z.mean(0)) / z.std(0)
+    cols = np.r_[np.zeros(2, bool), np.ones(30, bool)]
+    basis = principal_basis(z, cols, 3)
+    assert basis.shape == (3, 32) and np.all(basis[:, :2] == 0)
+    comp = z @ basis.T
+    assert np.allclose(comp[:, :2].std(0), 1.0, atol=0.02)  # whitened
+    assert comp[:, 2].std() < 0.5 or np.allclose(comp[:, 2].std(), 1.0, atol=0.05)
+    enc = VectorEncoder(np.zeros(32), np.ones(32), ~cols, basis)
+    out = enc({"features": torch.as_tensor(z)})
+    assert enc.out_dim == 5 and out.shape == (400, 5)
+    assert torch.allclose(out[:, :2], torch.as_tensor(z[:, :2]))  # named features pass unchanged
+
+
+def test_a_builtin_classifier_with_components_saves_and_loads(rich: DatasetIndex, tmp_path) -> None:
+    enc = EncoderConfig("builtin", components=3)
+    cfg = TrainConfig(epochs=5, batch_transitions=16, seed=0, encoders={"ball": enc})
+    [r] = train_hypotheses(Trainer(rich, cfg), [HELD])
+    ex = r.classifier.net.extractors[r.classifier.net.slot["ball"]]
+    assert ex.out_dim == len(rich.tables["ball"].feature_names) + 3
+    r.classifier.save(tmp_path / "c.pt")
+    back = LearnedClassifier.load(tmp_path / "c.pt")
+    s = rich.dataset.trajectories[0].states[3]
+    assert np.allclose(back.probabilities(s)[1], r.classifier.probabilities(s)[1], atol=1e-6)

@@ -62,20 +62,20 @@ def _trainers(ds: Dataset) -> tuple[Trainer, Trainer]:
 
 def test_a_one_argument_predicate_reads_no_position_when_a_flag_explains_it() -> None:
     first, trainer = _trainers(make_dataset(n_traj=16, n_balls=3, steps=12, seed=0))
-    [r], counts = inv._train_with_retries(first, trainer, [HELD], CFG)
+    [r], counts = inv._train_with_retries([first, trainer], [HELD], CFG)
     assert r.val_loss < CFG.accept_threshold
     assert r.classifier.net.absolute_hidden == {"ball": (0,)}  # x unread: "held" is the held flag
-    assert counts == {"retrained_with_positions": 0, "retrained_with_weight_decay": 0}
+    assert counts == {"retrained_with_images": 0, "retrained_with_positions": 0, "retrained_with_weight_decay": 0}
 
 
 def test_a_one_argument_predicate_gets_its_position_back_when_only_the_position_explains_it() -> None:
     first, trainer = _trainers(line_world())
     blind = inv.train_hypotheses(first, [ON_THE_RIGHT])[0]
     assert blind.val_loss >= CFG.accept_threshold  # without x nothing tells the two sides apart
-    [r], counts = inv._train_with_retries(first, trainer, [ON_THE_RIGHT], CFG)
+    [r], counts = inv._train_with_retries([first, trainer], [ON_THE_RIGHT], CFG)
     assert counts["retrained_with_positions"] == 1
     assert r.val_loss < CFG.accept_threshold and r.classifier.net.absolute_hidden == {}
-    off = inv._train_with_retries(trainer, trainer, [ON_THE_RIGHT], CFG)[1]
+    off = inv._train_with_retries([trainer], [ON_THE_RIGHT], CFG)[1]
     assert off["retrained_with_positions"] == 0  # positions from the start: nothing to retry
 
 
@@ -100,12 +100,12 @@ def test_weight_decay_retries_only_near_misses_that_fit_their_training_data(
 
     monkeypatch.setattr(inv, "train_hypotheses", fake)
     trainer = Trainer(DatasetIndex(make_dataset(n_traj=4, n_balls=2, steps=4, seed=1)), CFG.train)
-    [r], counts = inv._train_with_retries(trainer, trainer, [HELD], CFG)
+    [r], counts = inv._train_with_retries([trainer], [HELD], CFG)
     assert counts["retrained_with_weight_decay"] == int(retried)
     assert calls == ([0.0, CFG.retry_weight_decay] if retried else [0.0])
     assert math.isclose(r.val_loss, 0.002 if retried else val)
     # the retry is kept only when it is better, and never beyond the training cap
-    assert inv._train_with_retries(trainer, trainer, [HELD], CFG, room=0)[1]["retrained_with_weight_decay"] == 0
+    assert inv._train_with_retries([trainer], [HELD], CFG, room=0)[1]["retrained_with_weight_decay"] == 0
 
 
 def test_a_worse_retry_keeps_the_first_result(monkeypatch: pytest.MonkeyPatch) -> None:
@@ -114,7 +114,7 @@ def test_a_worse_retry_keeps_the_first_result(monkeypatch: pytest.MonkeyPatch) -
 
     monkeypatch.setattr(inv, "train_hypotheses", fake)
     trainer = Trainer(DatasetIndex(make_dataset(n_traj=4, n_balls=2, steps=4, seed=1)), CFG.train)
-    [r], counts = inv._train_with_retries(trainer, trainer, [HELD], CFG)
+    [r], counts = inv._train_with_retries([trainer], [HELD], CFG)
     assert counts["retrained_with_weight_decay"] == 1 and r.val_loss == 0.02
 
 
@@ -125,3 +125,35 @@ def test_a_trainer_variant_shares_data_but_not_the_split() -> None:
     assert other._prepared is trainer._prepared and (other.val_ids is trainer.val_ids)
     with pytest.raises(ValueError, match="seed"):
         trainer.variant(seed=3)
+
+
+def _without_held_feature(ds: Dataset) -> Dataset:
+    """The same dataset where a ball's crop is the only thing that shows whether it is held."""
+    types = tuple(Type(t.name, t.parents, ("x",)) if t.name == "ball" else t for t in ds.types)
+    names = {t.name: t.feature_names for t in types}
+    trajs = []
+    for tr in ds.trajectories:
+        states = tuple(State(s.objects, {n: (v[:1] if s.obj(n).type == "ball" else v) for n, v in s.features.items()},
+                             names, s.points, s.crops) for s in tr.states)
+        trajs.append(Trajectory(tr.objects, states, tr.actions, tr.goal))
+    return Dataset(ds.domain, types, trajs, ds.controllers)
+
+
+def test_image_features_are_read_only_where_the_named_features_do_not_explain_the_effects() -> None:
+    from dataclasses import replace
+
+    from toyworld import with_points_and_crops
+
+    from unipred_pddl.learning.encoders import EncoderConfig
+
+    ds = with_points_and_crops(make_dataset(n_traj=16, n_balls=3, steps=12, seed=0))
+    cfg = replace(CFG, train=replace(CFG.train, encoders={"ball": EncoderConfig("builtin", components=4)}))
+    for data, images in ((ds, False), (_without_held_feature(ds), True)):
+        ladder = inv._trainer_ladder(DatasetIndex(data), cfg.train, cfg)
+        assert [t.config.encoder("ball").kind for t in ladder] == ["vector", "vector", "builtin", "builtin"]
+        [r], counts = inv._train_with_retries(ladder, [HELD], cfg)
+        assert r.val_loss < cfg.accept_threshold
+        assert r.classifier.encoders["ball"].kind == ("builtin" if images else "vector")
+        assert counts["retrained_with_images"] == int(images)
+    off = inv._trainer_ladder(DatasetIndex(ds), cfg.train, replace(cfg, features_first=False))
+    assert [t.config.encoder("ball").kind for t in off] == ["builtin", "builtin"]

@@ -134,3 +134,19 @@ def test_an_argument_a_given_static_predicate_pins_is_left_out() -> None:
     assert with_static.static_atoms and calibrated(with_static) == {("satellite",)}
     # ... while without the static atoms the relation to the unchanged target is kept
     assert calibrated(build_context(ds, env.given_predicates)) == {("satellite", "target")}
+
+
+def test_a_relation_to_an_object_seen_changing_only_in_its_crop_is_kept() -> None:
+    """Putting an item into a box changes the box's crop, not the box: the item-box relation
+    ("in the left region") stays a candidate beside "something was put left into this box"."""
+    from envs2d import make_env
+    from envs2d.oracle import collect_demos
+
+    env = make_env("packing")
+    ds, _ = collect_demos(env, "train", 12, 0)
+    ctx = build_context(ds, env.given_predicates)
+    st = ctx.stats.controllers["place-left"]
+    assert st.change_fraction[(2,)] == 1.0 and st.acted_fraction[(2,)] == 0.0 and st.acted_fraction[(1,)] == 1.0
+    keys = {(c.hypothesis.types, tuple((e.controller, e.kind, e.arg_map) for e in c.hypothesis.effects))
+            for c in OfflineProposer().candidates(ctx)}
+    assert (("box", "item"), (("place-left", EffectKind.ADD, (2, 1)),)) in keys

@@ -370,7 +370,8 @@ class Trainer:
 
     def new_net(self, prep: _Prepared, h: EffectHypothesis) -> PredicateNet:
         torch.manual_seed(_seed_of(self.config.seed, h.key))
-        ex = {t: build_extractor(self.config.encoder(t), prep.raw[t]) for t in set(prep.groundings.arg_types)}
+        ex = {t: build_extractor(self.config.encoder(t), prep.raw[t], len(self.index.tables[t].feature_names))
+              for t in set(prep.groundings.arg_types)}
         return PredicateNet(prep.groundings.arg_types, ex, self.config.hidden, prep.pairs, prep.pair_mean,
                             prep.pair_std, self.config.pair_fine_scale, prep.poses, prep.pose_mean, prep.pose_std,
                             self.absolute_columns(prep.groundings.arg_types))
@@ -510,7 +511,9 @@ def _train_group(trainer: Trainer, hyps: Sequence[EffectHypothesis], stacked: bo
             net = nets[0]
         clf = LearnedClassifier(h.types, prep.groundings.arg_types, net,
                                 {t: cfg.encoder(t) for t in prep.groundings.arg_types},
-                                prep.num_points, prep.feature_dims, cfg.hidden)
+                                prep.num_points, prep.feature_dims, cfg.hidden,
+                                named_dims={t: len(trainer.index.tables[t].feature_names)
+                                            for t in set(prep.groundings.arg_types)})
         tl, vl = float(train_l[h_i]), float(val_l[h_i])
         out.append(TrainResult(h, clf, tl if math.isfinite(tl) else float("inf"),
                                vl if math.isfinite(vl) else float("inf"), secs))
@@ -549,13 +552,16 @@ class LearnedClassifier:
 
     def __init__(self, types: Sequence[str], arg_types: Sequence[str], net: PredicateNet,
                  encoders: Mapping[str, EncoderConfig], num_points: Mapping[str, int],
-                 feature_dims: Mapping[str, int], hidden: Sequence[int], threshold: float = 0.5) -> None:
+                 feature_dims: Mapping[str, int], hidden: Sequence[int], threshold: float = 0.5,
+                 named_dims: Mapping[str, int] | None = None) -> None:
         self.types = tuple(types)
         self.arg_types = tuple(arg_types)
         self.net = net.eval()
         self.encoders = dict(encoders)
         self.num_points = dict(num_points)
         self.feature_dims = dict(feature_dims)
+        # how many of a type's inputs are its named features (the rest: a frozen image embedding)
+        self.named_dims = dict(named_dims or {})
         self.hidden = tuple(hidden)
         self.threshold = threshold
         self.predicate: Predicate | None = None  # set when the classifier joins a predicate pool
@@ -660,6 +666,7 @@ class LearnedClassifier:
                 "encoders": {t: e.to_json() for t, e in sorted(self.encoders.items())},
                 "num_points": dict(sorted(self.num_points.items())),
                 "feature_dims": dict(sorted(self.feature_dims.items())), "hidden": list(self.hidden),
+                "named_dims": dict(sorted(self.named_dims.items())),
                 "threshold": self.threshold, "pairs": [[i, j, list(a), list(b)] for i, j, a, b in self.net.pairs],
                 "fine_scale": self.net.fine,
                 "poses": [[i, j, list(a), list(o), list(b)] for i, j, a, o, b in self.net.poses],
@@ -677,14 +684,15 @@ class LearnedClassifier:
         path = Path(path)
         m = json.loads(path.with_suffix(".json").read_text())
         encs = {t: EncoderConfig.from_json(e) for t, e in m["encoders"].items()}
-        ex = {t: empty_extractor(encs[t], int(m["feature_dims"][t])) for t in set(m["arg_types"])}
+        named = m.get("named_dims") or {}
+        ex = {t: empty_extractor(encs[t], int(m["feature_dims"][t]), named.get(t)) for t in set(m["arg_types"])}
         net = PredicateNet(m["arg_types"], ex, m["hidden"], [tuple(p) for p in m.get("pairs", [])],
                            fine_scale=float(m.get("fine_scale", 0.0)),
                            poses=[tuple(p) for p in m.get("poses", [])],
                            absolute_hidden=m.get("absolute_hidden") or {})
         net.load_state_dict(torch.load(path, map_location="cpu", weights_only=True))
         clf = LearnedClassifier(m["types"], m["arg_types"], net, encs, m["num_points"], m["feature_dims"],
-                                m["hidden"], float(m.get("threshold", 0.5)))
+                                m["hidden"], float(m.get("threshold", 0.5)), named)
         if m.get("predicate"):
             params = tuple(Variable(n, (t,)) for n, t in zip(parameter_names(m["types"]), m["types"], strict=True))
             clf.predicate = Predicate(m["predicate"], params, PredicateKind.BASIC)

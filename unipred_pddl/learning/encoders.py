@@ -35,6 +35,8 @@ from torch import nn
 
 KINDS = ("vector", "pointnet", "cnn", "builtin", "dino")
 FROZEN = ("builtin", "dino")  # kinds whose crop embeddings are computed once and read as features
+IMAGE_KINDS = ("cnn", *FROZEN)  # kinds that read crops
+IMAGE_COMPONENTS = 4  # principal components of a frozen embedding under the image-encoder choice
 IMAGE_ENCODERS = ("builtin", "cnn", "dino:PATH", "builtin:PATH")  # choices of ``image_encoder_config``
 
 
@@ -51,6 +53,11 @@ class EncoderConfig:
     # describes the object's shape wherever it stands (its position reaches the head through the
     # features and the pair differences). Without features, or False: world coordinates as they are.
     centre_points: bool = True
+    # builtin / dino: the embedding reaches the head as its first `components` principal components
+    # (whitened), fitted without labels on the dataset's crops of the type; 0 keeps every dimension.
+    # A predicate learned from ~20 demonstrated changes cannot fit a head on 608 image features and
+    # generalise, but a few components suffice (Packing's region widths, see docs/benchmarks.md)
+    components: int = 0
     dino_path: str | None = None  # local state dict (dino)
     dino_heads: int | None = None  # attention heads (default: embed_dim // 64, at least 1)
 
@@ -109,13 +116,60 @@ def feature_stats(x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 
 class VectorEncoder(FeatureExtractor):
-    def __init__(self, mean: np.ndarray, std: np.ndarray) -> None:
+    """The standardised features; with ``keep`` and ``basis``, the kept columns as they are and the
+    others replaced by ``basis`` [k, D] applied to the whole standardised vector (principal
+    components of frozen image features, see ``principal_basis``)."""
+
+    keep: torch.Tensor
+    basis: torch.Tensor
+
+    def __init__(self, mean: np.ndarray, std: np.ndarray, keep: np.ndarray | None = None,
+                 basis: np.ndarray | None = None) -> None:
         super().__init__()
         self.norm = _Standardise(mean, std)
-        self.out_dim = int(np.asarray(mean).shape[0])
+        self.projected = basis is not None
+        if basis is not None:
+            self.register_buffer("keep", torch.as_tensor(np.asarray(keep, bool)))
+            self.register_buffer("basis", torch.as_tensor(np.asarray(basis, np.float32)))
+            self._keep_idx = torch.as_tensor(np.flatnonzero(np.asarray(keep, bool)))
+            self.out_dim = int(np.asarray(keep, bool).sum()) + int(basis.shape[0])
+        else:
+            self.out_dim = int(np.asarray(mean).shape[0])
 
     def forward(self, inputs: Mapping[str, torch.Tensor]) -> torch.Tensor:
-        return self.norm(inputs["features"])
+        z = self.norm(inputs["features"])
+        if not self.projected:
+            return z
+        return torch.cat([z[..., self._keep_idx], z @ self.basis.T], dim=-1)
+
+
+def principal_basis(z: np.ndarray, columns: np.ndarray, k: int) -> np.ndarray:
+    """[k, D]: the first ``k`` principal directions of the standardised ``z`` [N, D] restricted to
+    ``columns`` (zero elsewhere), scaled so each component has unit variance over ``z``'s rows
+    (fewer when the data has fewer non-degenerate directions; constant ones get weight 0)."""
+    cols = np.flatnonzero(columns)
+    x = np.asarray(z, np.float64)[:, cols]
+    x = x - x.mean(axis=0)
+    cov = x.T @ x / max(1, x.shape[0] - 1)
+    vals, vecs = np.linalg.eigh(cov)
+    order = np.argsort(vals)[::-1][:k]
+    out = np.zeros((k, z.shape[1]), np.float32)
+    for r, i in enumerate(order):
+        if vals[i] > 1e-9:
+            out[r, cols] = vecs[:, i] / np.sqrt(vals[i])
+    return out
+
+
+def _image_columns(config: EncoderConfig, total: int, named: int) -> np.ndarray:
+    """Which of a frozen kind's ``total`` input columns are the image embedding (``builtin`` appends
+    it after the ``named`` features, ``dino`` puts it first; without features all are)."""
+    mask = np.ones(total, bool)
+    if config.with_features:
+        if config.kind == "builtin":
+            mask[:named] = False
+        else:
+            mask[total - named:] = False
+    return mask
 
 
 def centred(points: np.ndarray) -> np.ndarray:
@@ -378,9 +432,17 @@ def to_tensors(raw: Mapping[str, np.ndarray]) -> dict[str, torch.Tensor]:
     return out
 
 
-def build_extractor(config: EncoderConfig, raw: Mapping[str, np.ndarray]) -> FeatureExtractor:
-    """An extractor with its standardisation fitted on ``raw`` (see ``raw_inputs``)."""
+def build_extractor(config: EncoderConfig, raw: Mapping[str, np.ndarray], named: int | None = None
+                    ) -> FeatureExtractor:
+    """An extractor with its standardisation (and, for a frozen kind with ``components``, its
+    principal components) fitted on ``raw`` (see ``raw_inputs``); ``named``: how many of the input
+    columns are the type's named features."""
     fm, fs = feature_stats(raw["features"])
+    if config.kind in FROZEN and config.components > 0:
+        f = np.asarray(raw["features"], np.float32)
+        image = _image_columns(config, f.shape[1], f.shape[1] if named is None else named)
+        basis = principal_basis((f - fm) / fs, image, config.components)
+        return VectorEncoder(fm, fs, ~image, basis)
     if config.kind in ("vector", *FROZEN):
         return VectorEncoder(fm, fs)
     feats = (fm, fs) if config.with_features else (None, None)
@@ -392,9 +454,12 @@ def build_extractor(config: EncoderConfig, raw: Mapping[str, np.ndarray]) -> Fea
     return CropCNNEncoder(config.hidden, config.out_dim, *feats)
 
 
-def empty_extractor(config: EncoderConfig, feature_dim: int) -> FeatureExtractor:
+def empty_extractor(config: EncoderConfig, feature_dim: int, named: int | None = None) -> FeatureExtractor:
     """An extractor of the right shapes whose buffers a saved state dict will overwrite."""
     z, o = np.zeros(feature_dim, np.float32), np.ones(feature_dim, np.float32)
+    if config.kind in FROZEN and config.components > 0:
+        image = _image_columns(config, feature_dim, feature_dim if named is None else named)
+        return VectorEncoder(z, o, ~image, np.zeros((config.components, feature_dim), np.float32))
     if config.kind in ("vector", *FROZEN):
         return VectorEncoder(z, o)
     feats = (z, o) if config.with_features else (None, None)
@@ -410,11 +475,11 @@ def image_encoder_config(choice: str = "builtin") -> EncoderConfig:
     trained with each classifier) or ``dino:PATH`` (a local DINO-style state dict)."""
     kind, sep, path = choice.partition(":")
     if kind == "builtin":
-        return EncoderConfig("builtin", image_weights=path or None)
+        return EncoderConfig("builtin", image_weights=path or None, components=IMAGE_COMPONENTS)
     if kind == "cnn" and not sep:
         return EncoderConfig("cnn")
     if kind == "dino" and path:
-        return EncoderConfig("dino", dino_path=path)
+        return EncoderConfig("dino", dino_path=path, components=IMAGE_COMPONENTS)
     raise ValueError(f"image encoder must be one of {', '.join(IMAGE_ENCODERS)}, got {choice!r}")
 
 

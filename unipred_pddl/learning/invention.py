@@ -38,7 +38,7 @@ from unipred_pddl.logic import Predicate
 from .classifiers import LearnedClassifier, TrainConfig, Trainer, TrainResult, train_hypotheses
 from .config_io import config_to_json
 from .effects import EffectHypothesis
-from .encoders import auto_encoders, image_encoder_config
+from .encoders import IMAGE_KINDS, EncoderConfig, auto_encoders, image_encoder_config
 from .grounding_index import DatasetIndex
 from .learned_predicate import LearnedPredicate, PredicateFolderError, load_predicates, save_predicates
 from .loss import score_from_loss
@@ -89,6 +89,13 @@ class InventionConfig:
     # read only where the data needs it (a height above a fixed table), never where a flag or a
     # shape already explains the effects — such a classifier keeps its truth when the scene moves
     positions_when_needed: bool = True
+    # a type whose crops the image encoder embeds is first read from its named features alone (pose,
+    # flags), and with the image features only for hypotheses rejected so: a relation the pose
+    # already decides (an item left of its box's divider) is not learned from 600 image features
+    # and ~50 demonstrations, which it would fit and not generalise (Packing, 50 demonstrations:
+    # validation loss 0.76 with the crops' features, 2e-4 without); what only the image shows
+    # (a region's width) still gets them
+    features_first: bool = True
     # a rejected hypothesis that fits its training transitions (train loss below accept_threshold)
     # but misses the held-out ones by less than retry_band x accept_threshold is trained once more,
     # from the same initial weights, with Adam weight decay retry_weight_decay (0: no retry). A
@@ -199,8 +206,7 @@ def invent_predicates(
     tcfg = config.train
     if config.auto_encoders:
         tcfg = replace(tcfg, encoders={**auto_encoders(index.tables, config.image_encoder), **dict(tcfg.encoders)})
-    trainer = Trainer(index, tcfg)
-    first = trainer.variant(lone_position=False) if config.positions_when_needed and tcfg.lone_position else trainer
+    ladder = _trainer_ladder(index, tcfg, config)
     if checkpoint is not None and PredicatePool.exists(checkpoint):
         pool = PredicatePool.load(checkpoint)
         say(f"resumed: {len(pool.history)} hypotheses tried, {len(pool)} accepted")
@@ -276,7 +282,7 @@ def invent_predicates(
         t_iter = time.perf_counter()
         room = (None if config.max_trainings is None
                 else config.max_trainings - int(m["classifier_trainings"]) - len(fresh))
-        results, retrained = _train_with_retries(first, trainer, fresh, config, room)
+        results, retrained = _train_with_retries(ladder, fresh, config, room)
         m["iterations"] = int(m["iterations"]) + 1
         m["classifier_trainings"] = int(m["classifier_trainings"]) + len(results) + sum(retrained.values())
         for k, n in retrained.items():
@@ -340,23 +346,54 @@ def invent_predicates(
     return pool
 
 
-def _train_with_retries(first: Trainer, trainer: Trainer, hypotheses: Sequence[EffectHypothesis],
+def _trainer_ladder(index: DatasetIndex, tcfg: TrainConfig, config: InventionConfig) -> list[Trainer]:
+    """The trainers a hypothesis goes through until one is accepted, fewest inputs first: without
+    the image features of types whose crops the image encoder embeds (``features_first``), then
+    with them; at each, without a lone argument's absolute position (``positions_when_needed``),
+    then with it. Trainers that would read the same inputs are dropped by ``_train_with_retries``."""
+    full = Trainer(index, tcfg)
+    tiers = [full]
+    if config.features_first:
+        plain = {t: EncoderConfig("vector") for t, e in tcfg.encoders.items() if e.kind in IMAGE_KINDS}
+        if plain:
+            tiers = [Trainer(index, replace(tcfg, encoders={**dict(tcfg.encoders), **plain})), full]
+    out: list[Trainer] = []
+    for t in tiers:
+        if config.positions_when_needed and tcfg.lone_position:
+            out.append(t.variant(lone_position=False))
+        out.append(t)
+    return out
+
+
+def _always(trainer: Trainer) -> Callable[[int], Trainer]:
+    return lambda _: trainer
+
+
+def _reads_differently(a: Trainer, b: Trainer, types: Sequence[str]) -> bool:
+    """Whether classifiers over ``types`` trained by ``a`` and ``b`` read different inputs."""
+    return (a.absolute_columns(types) != b.absolute_columns(types)
+            or any(a.config.encoder(t) != b.config.encoder(t) for t in set(types)))
+
+
+def _train_with_retries(ladder: Sequence[Trainer], hypotheses: Sequence[EffectHypothesis],
                         config: InventionConfig, room: int | None = None
                         ) -> tuple[list[TrainResult], dict[str, int]]:
-    """Train ``hypotheses`` with ``first``; then, for the complete ones it leaves rejected, the
-    retries of ``InventionConfig``: with absolute positions (``trainer``) where ``first`` hid a
-    single argument's, then with weight decay where a result is a near miss that fits its training
-    transitions. Per hypothesis the first accepted result counts, else the lowest validation loss.
-    At most ``room`` retrainings in all (None: no cap). Also returns how many retrainings of each
-    kind ran (``retrained_with_positions``, ``retrained_with_weight_decay``)."""
+    """Train ``hypotheses`` with the first trainer of ``ladder``; then, for the complete ones left
+    rejected, with each next trainer that reads more of them (image features, then absolute
+    positions; ``_trainer_ladder``), and finally with weight decay where a result is a near miss
+    that fits its training transitions. Per hypothesis the first accepted result counts, else the
+    lowest validation loss. At most ``room`` retrainings in all (None: no cap). Also returns how
+    many retrainings of each kind ran (``retrained_with_images``, ``retrained_with_positions``,
+    ``retrained_with_weight_decay``)."""
+    first = ladder[0]
     results = list(train_hypotheses(first, hypotheses))
     made_by = [first] * len(results)
-    counts = {"retrained_with_positions": 0, "retrained_with_weight_decay": 0}
+    counts = {"retrained_with_images": 0, "retrained_with_positions": 0, "retrained_with_weight_decay": 0}
 
     def rejected(r: TrainResult) -> bool:
         return r.hypothesis.is_complete and not r.val_loss < config.accept_threshold
 
-    def retry(todo: list[int], with_trainer: Callable[[int], Trainer], kind: str) -> None:
+    def retry(todo: list[int], with_trainer: Callable[[int], Trainer], kind: Callable[[int], str]) -> None:
         if room is not None:
             todo = todo[: max(0, room - sum(counts.values()))]
         groups: dict[int, list[int]] = {}
@@ -367,15 +404,22 @@ def _train_with_retries(first: Trainer, trainer: Trainer, hypotheses: Sequence[E
             groups.setdefault(id(t), []).append(i)
         for key, idx in groups.items():
             again = train_hypotheses(variants[key], [hypotheses[i] for i in idx])
-            counts[kind] += len(again)
             for i, r in zip(idx, again, strict=True):
+                counts[kind(i)] += 1
                 if r.val_loss < results[i].val_loss:
                     results[i], made_by[i] = r, variants[key]
 
-    if first is not trainer:
-        retry([i for i, r in enumerate(results) if rejected(r)
-               and first.absolute_columns(r.hypothesis.types) != trainer.absolute_columns(r.hypothesis.types)],
-              lambda i: trainer, "retrained_with_positions")
+    tried = [[first] for _ in results]
+    for nxt in ladder[1:]:
+        todo = [i for i, r in enumerate(results) if rejected(r)
+                and all(_reads_differently(t, nxt, r.hypothesis.types) for t in tried[i])]
+
+        kinds = {i: "retrained_with_images" if any(nxt.config.encoder(t) != made_by[i].config.encoder(t)
+                                                   for t in set(hypotheses[i].types))
+                 else "retrained_with_positions" for i in todo}
+        retry(todo, _always(nxt), kinds.__getitem__)
+        for i in todo:
+            tried[i].append(nxt)
     if config.retry_weight_decay > 0:
         decayed: dict[int, Trainer] = {}
 
@@ -388,7 +432,7 @@ def _train_with_retries(first: Trainer, trainer: Trainer, hypotheses: Sequence[E
         retry([i for i, r in enumerate(results) if rejected(r) and r.train_loss < config.accept_threshold
                and r.val_loss < config.retry_band * config.accept_threshold
                and made_by[i].config.weight_decay != config.retry_weight_decay], with_decay,
-              "retrained_with_weight_decay")
+              lambda i: "retrained_with_weight_decay")
     return results, counts
 
 

@@ -36,12 +36,17 @@ class ControllerStats:
     point set or crop); every non-empty subset of argument positions has an entry.
     ``others_change_fraction[type]`` is the fraction of transitions in which some object of that type
     that is *not* an argument changed.
+    ``acted_fraction[positions]`` is the same fraction counting only the objects' own state, their
+    features or point sets, not their crops: a crop is a view of the object's surroundings and
+    changes whenever something enters it (an item put into a box changes the box's crop; the box is
+    not acted on). Without crops the two are equal.
     """
 
     name: str
     transitions: int
     change_fraction: Mapping[tuple[int, ...], float]
     others_change_fraction: Mapping[str, float] = field(default_factory=dict)
+    acted_fraction: Mapping[tuple[int, ...], float] = field(default_factory=dict)
 
     def changes(self, positions: Sequence[int], min_fraction: float = 0.0) -> bool:
         """Whether the objects at ``positions`` change in more than ``min_fraction`` of transitions."""
@@ -104,10 +109,11 @@ class ProposerContext:
         raise KeyError(f"no controller {name}")
 
 
-def _observation_changed(s0: Any, s1: Any, name: str, atol: float) -> bool:
+def _observation_changed(s0: Any, s1: Any, name: str, atol: float,
+                         kinds: tuple[str, ...] = ("points", "crops")) -> bool:
     if not np.allclose(s0.features[name], s1.features[name], atol=atol):
         return True
-    for kind in ("points", "crops"):
+    for kind in kinds:
         a, b = getattr(s0, kind).get(name), getattr(s1, kind).get(name)
         if (a is None) != (b is None):
             return True
@@ -119,6 +125,7 @@ def _observation_changed(s0: Any, s1: Any, name: str, atol: float) -> bool:
 def dataset_stats(dataset: Dataset, atol: float = 1e-6) -> DatasetStats:
     """Per controller: how often which of its arguments (and which other objects) change."""
     per: dict[str, list[np.ndarray]] = {c.name: [] for c in dataset.controllers}
+    acted: dict[str, list[np.ndarray]] = {c.name: [] for c in dataset.controllers}
     others: dict[str, dict[str, int]] = {c.name: {} for c in dataset.controllers}
     counts: dict[str, list[int]] = {}
     for tr in dataset.trajectories:
@@ -131,8 +138,11 @@ def dataset_stats(dataset: Dataset, atol: float = 1e-6) -> DatasetStats:
             counts[t].append(by_type.get(t, 0))
         for s0, a, s1 in tr.transitions():
             per.setdefault(a.controller, [])
+            acted.setdefault(a.controller, [])
             others.setdefault(a.controller, {})
             per[a.controller].append(np.array([_observation_changed(s0, s1, n, atol) for n in a.objects]))
+            acted[a.controller].append(np.array([_observation_changed(s0, s1, n, atol, ("points",))
+                                                 for n in a.objects]))
             seen: set[str] = set()
             for o in tr.objects:
                 if o.name not in a.objects and o.type not in seen and _observation_changed(s0, s1, o.name, atol):
@@ -144,12 +154,15 @@ def dataset_stats(dataset: Dataset, atol: float = 1e-6) -> DatasetStats:
         n = len(rows)
         k = len(rows[0]) if rows else len(dataset.controller(name).arg_types)
         mat = np.stack(rows) if rows else np.zeros((0, k), bool)
+        own = np.stack(acted[name]) if rows else np.zeros((0, k), bool)
         frac: dict[tuple[int, ...], float] = {}
+        own_frac: dict[tuple[int, ...], float] = {}
         for r in range(1, k + 1):
             for sub in itertools.combinations(range(k), r):
                 frac[sub] = float(mat[:, list(sub)].any(axis=1).mean()) if n else 0.0
+                own_frac[sub] = float(own[:, list(sub)].any(axis=1).mean()) if n else 0.0
         ctrl[name] = ControllerStats(name, n, frac, {t: c / n for t, c in sorted(others[name].items())}
-                                     if n else {})
+                                     if n else {}, own_frac)
     return DatasetStats(len(dataset.trajectories), dataset.num_transitions, ctrl,
                         {t: float(np.mean(v)) for t, v in sorted(counts.items())},
                         {t: int(max(v)) for t, v in sorted(counts.items())})

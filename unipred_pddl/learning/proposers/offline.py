@@ -69,7 +69,7 @@ from typing import Any
 import numpy as np
 
 from ..effects import ControllerEffect, EffectHypothesis, EffectKind, arg_maps
-from .base import DatasetStats, History, ProposerContext, _observation_changed, type_signatures
+from .base import ControllerStats, DatasetStats, History, ProposerContext, _observation_changed, type_signatures
 
 Option = tuple[EffectKind, tuple[int, ...], int | None]  # kind, arg_map, exclusive parameter
 Event = tuple[int, int, tuple[str, ...], int]  # trajectory, step, atom, +1 add | -1 delete | 0 reset
@@ -583,14 +583,25 @@ def _merge_equivalent(cands: Sequence[Candidate], keep_larger: bool = True,
     def moving(c: Candidate) -> float:
         if stats is None:
             return 0.0
-        return round(sum(stats.controllers[e.controller].change_fraction.get((i,), 0.0)
+        return round(sum(_acted(stats.controllers[e.controller], i)
                          for e in c.hypothesis.effects if e.controller in stats.controllers for i in e.arg_map), 9)
 
     def rank(c: Candidate) -> tuple[float, int, int]:
         return moving(c), c.pinned, (-c.hypothesis.arity if keep_larger else c.hypothesis.arity)
 
-    return [c for c in cands if not any(p is not c and comparable(p, c) and rank(p) < rank(c)
+    # a candidate none of whose arguments the controllers act on (only their crops change: a box
+    # an item was put into) is kept beside the others but never replaces them: its classifier can
+    # read the change only from the image, theirs from the acting object's own state
+    return [c for c in cands if not any(p is not c and comparable(p, c) and rank(p) < rank(c) and moving(p) > 0
                                         for p in by_part[c.partition])]
+
+
+def _acted(st: ControllerStats, position: int) -> float:
+    """How often the controller acts on its argument at ``position`` (its features or point set
+    change; see ``ControllerStats.acted_fraction``)."""
+    if st.acted_fraction:
+        return st.acted_fraction.get((position,), 0.0)
+    return st.change_fraction.get((position,), 0.0)
 
 
 def make_proposer(options: Mapping[str, Any] | None = None) -> OfflineProposer:
