@@ -139,6 +139,11 @@ class Env(ABC):
     given_predicates: tuple[Predicate, ...]  # goal and static predicates only
     env_spec: EnvSpec | None = None
     """How this env was built (``envs2d.make_env`` sets it), so a model learned in it can rebuild it."""
+    demo_random_ties: ClassVar[bool] = False
+    """Whether the demonstrator's planner breaks ties between equally good choices at random
+    (``OracleConfig.random_ties``). An env sets it where the planner's fixed order would make its
+    demonstrations one-sided: Packing's would fill a box's left region before its right one and
+    widen a narrow left region whenever it could."""
 
     # -- the method's view ------------------------------------------------------------------
     @property

@@ -44,6 +44,9 @@ class OracleConfig:
     # planner's skeleton), as different demonstrators would; a single fixed order would teach the
     # learner preconditions that are only artefacts of that order.
     reorder_swaps: int = 3  # swap attempts per skeleton step; 0 keeps the planner's order
+    # The planner breaks ties between equally good choices at random, seeded from the task's rng
+    # (``SearchConfig.random_seed``); None: the env's ``demo_random_ties``.
+    random_ties: bool | None = None
 
 
 @dataclass
@@ -147,8 +150,10 @@ class OracleSolver:
         from unipred_pddl.planning import SearchConfig, ground, search_ground
 
         gt = ground(self.task(env_task, state))
+        ties = self.env.demo_random_ties if self.config.random_ties is None else self.config.random_ties
+        seed = int(rng.integers(2**31)) if ties and rng is not None else None
         res = search_ground(gt, SearchConfig(self.config.search, self.config.heuristic,
-                                             self.config.planner_time_limit))
+                                             self.config.planner_time_limit, random_seed=seed))
         if not res.solved or res.plan is None:
             return None
         basic = [(key, i) for key, i in gt.atom_index.items() if (gt.basic_mask >> i) & 1]

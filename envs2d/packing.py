@@ -88,6 +88,7 @@ def _packed(state: State, objs: tuple[Object, ...]) -> bool:
 
 class PackingEnv(Env):
     name = "packing"
+    demo_random_ties = True  # else left regions first, and widen-right rarely (Env.demo_random_ties)
 
     def __init__(self) -> None:
         self.types = TYPES

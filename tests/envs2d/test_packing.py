@@ -153,3 +153,23 @@ def test_render() -> None:
     assert ENV.render(task.init, scale=30).size == (720, 300)
     with pytest.raises(ValueError, match="simulator state"):
         ENV.render(ENV.observe(task.init))
+
+
+def test_the_demonstrator_breaks_its_planners_ties_at_random() -> None:
+    """With the planner's fixed order the demonstrations fill left regions first and widen a narrow
+    left region whenever they can; with random tie-breaking (the env's default) both sides are
+    demonstrated alike."""
+    from collections import Counter
+
+    from envs2d.oracle import OracleConfig
+
+    def counts(random_ties: bool | None) -> Counter[str]:
+        ds, stats = collect_demos(ENV, "train", 50, 0, OracleConfig(random_ties=random_ties))
+        assert stats["failed"] == 0
+        return Counter(a.controller for tr in ds for a in tr.actions)
+
+    fixed, default = counts(False), counts(None)
+    assert fixed["widen-right"] * 3 < fixed["widen-left"]
+    widened = default["widen-left"] + default["widen-right"]
+    assert min(default["widen-left"], default["widen-right"]) >= widened / 3
+    assert min(default["place-left"], default["place-right"]) >= 0.4 * (default["place-left"] + default["place-right"])

@@ -7,7 +7,7 @@ import math
 import pytest
 from planning_domains import cells_task, table_clean_task
 
-from unipred_pddl.logic import Forall, Not, Object, Variable
+from unipred_pddl.logic import Exists, Forall, Not, Object, Variable
 from unipred_pddl.planning import ground, make_heuristic, plan, validate_plan
 from unipred_pddl.planning.search import SearchConfig, search_ground
 
@@ -186,3 +186,24 @@ def test_bucket_and_heap_explorations_agree(name: str) -> None:
             if not succ:
                 break
             s = gt.successor(s, rng.choice(succ))
+
+
+def test_random_tie_breaking_varies_the_choice_and_a_seed_repeats_its_plan() -> None:
+    """Two clear tables, the goal "some table is wiped": either wipe is an equally good choice.
+    The fixed order always takes the first; a seed takes one at random (the relaxed plan's
+    supporter, and with it the preferred operator), and the same seed takes the same one."""
+    from planning_domains import wiped
+
+    x = Variable("?x", ("table",))
+    task = table_clean_task(0, goal=Exists((x,), wiped(x)))
+    gt = ground(task)
+    fixed = search_ground(gt, SearchConfig("gbfs", "hff", 20.0))
+    chosen = set()
+    for seed in range(8):
+        res = search_ground(gt, SearchConfig("gbfs", "hff", 20.0, random_seed=seed))
+        again = search_ground(gt, SearchConfig("gbfs", "hff", 20.0, random_seed=seed))
+        assert res.status == "solved" and res.plan == again.plan and len(res.plan) == 1
+        assert validate_plan(task, res.plan).valid
+        chosen.add(res.plan[0].objects[0])
+    assert chosen == {"tab", "shelf"}
+    assert fixed.plan == search_ground(gt, SearchConfig("gbfs", "hff", 20.0)).plan

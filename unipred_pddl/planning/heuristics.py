@@ -35,6 +35,7 @@ from __future__ import annotations
 
 import heapq
 import math
+import random
 from collections.abc import Callable
 from typing import cast
 
@@ -182,6 +183,14 @@ class RelaxedExploration:
         self.dead = not gt.goal_satisfiable
         self.best: list[int] = []
         self.fcost: list[float] = []
+        # with ``break_ties_at_random``: facts of equal cost are explored in a random order, so the
+        # first of several equally cheap supporters of a fact, which the relaxed plan and the
+        # preferred operators follow, is a random one rather than the one of the lowest atom
+        # (integer costs; with other costs only the state's own facts are shuffled)
+        self.tie_rng: random.Random | None = None
+
+    def break_ties_at_random(self, seed: int) -> None:
+        self.tie_rng = random.Random(seed)
 
     def explore(self, s: int) -> float:
         """hAdd value of ``s``; leaves per-fact costs and best supporters for extraction.
@@ -210,6 +219,8 @@ class RelaxedExploration:
             if a >= lb or bs[a] == "0":
                 fcost[f] = 0.0
                 zero.append(f)
+        if self.tie_rng is not None:
+            self.tie_rng.shuffle(zero)
         heap: list[tuple[float, int]] = []
         push, pop = heapq.heappush, heapq.heappop
         for r in self.free_rules:
@@ -286,6 +297,8 @@ class RelaxedExploration:
         heapq.heapify(keys)
         while keys:
             c = heapq.heappop(keys)
+            if self.tie_rng is not None:
+                self.tie_rng.shuffle(buckets[c])
             for f in buckets[c]:  # the list may grow while iterating (zero-cost rules)
                 if closed[f] or fcost[f] < c:
                     continue

@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import heapq
 import math
+import random
 import time
 from collections.abc import Callable
 from dataclasses import dataclass, field
@@ -23,7 +24,7 @@ from typing import Literal, Protocol, runtime_checkable
 from ..logic import Task
 from .deadline import Deadline, DeadlineExceeded
 from .grounding import GroundTask, ground
-from .heuristics import HAdd, make_heuristic
+from .heuristics import HAdd, RelaxedExploration, make_heuristic
 
 Status = Literal["solved", "unsolvable", "budget-exhausted", "timeout"]
 
@@ -79,6 +80,10 @@ class SearchConfig:
     preferred: bool = True  # GBFS with hFF: a second open list for preferred successors
     lazy: bool = True  # GBFS: evaluate a state when it is expanded, not when it is generated
     boost: int = 1000  # preferred-list priority boost whenever a better heuristic value is found
+    # break ties at random with this seed (None: fixed orders): lazy GBFS shuffles every expanded
+    # state's successors (preferred ones still first), as Fast Downward's randomize_successors,
+    # and a relaxed-exploration heuristic picks among equally cheap supporters at random
+    random_seed: int | None = None
 
 
 def plan(
@@ -134,6 +139,9 @@ def search_ground(gt: GroundTask, config: SearchConfig = SearchConfig(),
     try:
         deadline.check("heuristic set-up")
         h = make_heuristic(config.heuristic, gt, cost_type, deadline)
+        explorer = getattr(h, "rx", None)
+        if config.random_seed is not None and isinstance(explorer, RelaxedExploration):
+            explorer.break_ties_at_random(config.random_seed)
         deadline.check("heuristic set-up")
         if config.search == "gbfs":
             res = (_lazy_gbfs if config.lazy else _gbfs)(gt, h, config, stats, deadline)
@@ -281,6 +289,7 @@ def _lazy_gbfs(gt: GroundTask, h: Callable[[int], float], config: SearchConfig, 
     parents: dict[int, tuple[int, int]] = {}
     if gt.is_goal(s0):
         return PlanResult("solved", (), 0, stats)
+    shuffle = None if config.random_seed is None else random.Random(config.random_seed)
     open_ = _Alternation(2 * k if use_pref else k)
     open_.push(0, (0.0, 0, s0, -1))
     best = [math.inf] * k
@@ -322,6 +331,8 @@ def _lazy_gbfs(gt: GroundTask, h: Callable[[int], float], config: SearchConfig, 
                 open_.boost(i, config.boost)
         pref = set(pref_h.preferred) if pref_h is not None else set()
         succ = gt.applicable(t)
+        if shuffle is not None:
+            shuffle.shuffle(succ)
         if pref:
             succ = [op for op in succ if op_pos[id(op)] in pref] + [op for op in succ if op_pos[id(op)] not in pref]
         for op in succ:
