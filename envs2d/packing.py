@@ -381,9 +381,14 @@ class PackingEnv(Env):
 
     # -- observation and pictures -------------------------------------------------------------
     def observe(self, state: State) -> State:
-        """No sizes; instead a fixed-scale crop around every box and item."""
+        """No sizes; instead a fixed-scale crop around every box and item. The crops are
+        self-filtered: the robot's own body is left out of them, as a robot's perception removes
+        its own links from camera images and point clouds (its hand position is a feature). With
+        the robot drawn, its ring at the start pose lies in the middle box's crop of the test
+        scenes (3 boxes) and in no box crop of the train ones (2), and flipped that box's learned
+        region atoms when the robot left."""
         pad = CROP // 2
-        scene = np.asarray(self.render(state, pad=pad))
+        scene = np.asarray(self.render(state, pad=pad, robot=False))
         crops = {}
         for o in state.objects:
             if o.type == "robot":
@@ -393,8 +398,9 @@ class PackingEnv(Env):
             crops[o.name] = scene[cy - pad:cy + pad, cx - pad:cx + pad]
         return replace(state, hidden={}, crops=crops)
 
-    def render(self, state: State, pad: int = 0, scale: int = PX_PER_UNIT) -> Image.Image:
-        """Top-down RGB scene; crops use the default scale (10 px per unit), ``scale`` is for viewing."""
+    def render(self, state: State, pad: int = 0, scale: int = PX_PER_UNIT, robot: bool = True) -> Image.Image:
+        """Top-down RGB scene; crops use the default scale (10 px per unit), ``scale`` is for viewing;
+        ``robot=False`` leaves the robot out (the observed crops)."""
         if "size" not in state.hidden:
             raise ValueError("packing: render needs a simulator state (sizes are in State.hidden); an observed "
                              "state shows the scene only through its crops")
@@ -415,7 +421,7 @@ class PackingEnv(Env):
         for it in items:
             colour = tuple(state.hidden.get("colour", {}).get(it.name, (200, 60, 60)))
             draw.rectangle(box_px(self._item_rect(state, it)), fill=colour, outline=(20, 20, 20))
-        for r in state.objects_of_type("robot"):
+        for r in state.objects_of_type("robot") if robot else ():
             x, y = state.get(r, "x"), state.get(r, "y")
             draw.ellipse(box_px(Rect(x, y, 0.3, 0.3)), outline=(0, 0, 0), width=2)
         return img

@@ -173,3 +173,13 @@ def test_the_demonstrator_breaks_its_planners_ties_at_random() -> None:
     widened = default["widen-left"] + default["widen-right"]
     assert min(default["widen-left"], default["widen-right"]) >= widened / 3
     assert min(default["place-left"], default["place-right"]) >= 0.4 * (default["place-left"] + default["place-right"])
+
+
+def test_observed_crops_leave_the_robot_out() -> None:
+    """Moving only the robot changes no crop (the robot's own body is filtered out of them)."""
+    task, _ = _task("test", 0)
+    s = task.init
+    moved = s.with_features({"robot": {"x": s.get(s.obj("robot"), "x") + 3.0, "y": 7.3}})
+    a, b = ENV.observe(s), ENV.observe(moved)
+    assert all(np.array_equal(a.crops[n], b.crops[n]) for n in a.crops)
+    assert not np.array_equal(np.asarray(ENV.render(s)), np.asarray(ENV.render(moved)))  # figures show it

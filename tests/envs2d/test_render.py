@@ -90,7 +90,7 @@ def test_gif_frames_carry_step_and_action() -> None:
 # or the drawing of observations changes on purpose, record the new digest here.
 OBSERVATION_DIGESTS = {
     "table_clean_image": "97ceae5d5f71ccc1d57bbe987abdc23e45b9d1dc1734df7ddc9b16613866e402",
-    "packing": "a8b739e901080f96cfa297cfd829bd4e55246ec6339e951531543675b22ba9e0",
+    "packing": "c48fc5831b6af1d4dfe30b584ad99cc81df3a8ca50f1a2885015e7efa1cade8f",  # crops without the robot
 }
 
 
