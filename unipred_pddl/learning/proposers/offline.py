@@ -552,8 +552,11 @@ def _merge_equivalent(cands: Sequence[Candidate], keep_larger: bool = True,
     demonstrations, but which objects a predicate is about decides where its derived forms can
     become preconditions (the intersection rule lifts only atoms over an operator's arguments).
 
-    With ``stats``: fewest *moving* arguments first (summed over its effects, how often each mapped
-    controller argument's observation changes), then more parameters. A relation to an object the
+    With ``stats``: fewest *moving* arguments first (summed over its effects, how often the
+    controller acts on each mapped argument: its features or point set change, not only its
+    crop), then more parameters; a candidate none of whose arguments is acted on never replaces
+    another (only its crop shows the change: "something was put into this box" does not replace
+    "this item is in that box"). A relation to an object the
     controller leaves alone is kept (``on(t, tab)``: "no toy on ``?tab``" is then about the table,
     not a nullary fact every operator the demonstrations ran with an empty table would require),
     while the acting object is left out (``held(b)``, not ``holding(r, b)``: a robot argument adds
