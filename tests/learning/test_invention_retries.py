@@ -1,9 +1,11 @@
 """The invention loop's second trainings: absolute positions only where the data needs them, and
-weight decay for a near miss that fits its training transitions but not the held-out ones."""
+weight decay, then other initial weights, for a near miss that fits its training transitions but
+not the held-out ones."""
 
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -65,7 +67,8 @@ def test_a_one_argument_predicate_reads_no_position_when_a_flag_explains_it() ->
     [r], counts = inv._train_with_retries([first, trainer], [HELD], CFG)
     assert r.val_loss < CFG.accept_threshold
     assert r.classifier.net.absolute_hidden == {"ball": (0,)}  # x unread: "held" is the held flag
-    assert counts == {"retrained_with_images": 0, "retrained_with_positions": 0, "retrained_with_weight_decay": 0}
+    assert counts == {"retrained_with_images": 0, "retrained_with_positions": 0, "retrained_with_weight_decay": 0,
+                      "retrained_with_restarts": 0}
 
 
 def test_a_one_argument_predicate_gets_its_position_back_when_only_the_position_explains_it() -> None:
@@ -139,9 +142,11 @@ def _without_held_feature(ds: Dataset) -> Dataset:
     return Dataset(ds.domain, types, trajs, ds.controllers)
 
 
-def test_image_features_are_read_only_where_the_named_features_do_not_explain_the_effects() -> None:
-    from dataclasses import replace
+HOLDING = EffectHypothesis(("robot", "ball"), (ControllerEffect("pick", ADD, (0, 1)),
+                                               ControllerEffect("place", DEL, (0, 1))))
 
+
+def test_a_relation_reads_image_features_only_where_the_named_features_do_not_explain_it() -> None:
     from toyworld import with_points_and_crops
 
     from unipred_pddl.learning.encoders import EncoderConfig
@@ -150,10 +155,92 @@ def test_image_features_are_read_only_where_the_named_features_do_not_explain_th
     cfg = replace(CFG, train=replace(CFG.train, encoders={"ball": EncoderConfig("builtin", components=4)}))
     for data, images in ((ds, False), (_without_held_feature(ds), True)):
         ladder = inv._trainer_ladder(DatasetIndex(data), cfg.train, cfg)
-        assert [t.config.encoder("ball").kind for t in ladder] == ["vector", "vector", "builtin", "builtin"]
-        [r], counts = inv._train_with_retries(ladder, [HELD], cfg)
+        # without absolute positions first, image features before positions
+        assert [(t.config.encoder("ball").kind, t.config.lone_position) for t in ladder] == [
+            ("vector", False), ("builtin", False), ("vector", True), ("builtin", True)]
+        [r], counts = inv._train_with_retries(ladder, [HOLDING], cfg)
         assert r.val_loss < cfg.accept_threshold
         assert r.classifier.encoders["ball"].kind == ("builtin" if images else "vector")
         assert counts["retrained_with_images"] == int(images)
     off = inv._trainer_ladder(DatasetIndex(ds), cfg.train, replace(cfg, features_first=False))
     assert [t.config.encoder("ball").kind for t in off] == ["builtin", "builtin"]
+
+
+def test_a_predicate_over_one_object_with_crops_reads_its_crop_from_the_start() -> None:
+    from toyworld import with_points_and_crops
+
+    from unipred_pddl.learning.encoders import EncoderConfig
+
+    ds = with_points_and_crops(make_dataset(n_traj=16, n_balls=3, steps=12, seed=0))
+    cfg = replace(CFG, train=replace(CFG.train, encoders={"ball": EncoderConfig("builtin", components=4)}))
+    ladder = inv._trainer_ladder(DatasetIndex(ds), cfg.train, cfg)
+    assert [t.config.encoder("ball").kind for t in inv._rungs_for(ladder, ("ball",))] == ["builtin", "builtin"]
+    assert inv._rungs_for(ladder, ("robot",)) == ladder  # no crops: every rung
+    assert inv._rungs_for(ladder, ("robot", "ball")) == ladder
+    # trained with HOLDING in one call: each starts on its own first rung, neither is retrained
+    [held, holding], counts = inv._train_with_retries(ladder, [HELD, HOLDING], cfg)
+    assert held.classifier.encoders["ball"].kind == "builtin" and held.val_loss < cfg.accept_threshold
+    assert holding.classifier.encoders["ball"].kind == "vector" and holding.val_loss < cfg.accept_threshold
+    assert sum(counts.values()) == 0
+
+
+def test_restarts_retry_a_near_miss_from_other_initial_weights_until_one_is_accepted(
+        monkeypatch: pytest.MonkeyPatch) -> None:
+    calls: list[tuple[float, int]] = []
+    val_of_restart = {0: 0.02, 1: 0.009, 2: 0.003, 3: 0.001}
+
+    def fake(trainer: Trainer, hyps: list[EffectHypothesis]) -> list[TrainResult]:
+        c = trainer.config
+        calls.append((c.weight_decay, c.restart))
+        if c.weight_decay > 0:
+            return [_result(h, 1e-6, 0.03) for h in hyps]  # weight decay does not help here
+        return [_result(h, 1e-6, val_of_restart[c.restart]) for h in hyps]
+
+    monkeypatch.setattr(inv, "train_hypotheses", fake)
+    trainer = Trainer(DatasetIndex(make_dataset(n_traj=4, n_balls=2, steps=4, seed=1)), CFG.train)
+    [r], counts = inv._train_with_retries([trainer], [HELD], CFG)
+    # the second restart is accepted, so the third never runs
+    assert calls == [(0.0, 0), (CFG.retry_weight_decay, 0), (0.0, 1), (0.0, 2)]
+    assert counts["retrained_with_restarts"] == 2 and math.isclose(r.val_loss, 0.003)
+    calls.clear()
+    [r], counts = inv._train_with_retries([trainer], [HELD], replace(CFG, retry_restarts=0))
+    assert counts["retrained_with_restarts"] == 0 and calls == [(0.0, 0), (CFG.retry_weight_decay, 0)]
+
+
+def test_a_wrong_hypothesis_gets_no_restarts(monkeypatch: pytest.MonkeyPatch) -> None:
+    def fake(trainer: Trainer, hyps: list[EffectHypothesis]) -> list[TrainResult]:
+        return [_result(h, 1e-6, 0.5) for h in hyps]  # misses by far more than the band
+
+    monkeypatch.setattr(inv, "train_hypotheses", fake)
+    trainer = Trainer(DatasetIndex(make_dataset(n_traj=4, n_balls=2, steps=4, seed=1)), CFG.train)
+    assert inv._train_with_retries([trainer], [HELD], CFG)[1]["retrained_with_restarts"] == 0
+
+
+def test_a_restart_draws_other_initial_weights_deterministically() -> None:
+    trainer = Trainer(DatasetIndex(make_dataset(n_traj=8, n_balls=2, steps=6, seed=1)), replace(CFG.train, epochs=2))
+
+    def weights(t: Trainer) -> list[np.ndarray]:
+        [r] = inv.train_hypotheses(t, [HELD])
+        return [p.detach().numpy().copy() for p in r.classifier.net.parameters()]
+
+    first, again, other = weights(trainer), weights(trainer), weights(trainer.variant(restart=1))
+    assert all(np.array_equal(a, b) for a, b in zip(first, again, strict=True))
+    assert not all(np.array_equal(a, b) for a, b in zip(first, other, strict=True))
+    assert other[0].shape == first[0].shape and trainer.variant(restart=1).val_ids is trainer.val_ids
+
+
+@pytest.mark.parametrize(("second", "kept"), [
+    ((1e-4, 0.002), "second"),  # explains the training and the held-out transitions: it counts
+    ((1e-4, 0.02), "first"),  # rejected on the held-out ones: the first, accepted there, stays
+])
+def test_a_result_that_passes_validation_without_fitting_its_training_data_reads_more_inputs(
+        monkeypatch: pytest.MonkeyPatch, second: tuple[float, float], kept: str) -> None:
+    def fake(trainer: Trainer, hyps: list[EffectHypothesis]) -> list[TrainResult]:
+        train, val = second if trainer.config.lone_position else (0.04, 0.001)  # a lucky split
+        return [_result(h, train, val) for h in hyps]
+
+    monkeypatch.setattr(inv, "train_hypotheses", fake)
+    first, trainer = _trainers(line_world(n_traj=4, steps=3))
+    [r], counts = inv._train_with_retries([first, trainer], [ON_THE_RIGHT], CFG)
+    assert counts["retrained_with_positions"] == 1
+    assert (r.train_loss, r.val_loss) == (second if kept == "second" else (0.04, 0.001))

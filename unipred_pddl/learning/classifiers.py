@@ -70,6 +70,8 @@ class TrainConfig:
     hidden: tuple[int, ...] = (64, 64)  # hidden layer widths of the MLP head
     val_fraction: float = 0.2  # share of trajectories held out for the validation loss
     seed: int = 0  # initial weights, minibatch order and the split (set from the run seed)
+    # another draw of initial weights and minibatch order on the same split (0: the seed's own)
+    restart: int = 0
     encoders: Mapping[str, EncoderConfig] = field(default_factory=dict)  # per type; default "vector"
     max_group: int = 64  # at most this many hypotheses in one stacked model
     threads: int = 1  # torch threads while training (pin per process on shared machines)
@@ -92,6 +94,12 @@ class TrainConfig:
 
 def _seed_of(*parts: Any) -> int:
     return int.from_bytes(hashlib.sha256(json.dumps(parts, sort_keys=True).encode()).digest()[:4], "little")
+
+
+def _restart_salt(config: TrainConfig) -> tuple[int, ...]:
+    """What a restart adds to the seeds of the initial weights and the minibatch order (nothing for
+    restart 0, so the default draws stay those of the seed)."""
+    return (config.restart,) if config.restart else ()
 
 
 # -- the network --------------------------------------------------------------------------------------
@@ -369,7 +377,7 @@ class Trainer:
         return {t: c for t, c in sorted(cols.items()) if c}
 
     def new_net(self, prep: _Prepared, h: EffectHypothesis) -> PredicateNet:
-        torch.manual_seed(_seed_of(self.config.seed, h.key))
+        torch.manual_seed(_seed_of(self.config.seed, h.key, *_restart_salt(self.config)))
         ex = {t: build_extractor(self.config.encoder(t), prep.raw[t], len(self.index.tables[t].feature_names))
               for t in set(prep.groundings.arg_types)}
         return PredicateNet(prep.groundings.arg_types, ex, self.config.hidden, prep.pairs, prep.pair_mean,
@@ -478,7 +486,7 @@ def _train_group(trainer: Trainer, hyps: Sequence[EffectHypothesis], stacked: bo
             return nets[0](x, i).unsqueeze(0)
 
         opts = [torch.optim.Adam(nets[0].parameters(), lr=cfg.lr, weight_decay=cfg.weight_decay)]
-    rng = np.random.default_rng(_seed_of(cfg.seed, list(hyps[0].types), "order"))
+    rng = np.random.default_rng(_seed_of(cfg.seed, list(hyps[0].types), "order", *_restart_salt(cfg)))
     train_ids = trainer.train_ids
     n_train = train_ids.shape[0]
     bsz = max(1, cfg.batch_transitions)

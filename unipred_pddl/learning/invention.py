@@ -89,12 +89,12 @@ class InventionConfig:
     # read only where the data needs it (a height above a fixed table), never where a flag or a
     # shape already explains the effects — such a classifier keeps its truth when the scene moves
     positions_when_needed: bool = True
-    # a type whose crops the image encoder embeds is first read from its named features alone (pose,
-    # flags), and with the image features only for hypotheses rejected so: a relation the pose
-    # already decides (an item left of its box's divider) is not learned from 600 image features
-    # and ~50 demonstrations, which it would fit and not generalise (Packing, 50 demonstrations:
-    # validation loss 0.76 with the crops' features, 2e-4 without); what only the image shows
-    # (a region's width) still gets them
+    # in a relation, a type whose crops the image encoder embeds is first read from its named
+    # features alone (pose, flags), and with the image features only for hypotheses rejected so: a
+    # relation the poses already decide (an item left of its box's divider) is not learned from 600
+    # image features and ~50 demonstrations, which it would fit and not generalise (Packing, 50
+    # demonstrations: validation loss 0.76 with the crops' features, 2e-4 without). A predicate
+    # over one such object reads its crop from the start (``_rungs_for``)
     features_first: bool = True
     # a rejected hypothesis that fits its training transitions (train loss below accept_threshold)
     # but misses the held-out ones by less than retry_band x accept_threshold is trained once more,
@@ -104,6 +104,13 @@ class InventionConfig:
     # 0.0027 / 0.014 / 0.022 without weight decay, 0.00045 / 0.0022 / 0.0032 with 3e-4)
     retry_weight_decay: float = 3e-4
     retry_band: float = 10.0
+    # a near miss of that kind still rejected after the weight-decay retry is trained up to this many
+    # times more, each from other initial weights and another minibatch order (same split, same
+    # inputs, same options as its best result so far); the lowest validation loss counts. With few
+    # demonstrated changes the boundary a head draws depends on its start: Packing's "widen-right
+    # adds (right region wide)", 50 demonstrations, seed 1, read from image features: validation
+    # 0.0093 from the seed's own start, 0.0023-0.011 from four others (0: no restarts)
+    retry_restarts: int = 3
 
     def __post_init__(self) -> None:
         image_encoder_config(self.image_encoder)  # raises on a bad choice
@@ -347,22 +354,36 @@ def invent_predicates(
 
 
 def _trainer_ladder(index: DatasetIndex, tcfg: TrainConfig, config: InventionConfig) -> list[Trainer]:
-    """The trainers a hypothesis goes through until one is accepted, fewest inputs first: without
-    the image features of types whose crops the image encoder embeds (``features_first``), then
-    with them; at each, without a lone argument's absolute position (``positions_when_needed``),
-    then with it. Trainers that would read the same inputs are dropped by ``_train_with_retries``."""
+    """The trainers a hypothesis goes through until one is accepted, invariant inputs first: without
+    a lone argument's absolute position (``positions_when_needed``) before with it, and at each,
+    without the image features of types whose crops the image encoder embeds (``features_first``)
+    before with them. A classifier that reads an image but not where the object stands keeps its
+    truth when the scene moves; one that reads the position to stand in for what only the image
+    shows (which of the training scenes' boxes was narrow) does not. Trainers that would read the
+    same inputs are dropped by ``_train_with_retries``."""
     full = Trainer(index, tcfg)
     tiers = [full]
     if config.features_first:
         plain = {t: EncoderConfig("vector") for t, e in tcfg.encoders.items() if e.kind in IMAGE_KINDS}
         if plain:
             tiers = [Trainer(index, replace(tcfg, encoders={**dict(tcfg.encoders), **plain})), full]
-    out: list[Trainer] = []
-    for t in tiers:
-        if config.positions_when_needed and tcfg.lone_position:
-            out.append(t.variant(lone_position=False))
-        out.append(t)
-    return out
+    if not (config.positions_when_needed and tcfg.lone_position):
+        return tiers
+    return [t.variant(lone_position=False) for t in tiers] + tiers
+
+
+def _rungs_for(ladder: Sequence[Trainer], types: Sequence[str]) -> list[Trainer]:
+    """The rungs of ``ladder`` a hypothesis over ``types`` climbs: all of them for a relation; for a
+    predicate over one object of a type whose crops the image encoder embeds, only those that read
+    the crop. A crop is a view of that one object, so it is the evidence for the object's own
+    properties (how wide a box's region is), where a pose or size feature may separate the few
+    demonstrated changes by accident (Packing, seed 2: "left region wide" read off the divider's
+    offset alone fits every widen-left and misses two of the 75 boxes items were put into, which
+    drops it from place-left's preconditions); a relation between objects is decided by their
+    poses, which no single object's crop shows."""
+    if len(types) != 1 or not any(t.config.encoder(types[0]).kind in IMAGE_KINDS for t in ladder):
+        return list(ladder)
+    return [t for t in ladder if t.config.encoder(types[0]).kind in IMAGE_KINDS]
 
 
 def _always(trainer: Trainer) -> Callable[[int], Trainer]:
@@ -375,23 +396,58 @@ def _reads_differently(a: Trainer, b: Trainer, types: Sequence[str]) -> bool:
             or any(a.config.encoder(t) != b.config.encoder(t) for t in set(types)))
 
 
+def _variant_of_best(made_by: list[Trainer], **changes: Any) -> Callable[[int], Trainer]:
+    """Per hypothesis i: the trainer of its best result so far with ``changes`` (one variant per
+    trainer, so hypotheses that share a trainer are trained again in one stacked group)."""
+    made: dict[int, Trainer] = {}
+
+    def pick(i: int) -> Trainer:
+        base = made_by[i]
+        if id(base) not in made:
+            made[id(base)] = base.variant(**changes)
+        return made[id(base)]
+    return pick
+
+
 def _train_with_retries(ladder: Sequence[Trainer], hypotheses: Sequence[EffectHypothesis],
                         config: InventionConfig, room: int | None = None
                         ) -> tuple[list[TrainResult], dict[str, int]]:
-    """Train ``hypotheses`` with the first trainer of ``ladder``; then, for the complete ones left
-    rejected, with each next trainer that reads more of them (image features, then absolute
-    positions; ``_trainer_ladder``), and finally with weight decay where a result is a near miss
-    that fits its training transitions. Per hypothesis the first accepted result counts, else the
-    lowest validation loss. At most ``room`` retrainings in all (None: no cap). Also returns how
-    many retrainings of each kind ran (``retrained_with_images``, ``retrained_with_positions``,
-    ``retrained_with_weight_decay``)."""
-    first = ladder[0]
-    results = list(train_hypotheses(first, hypotheses))
-    made_by = [first] * len(results)
-    counts = {"retrained_with_images": 0, "retrained_with_positions": 0, "retrained_with_weight_decay": 0}
+    """Train ``hypotheses`` with the first trainer of ``ladder``; then, for the complete ones its
+    inputs do not explain (training or validation loss not below the threshold: a classifier that
+    passes on the held-out transitions but does not fit its own training ones is a lucky split, not
+    an explanation), with each next trainer that reads more of them (image features, absolute
+    positions; ``_trainer_ladder``), keeping a result that explains the data over one that does
+    not, else the lower validation loss; then, where a result is a near miss that fits its training
+    transitions, with weight decay, and last from other initial weights (``retry_restarts``). Per
+    hypothesis the first accepted result counts, else the lowest validation loss. At most ``room``
+    retrainings in all (None: no cap). Also returns how many retrainings of each kind ran
+    (``retrained_with_images``, ``retrained_with_positions`` — those that read absolute positions —,
+    ``retrained_with_weight_decay``, ``retrained_with_restarts``)."""
+    rungs = [_rungs_for(ladder, h.types) for h in hypotheses]
+    firsts = [r[0] for r in rungs]
+    first_results: dict[int, TrainResult] = {}
+    for t in {id(t): t for t in firsts}.values():  # one stacked training per first rung
+        idx = [i for i, f in enumerate(firsts) if f is t]
+        first_results.update(zip(idx, train_hypotheses(t, [hypotheses[i] for i in idx]), strict=True))
+    results = [first_results[i] for i in range(len(hypotheses))]
+    made_by = list(firsts)
+    counts = {"retrained_with_images": 0, "retrained_with_positions": 0, "retrained_with_weight_decay": 0,
+              "retrained_with_restarts": 0}
 
     def rejected(r: TrainResult) -> bool:
         return r.hypothesis.is_complete and not r.val_loss < config.accept_threshold
+
+    def unexplained(r: TrainResult) -> bool:
+        return r.hypothesis.is_complete and not (r.val_loss < config.accept_threshold
+                                                 and r.train_loss < config.accept_threshold)
+
+    def rank(r: TrainResult) -> tuple[bool, float]:
+        return unexplained(r), r.val_loss
+
+    def near_miss(r: TrainResult) -> bool:
+        """Rejected, though it fits its training transitions and misses the held-out ones narrowly."""
+        return (rejected(r) and r.train_loss < config.accept_threshold
+                and r.val_loss < config.retry_band * config.accept_threshold)
 
     def retry(todo: list[int], with_trainer: Callable[[int], Trainer], kind: Callable[[int], str]) -> None:
         if room is not None:
@@ -406,33 +462,27 @@ def _train_with_retries(ladder: Sequence[Trainer], hypotheses: Sequence[EffectHy
             again = train_hypotheses(variants[key], [hypotheses[i] for i in idx])
             for i, r in zip(idx, again, strict=True):
                 counts[kind(i)] += 1
-                if r.val_loss < results[i].val_loss:
+                if rank(r) < rank(results[i]):
                     results[i], made_by[i] = r, variants[key]
 
-    tried = [[first] for _ in results]
+    tried = [[f] for f in firsts]
     for nxt in ladder[1:]:
-        todo = [i for i, r in enumerate(results) if rejected(r)
+        todo = [i for i, r in enumerate(results) if unexplained(r) and any(nxt is t for t in rungs[i])
                 and all(_reads_differently(t, nxt, r.hypothesis.types) for t in tried[i])]
 
-        kinds = {i: "retrained_with_images" if any(nxt.config.encoder(t) != made_by[i].config.encoder(t)
-                                                   for t in set(hypotheses[i].types))
-                 else "retrained_with_positions" for i in todo}
+        kinds = {i: "retrained_with_positions" if nxt.absolute_columns(hypotheses[i].types)
+                 != firsts[i].absolute_columns(hypotheses[i].types) else "retrained_with_images" for i in todo}
         retry(todo, _always(nxt), kinds.__getitem__)
         for i in todo:
             tried[i].append(nxt)
     if config.retry_weight_decay > 0:
-        decayed: dict[int, Trainer] = {}
-
-        def with_decay(i: int) -> Trainer:
-            base = made_by[i]
-            if id(base) not in decayed:
-                decayed[id(base)] = base.variant(weight_decay=config.retry_weight_decay)
-            return decayed[id(base)]
-
-        retry([i for i, r in enumerate(results) if rejected(r) and r.train_loss < config.accept_threshold
-               and r.val_loss < config.retry_band * config.accept_threshold
-               and made_by[i].config.weight_decay != config.retry_weight_decay], with_decay,
+        retry([i for i, r in enumerate(results) if near_miss(r)
+               and made_by[i].config.weight_decay != config.retry_weight_decay],
+              _variant_of_best(made_by, weight_decay=config.retry_weight_decay),
               lambda i: "retrained_with_weight_decay")
+    for k in range(1, config.retry_restarts + 1):
+        retry([i for i, r in enumerate(results) if near_miss(r)], _variant_of_best(made_by, restart=k),
+              lambda i: "retrained_with_restarts")
     return results, counts
 
 
