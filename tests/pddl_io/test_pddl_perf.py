@@ -19,6 +19,10 @@ SMALL = [("strips/blocks", "domain.pddl", "probBLOCKS-4-0.pddl"), ("strips/gripp
                                                                   "p01-s17-n2-l2-f30.pddl")]
 
 
+# A timing check: outside the default suite, whose results must not depend on the machine's load
+# (on 2 shared cores CPU time grows with cache contention too); `make test-all` runs it on a quiet
+# machine, `make bench-pddl` reports read times.
+@pytest.mark.slow
 @pytest.mark.parametrize(("folder", "domain", "problem"), SMALL, ids=[s[0] for s in SMALL])
 def test_small_domain_and_problem_read_in_under_20_ms(folder: str, domain: str, problem: str) -> None:
     dpath, ppath = BENCH / folder / domain, BENCH / folder / problem
