@@ -24,7 +24,7 @@ import json
 import logging
 import os
 import time
-from collections.abc import Callable, Mapping, Sequence
+from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field, replace
 from itertools import permutations
 from pathlib import Path
@@ -409,6 +409,21 @@ def _variant_of_best(made_by: list[Trainer], **changes: Any) -> Callable[[int], 
     return pick
 
 
+def _train_grouped(hypotheses: Sequence[EffectHypothesis], todo: Iterable[int],
+                   trainer_of: Callable[[int], Trainer]) -> Iterator[tuple[int, TrainResult, Trainer]]:
+    """Train the hypotheses numbered ``todo``, those with the same trainer in one call (one stacked
+    training); yields (number, result, trainer). Every trainer is chosen before the first training."""
+    groups: dict[int, list[int]] = {}
+    trainers: dict[int, Trainer] = {}
+    for i in todo:
+        t = trainer_of(i)
+        trainers.setdefault(id(t), t)
+        groups.setdefault(id(t), []).append(i)
+    for key, idx in groups.items():
+        for i, r in zip(idx, train_hypotheses(trainers[key], [hypotheses[i] for i in idx]), strict=True):
+            yield i, r, trainers[key]
+
+
 def _train_with_retries(ladder: Sequence[Trainer], hypotheses: Sequence[EffectHypothesis],
                         config: InventionConfig, room: int | None = None
                         ) -> tuple[list[TrainResult], dict[str, int]]:
@@ -425,10 +440,7 @@ def _train_with_retries(ladder: Sequence[Trainer], hypotheses: Sequence[EffectHy
     ``retrained_with_weight_decay``, ``retrained_with_restarts``)."""
     rungs = [_rungs_for(ladder, h.types) for h in hypotheses]
     firsts = [r[0] for r in rungs]
-    first_results: dict[int, TrainResult] = {}
-    for t in {id(t): t for t in firsts}.values():  # one stacked training per first rung
-        idx = [i for i, f in enumerate(firsts) if f is t]
-        first_results.update(zip(idx, train_hypotheses(t, [hypotheses[i] for i in idx]), strict=True))
+    first_results = {i: r for i, r, _ in _train_grouped(hypotheses, range(len(hypotheses)), firsts.__getitem__)}
     results = [first_results[i] for i in range(len(hypotheses))]
     made_by = list(firsts)
     counts = {"retrained_with_images": 0, "retrained_with_positions": 0, "retrained_with_weight_decay": 0,
@@ -452,18 +464,10 @@ def _train_with_retries(ladder: Sequence[Trainer], hypotheses: Sequence[EffectHy
     def retry(todo: list[int], with_trainer: Callable[[int], Trainer], kind: Callable[[int], str]) -> None:
         if room is not None:
             todo = todo[: max(0, room - sum(counts.values()))]
-        groups: dict[int, list[int]] = {}
-        variants: dict[int, Trainer] = {}
-        for i in todo:
-            t = with_trainer(i)
-            variants.setdefault(id(t), t)
-            groups.setdefault(id(t), []).append(i)
-        for key, idx in groups.items():
-            again = train_hypotheses(variants[key], [hypotheses[i] for i in idx])
-            for i, r in zip(idx, again, strict=True):
-                counts[kind(i)] += 1
-                if rank(r) < rank(results[i]):
-                    results[i], made_by[i] = r, variants[key]
+        for i, r, t in _train_grouped(hypotheses, todo, with_trainer):
+            counts[kind(i)] += 1
+            if rank(r) < rank(results[i]):
+                results[i], made_by[i] = r, t
 
     tried = [[f] for f in firsts]
     for nxt in ladder[1:]:
