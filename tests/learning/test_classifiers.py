@@ -42,8 +42,14 @@ def test_batched_training_equals_sequential(toy: tuple) -> None:
     _, index = toy
     # absolute positions kept: with them hidden, "holding" is read off the held flag alone and is
     # learned in a few epochs, after which Adam amplifies float noise of ~0 gradients; the pose test
-    # below checks the same equivalence with positions hidden
+    # below checks the same equivalence with positions hidden. The near inputs of the pair
+    # differences (exp of a difference's square) add more near-zero gradients: the losses agree with
+    # them too, the weight-by-weight check is made without them
     cfg = TrainConfig(epochs=15, seed=3, relative_positions=False)
+    for b, s in zip(train_hypotheses(Trainer(index, cfg), [HOLDING, WRONG]),
+                    train_sequential(Trainer(index, cfg), [HOLDING, WRONG]), strict=True):
+        assert b.val_loss == pytest.approx(s.val_loss, rel=1e-4, abs=1e-6)
+    cfg = replace(cfg, pair_locality=())
     hyps = [HOLDING, ONLY_ADD, WRONG, HOLDING.with_scope(("pick", "place"))]
     batched = train_hypotheses(Trainer(index, cfg), hyps)
     seq = train_sequential(Trainer(index, cfg), hyps)
@@ -286,3 +292,56 @@ def test_a_relational_classifier_reads_positions_only_relative_to_each_other(tmp
         for dx in (3.0, -50.0):
             far = [p for _, p in clf.probabilities_batch([moved(s, dx) for s in states])]
             assert all(np.allclose(a, b, atol=1e-5) for a, b in zip(base, far, strict=True))
+
+
+def _boxes_far_apart(seed: int = 0, n_traj: int = 12) -> Dataset:
+    """Two boxes 12 apart on a line (features x, y); items start on the table (y 0) and ``put(item,
+    box)`` drops one into a box (y 5, within 1 of the box's x). in(box, item) is put's add effect."""
+    box_t, item_t = Type("box", ("object",), ("x", "y")), Type("item", ("object",), ("x", "y"))
+    fn = {"box": ("x", "y"), "item": ("x", "y")}
+    rng = np.random.default_rng(seed)
+    trajs = []
+    for _ in range(n_traj):
+        boxes = (Object("box1", ("box",)), Object("box2", ("box",)))
+        items = tuple(Object(f"item{i}", ("item",)) for i in range(3))
+        objs = (*boxes, *items)
+        vals = {"box1": [0.0, 5.0], "box2": [12.0, 5.0], **{i.name: [float(rng.uniform(-2, 14)), 0.0] for i in items}}
+        states = [State(objs, {k: np.asarray(v, np.float32) for k, v in vals.items()}, fn)]
+        actions = []
+        for it in items:
+            b = boxes[int(rng.integers(2))]
+            vals[it.name] = [vals[b.name][0] + float(rng.uniform(-1, 1)), 5.0]
+            actions.append(Action("put", (it.name, b.name)))
+            states.append(State(objs, {k: np.asarray(v, np.float32) for k, v in vals.items()}, fn))
+        trajs.append(Trajectory(objs, tuple(states), tuple(actions), ()))
+    return Dataset("boxes", (box_t, item_t), trajs, (ControllerSpec("put", ("item", "box")),))
+
+
+def test_pair_locality_keeps_a_relation_local_between_objects_closer_than_any_seen_apart() -> None:
+    """Boxes always stood 12 apart in the data; with the boxes 6 apart, an item in one box is not "in"
+    the other. The locality inputs read every far pair alike; they survive save/load."""
+    ds = _boxes_far_apart(n_traj=30)
+    inside = EffectHypothesis(("box", "item"), (ControllerEffect("put", ADD, (1, 0)),))
+    index = DatasetIndex(ds)
+    plain, local = (train_hypotheses(Trainer(index, TrainConfig(epochs=60, seed=0, pair_locality=w)), [inside])[0]
+                    for w in ((), (0.3, 0.1)))
+    assert plain.val_loss < 5e-3 and local.val_loss < 5e-3  # both explain the data
+    assert local.classifier.net.locality == (0.3, 0.1)
+    boxes = (Object("box1", ("box",)), Object("box2", ("box",)))
+    items = tuple(Object(f"item{i}", ("item",)) for i in range(8))
+    xs = np.linspace(-0.9, 0.9, 8)  # every item in box1, box2 stands 6 to its right
+    near = State((*boxes, *items), {"box1": np.array([0.0, 5.0], np.float32), "box2": np.array([6.0, 5.0], np.float32),
+                                    **{i.name: np.array([x, 5.0], np.float32) for i, x in zip(items, xs, strict=True)}},
+                 {"box": ("x", "y"), "item": ("x", "y")})
+    true = {(g[0].name, g[1].name) for g in local.classifier.true_groundings(near)}
+    assert true == {("box1", i.name) for i in items}
+    # without them the boundary falls halfway between the distances seen: items in box1's right
+    # half are "in" box2 as well
+    assert {g[0].name for g in plain.classifier.true_groundings(near)} == {"box1", "box2"}
+    import tempfile
+    from pathlib import Path
+    with tempfile.TemporaryDirectory() as tmp:
+        local.classifier.save(Path(tmp) / "in.pt")
+        back = LearnedClassifier.load(Path(tmp) / "in.pt")
+    assert back.net.locality == (0.3, 0.1)
+    assert np.allclose(back.probabilities(near)[1], local.classifier.probabilities(near)[1], atol=1e-6)

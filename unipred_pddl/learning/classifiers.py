@@ -79,6 +79,9 @@ class TrainConfig:
     eval_batch_transitions: int = 2048  # transitions per batch when computing losses
     pair_differences: bool = True  # feed same-named feature differences of argument pairs to the head
     pair_fine_scale: float = 10.0  # also tanh(scale * difference / std) (0: off)
+    # also exp(-(difference / (width * std))^2) per width: "near" inputs that read every far-apart
+    # pair alike, so a relation seen only between near and very far objects does not hold halfway
+    pair_locality: tuple[float, ...] = (0.3, 0.1)
     pose_features: bool = True  # feed the other argument's position in an oriented argument's frame
     # a predicate over two or more positioned arguments reads positions only relative to each other
     # (pair differences, pose inputs), not where the scene stands: its truth moves with the objects
@@ -161,7 +164,8 @@ class PredicateNet(nn.Module):
                  pair_mean: np.ndarray | None = None, pair_std: np.ndarray | None = None,
                  fine_scale: float = 0.0, poses: Sequence[Pose] = (),
                  pose_mean: np.ndarray | None = None, pose_std: np.ndarray | None = None,
-                 absolute_hidden: Mapping[str, Sequence[int]] | None = None) -> None:
+                 absolute_hidden: Mapping[str, Sequence[int]] | None = None,
+                 pair_locality: Sequence[float] = ()) -> None:
         super().__init__()
         if not arg_types:
             raise ValueError("nullary predicates are not supported by PredicateNet")
@@ -184,7 +188,8 @@ class PredicateNet(nn.Module):
         else:
             self.pair_norm = None
         self.fine = float(fine_scale)
-        n_in = n_pair * (2 if self.pairs and self.fine > 0 else 1) if self.pairs else 0
+        self.locality = tuple(float(w) for w in pair_locality) if self.pairs else ()
+        n_in = n_pair * (1 + int(self.fine > 0) + len(self.locality)) if self.pairs else 0
         self.poses: tuple[Pose, ...] = tuple((int(i), int(j), (int(a[0]), int(a[1])), tuple(int(x) for x in o),
                                               (int(b[0]), int(b[1]))) for i, j, a, o, b in poses)
         if self.poses:
@@ -246,6 +251,8 @@ class PredicateNet(nn.Module):
             if self.fine > 0:
                 # a fine-resolution copy around zero difference: "same place" relations are sharp
                 cols.append(torch.tanh(d * (self.fine / self.pair_norm.std)))
+            for w in self.locality:
+                cols.append(torch.exp(-torch.square(d / (w * self.pair_norm.std))))
         if self.pose_norm is not None:
             q = self.pose_features(inputs, index)
             cols.append(self.pose_norm(q))
@@ -382,7 +389,7 @@ class Trainer:
               for t in set(prep.groundings.arg_types)}
         return PredicateNet(prep.groundings.arg_types, ex, self.config.hidden, prep.pairs, prep.pair_mean,
                             prep.pair_std, self.config.pair_fine_scale, prep.poses, prep.pose_mean, prep.pose_std,
-                            self.absolute_columns(prep.groundings.arg_types))
+                            self.absolute_columns(prep.groundings.arg_types), self.config.pair_locality)
 
     # -- minibatches ----------------------------------------------------------------------------
     def batch(self, prep: _Prepared, trans: np.ndarray) -> tuple[dict, list[torch.Tensor], np.ndarray, np.ndarray]:
@@ -676,7 +683,7 @@ class LearnedClassifier:
                 "feature_dims": dict(sorted(self.feature_dims.items())), "hidden": list(self.hidden),
                 "named_dims": dict(sorted(self.named_dims.items())),
                 "threshold": self.threshold, "pairs": [[i, j, list(a), list(b)] for i, j, a, b in self.net.pairs],
-                "fine_scale": self.net.fine,
+                "fine_scale": self.net.fine, "pair_locality": list(self.net.locality),
                 "poses": [[i, j, list(a), list(o), list(b)] for i, j, a, o, b in self.net.poses],
                 "absolute_hidden": {t: list(c) for t, c in sorted(self.net.absolute_hidden.items())},
                 "predicate": None if self.predicate is None else self.predicate.name}
@@ -697,7 +704,8 @@ class LearnedClassifier:
         net = PredicateNet(m["arg_types"], ex, m["hidden"], [tuple(p) for p in m.get("pairs", [])],
                            fine_scale=float(m.get("fine_scale", 0.0)),
                            poses=[tuple(p) for p in m.get("poses", [])],
-                           absolute_hidden=m.get("absolute_hidden") or {})
+                           absolute_hidden=m.get("absolute_hidden") or {},
+                           pair_locality=[float(w) for w in m.get("pair_locality", [])])
         net.load_state_dict(torch.load(path, map_location="cpu", weights_only=True))
         clf = LearnedClassifier(m["types"], m["arg_types"], net, encs, m["num_points"], m["feature_dims"],
                                 m["hidden"], float(m.get("threshold", 0.5)), named)
