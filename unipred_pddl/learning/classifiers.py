@@ -156,7 +156,9 @@ class PredicateNet(nn.Module):
     same-named raw features (standardised) — a generic relational input (e.g. relative positions)
     that an MLP on concatenated standardised features finds hard to form from few data. With
     ``poses``, it reads ``pose_inputs`` of each (standardised). With ``fine_scale`` > 0 both also
-    come as a fine copy tanh(scale · value / std) (not the distance: it has no sharp zero).
+    come as a fine copy tanh(scale · value / std) (not the distance: it has no sharp zero). With
+    ``pair_locality``, every pair difference also comes as exp(-(value / (w · std))²) per width
+    ``w``: near inputs, equal for every far-apart pair.
     """
 
     def __init__(self, arg_types: Sequence[str], extractors: Mapping[str, FeatureExtractor],
