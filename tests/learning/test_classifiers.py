@@ -317,7 +317,7 @@ def _boxes_far_apart(seed: int = 0, n_traj: int = 12) -> Dataset:
     return Dataset("boxes", (box_t, item_t), trajs, (ControllerSpec("put", ("item", "box")),))
 
 
-def test_pair_locality_keeps_a_relation_local_between_objects_closer_than_any_seen_apart() -> None:
+def test_pair_locality_keeps_a_relation_local_between_objects_closer_than_any_seen_apart(tmp_path) -> None:
     """Boxes always stood 12 apart in the data; with the boxes 6 apart, an item in one box is not "in"
     the other. The locality inputs read every far pair alike; they survive save/load."""
     ds = _boxes_far_apart(n_traj=30)
@@ -338,10 +338,7 @@ def test_pair_locality_keeps_a_relation_local_between_objects_closer_than_any_se
     # without them the boundary falls halfway between the distances seen: items in box1's right
     # half are "in" box2 as well
     assert {g[0].name for g in plain.classifier.true_groundings(near)} == {"box1", "box2"}
-    import tempfile
-    from pathlib import Path
-    with tempfile.TemporaryDirectory() as tmp:
-        local.classifier.save(Path(tmp) / "in.pt")
-        back = LearnedClassifier.load(Path(tmp) / "in.pt")
+    local.classifier.save(tmp_path / "in.pt")
+    back = LearnedClassifier.load(tmp_path / "in.pt")
     assert back.net.locality == (0.3, 0.1)
     assert np.allclose(back.probabilities(near)[1], local.classifier.probabilities(near)[1], atol=1e-6)
