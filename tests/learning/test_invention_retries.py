@@ -216,6 +216,41 @@ def test_a_wrong_hypothesis_gets_no_restarts(monkeypatch: pytest.MonkeyPatch) ->
     assert inv._train_with_retries([trainer], [HELD], CFG)[1]["retrained_with_restarts"] == 0
 
 
+HELD_UNTIL_KICKED = EffectHypothesis(("ball",), (*HELD.effects, ControllerEffect("kick", DEL, (1,))))
+
+
+@pytest.mark.parametrize("where", ["pool", "batch"])
+def test_a_near_miss_that_only_extends_an_accepted_hypothesis_gets_no_restarts(
+        monkeypatch: pytest.MonkeyPatch, where: str) -> None:
+    restarts: list[EffectHypothesis] = []
+
+    def fake(trainer: Trainer, hyps: list[EffectHypothesis]) -> list[TrainResult]:
+        if trainer.config.restart:
+            restarts.extend(hyps)
+        # HELD explains its data; the extension fits its training transitions and narrowly misses
+        return [_result(h, 1e-6, 0.001 if h == HELD else 0.02) for h in hyps]
+
+    monkeypatch.setattr(inv, "train_hypotheses", fake)
+    trainer = Trainer(DatasetIndex(make_dataset(n_traj=4, n_balls=2, steps=4, seed=1)), CFG.train)
+    batch, accepted = ([HELD_UNTIL_KICKED], [HELD]) if where == "pool" else ([HELD, HELD_UNTIL_KICKED], [])
+    counts = inv._train_with_retries([trainer], batch, CFG, accepted=accepted)[1]
+    assert counts["retrained_with_restarts"] == 0 and restarts == []
+    assert counts["retrained_with_weight_decay"] == 1  # the weight-decay retry still runs
+    # the same near miss beside an unrelated accepted hypothesis is restarted
+    counts = inv._train_with_retries([trainer], [HELD_UNTIL_KICKED], CFG, accepted=[ON_THE_RIGHT])[1]
+    assert counts["retrained_with_restarts"] == CFG.retry_restarts and set(restarts) == {HELD_UNTIL_KICKED}
+
+
+def test_extends_compares_effects_in_every_parameter_order() -> None:
+    on = EffectHypothesis(("block", "block"), (ControllerEffect("stack", ADD, (0, 1)),))
+    on_swapped_until_unstack = EffectHypothesis(("block", "block"), (
+        ControllerEffect("stack", ADD, (1, 0)), ControllerEffect("unstack", DEL, (1, 0))))
+    assert inv._extends(on_swapped_until_unstack, [on])
+    assert not inv._extends(on, [on_swapped_until_unstack])
+    assert not inv._extends(on, [on])  # the same effects do not extend
+    assert not inv._extends(HELD_UNTIL_KICKED, [on])  # other types
+
+
 def test_a_restart_draws_other_initial_weights_deterministically() -> None:
     trainer = Trainer(DatasetIndex(make_dataset(n_traj=8, n_balls=2, steps=6, seed=1)), replace(CFG.train, epochs=2))
 

@@ -109,7 +109,12 @@ class InventionConfig:
     # inputs, same options as its best result so far); the lowest validation loss counts. With few
     # demonstrated changes the boundary a head draws depends on its start: Packing's "widen-right
     # adds (right region wide)", 50 demonstrations, seed 1, read from image features: validation
-    # 0.0093 from the seed's own start, 0.0023-0.011 from four others (0: no restarts)
+    # 0.0093 from the seed's own start, 0.0023-0.011 from four others (0: no restarts). A near
+    # miss that only adds effects to an accepted hypothesis over the same types (the accepted one
+    # already explains what they share) gets no restarts: drawing starts until its extra effect
+    # passes accepts a variant the data does not ask for (Satellites, 500 demonstrations, seed 0:
+    # restarts accepted five "move-to adds sees, a reading deletes it" variants at validation
+    # 0.002-0.0047 beside the accepted "move-to adds sees"; 35 trainings instead of 14)
     retry_restarts: int = 3
 
     def __post_init__(self) -> None:
@@ -289,7 +294,8 @@ def invent_predicates(
         t_iter = time.perf_counter()
         room = (None if config.max_trainings is None
                 else config.max_trainings - int(m["classifier_trainings"]) - len(fresh))
-        results, retrained = _train_with_retries(ladder, fresh, config, room)
+        results, retrained = _train_with_retries(ladder, fresh, config, room,
+                                                 accepted=[e.hypothesis for e in pool.entries])
         m["iterations"] = int(m["iterations"]) + 1
         m["classifier_trainings"] = int(m["classifier_trainings"]) + len(results) + sum(retrained.values())
         for k, n in retrained.items():
@@ -425,7 +431,8 @@ def _train_grouped(hypotheses: Sequence[EffectHypothesis], todo: Iterable[int],
 
 
 def _train_with_retries(ladder: Sequence[Trainer], hypotheses: Sequence[EffectHypothesis],
-                        config: InventionConfig, room: int | None = None
+                        config: InventionConfig, room: int | None = None,
+                        accepted: Sequence[EffectHypothesis] = ()
                         ) -> tuple[list[TrainResult], dict[str, int]]:
     """Train ``hypotheses`` with the first trainer of ``ladder``; then, for the complete ones its
     inputs do not explain (training or validation loss not below the threshold: a classifier that
@@ -433,7 +440,8 @@ def _train_with_retries(ladder: Sequence[Trainer], hypotheses: Sequence[EffectHy
     an explanation), with each next trainer that reads more of them (image features, absolute
     positions; ``_trainer_ladder``), keeping a result that explains the data over one that does
     not, else the lower validation loss; then, where a result is a near miss that fits its training
-    transitions, with weight decay, and last from other initial weights (``retry_restarts``). Per
+    transitions, with weight decay, and last from other initial weights (``retry_restarts``) unless
+    it extends a hypothesis already ``accepted`` or accepted in this batch (``_extends``). Per
     hypothesis the first accepted result counts, else the lowest validation loss. At most ``room``
     retrainings in all (None: no cap). Also returns how many retrainings of each kind ran
     (``retrained_with_images``, ``retrained_with_positions`` — those that read absolute positions —,
@@ -484,10 +492,19 @@ def _train_with_retries(ladder: Sequence[Trainer], hypotheses: Sequence[EffectHy
                and made_by[i].config.weight_decay != config.retry_weight_decay],
               _variant_of_best(made_by, weight_decay=config.retry_weight_decay),
               lambda i: "retrained_with_weight_decay")
+    explained = [*accepted, *(r.hypothesis for r in results if r.hypothesis.is_complete and not rejected(r))]
+    extensions = {i for i, r in enumerate(results) if near_miss(r) and _extends(r.hypothesis, explained)}
     for k in range(1, config.retry_restarts + 1):
-        retry([i for i, r in enumerate(results) if near_miss(r)], _variant_of_best(made_by, restart=k),
-              lambda i: "retrained_with_restarts")
+        retry([i for i, r in enumerate(results) if near_miss(r) and i not in extensions],
+              _variant_of_best(made_by, restart=k), lambda i: "retrained_with_restarts")
     return results, counts
+
+
+def _extends(h: EffectHypothesis, others: Iterable[EffectHypothesis]) -> bool:
+    """Whether ``h`` has every effect of one of ``others`` over the same types, and more, in some
+    order of its parameters."""
+    orders = [h.permuted(perm) for perm in permutations(range(h.arity))]
+    return any(o.types == p.types and set(o.effects) < set(p.effects) for o in others for p in orders)
 
 
 @dataclass(frozen=True)
