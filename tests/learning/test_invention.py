@@ -57,7 +57,7 @@ def test_enumerate_prunes_with_data_and_loss(data) -> None:
     # a retraining (without then with positions, or with weight decay) is one training more
     assert m["classifier_trainings"] == 10
     assert len(pool.history) + m["retrained_with_positions"] + m["retrained_with_weight_decay"] + \
-        m["retrained_with_restarts"] == 10
+        m["retrained_without_near_inputs"] + m["retrained_with_restarts"] == 10
     assert prop.tree_size(ctx) > 10
 
 
@@ -65,7 +65,8 @@ def test_invention_recovers_hidden_predicates(full) -> None:
     pool = full
     m = pool.metrics
     assert m["classifier_trainings"] == len(pool.history) + m["retrained_with_positions"] + \
-        m["retrained_with_weight_decay"] + m["retrained_with_restarts"] and len(pool.history) > 0 \
+        m["retrained_with_weight_decay"] + m["retrained_without_near_inputs"] + m["retrained_with_restarts"] \
+        and len(pool.history) > 0 \
         and m["tau_predinv_s"] > 0
     assert m["stop"] == "proposer exhausted"
     assert all(e.hypothesis.is_complete and e.val_loss < CFG.accept_threshold for e in pool.entries)

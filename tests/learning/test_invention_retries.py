@@ -68,7 +68,7 @@ def test_a_one_argument_predicate_reads_no_position_when_a_flag_explains_it() ->
     assert r.val_loss < CFG.accept_threshold
     assert r.classifier.net.absolute_hidden == {"ball": (0,)}  # x unread: "held" is the held flag
     assert counts == {"retrained_with_images": 0, "retrained_with_positions": 0, "retrained_with_weight_decay": 0,
-                      "retrained_with_restarts": 0}
+                      "retrained_without_near_inputs": 0, "retrained_with_restarts": 0}
 
 
 def test_a_one_argument_predicate_gets_its_position_back_when_only_the_position_explains_it() -> None:
@@ -198,13 +198,41 @@ def test_restarts_retry_a_near_miss_from_other_initial_weights_until_one_is_acce
 
     monkeypatch.setattr(inv, "train_hypotheses", fake)
     trainer = Trainer(DatasetIndex(make_dataset(n_traj=4, n_balls=2, steps=4, seed=1)), CFG.train)
-    [r], counts = inv._train_with_retries([trainer], [HELD], CFG)
+    cfg = replace(CFG, retry_without_near_inputs=False)
+    [r], counts = inv._train_with_retries([trainer], [HELD], cfg)
     # the second restart is accepted, so the third never runs
     assert calls == [(0.0, 0), (CFG.retry_weight_decay, 0), (0.0, 1), (0.0, 2)]
     assert counts["retrained_with_restarts"] == 2 and math.isclose(r.val_loss, 0.003)
     calls.clear()
-    [r], counts = inv._train_with_retries([trainer], [HELD], replace(CFG, retry_restarts=0))
+    [r], counts = inv._train_with_retries([trainer], [HELD], replace(cfg, retry_restarts=0))
     assert counts["retrained_with_restarts"] == 0 and calls == [(0.0, 0), (CFG.retry_weight_decay, 0)]
+
+
+def test_a_near_miss_that_weight_decay_does_not_rescue_is_trained_without_the_near_inputs(
+        monkeypatch: pytest.MonkeyPatch) -> None:
+    calls: list[tuple[float, bool, int]] = []
+
+    def fake(trainer: Trainer, hyps: list[EffectHypothesis]) -> list[TrainResult]:
+        c = trainer.config
+        calls.append((c.weight_decay, bool(c.pair_locality), c.restart))
+        # with weight decay and without the near inputs it passes; every other variant narrowly misses
+        val = 0.003 if c.weight_decay > 0 and not c.pair_locality else 0.02 if c.weight_decay == 0 else 0.006
+        return [_result(h, 1e-6, val) for h in hyps]
+
+    monkeypatch.setattr(inv, "train_hypotheses", fake)
+    trainer = Trainer(DatasetIndex(make_dataset(n_traj=4, n_balls=2, steps=4, seed=1)), CFG.train)
+    assert CFG.train.pair_locality
+    [r], counts = inv._train_with_retries([trainer], [HELD], CFG)
+    wd = CFG.retry_weight_decay
+    # it keeps the weight decay of its best result so far; accepted, so no restart runs
+    assert calls == [(0.0, True, 0), (wd, True, 0), (wd, False, 0)]
+    assert counts["retrained_without_near_inputs"] == 1 and counts["retrained_with_restarts"] == 0
+    assert math.isclose(r.val_loss, 0.003)
+    calls.clear()
+    no_near = Trainer(DatasetIndex(make_dataset(n_traj=4, n_balls=2, steps=4, seed=1)),
+                      replace(CFG.train, pair_locality=()))
+    counts = inv._train_with_retries([no_near], [HELD], CFG)[1]
+    assert counts["retrained_without_near_inputs"] == 0  # nothing to leave out
 
 
 def test_a_wrong_hypothesis_gets_no_restarts(monkeypatch: pytest.MonkeyPatch) -> None:

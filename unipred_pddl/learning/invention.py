@@ -104,6 +104,12 @@ class InventionConfig:
     # 0.0027 / 0.014 / 0.022 without weight decay, 0.00045 / 0.0022 / 0.0032 with 3e-4)
     retry_weight_decay: float = 3e-4
     retry_band: float = 10.0
+    # a near miss of that kind still rejected after the weight-decay retry, whose classifier read the
+    # near inputs of its pair differences (TrainConfig.pair_locality), is trained once more without
+    # them: they let a head draw a boundary tighter around the training positives than the data
+    # asks for (Satellites' exclusive sees, 500 demonstrations, seed 2: validation 0.0050 with them
+    # and weight decay, 0.0032 without)
+    retry_without_near_inputs: bool = True
     # a near miss of that kind still rejected after the weight-decay retry is trained up to this many
     # times more, each from other initial weights and another minibatch order (same split, same
     # inputs, same options as its best result so far); the lowest validation loss counts. With few
@@ -440,19 +446,20 @@ def _train_with_retries(ladder: Sequence[Trainer], hypotheses: Sequence[EffectHy
     an explanation), with each next trainer that reads more of them (image features, absolute
     positions; ``_trainer_ladder``), keeping a result that explains the data over one that does
     not, else the lower validation loss; then, where a result is a near miss that fits its training
-    transitions, with weight decay, and last from other initial weights (``retry_restarts``) unless
+    transitions, with weight decay, then without the near inputs of its pair differences
+    (``retry_without_near_inputs``), and last from other initial weights (``retry_restarts``) unless
     it extends a hypothesis already ``accepted`` or accepted in this batch (``_extends``). Per
     hypothesis the first accepted result counts, else the lowest validation loss. At most ``room``
     retrainings in all (None: no cap). Also returns how many retrainings of each kind ran
     (``retrained_with_images``, ``retrained_with_positions`` — those that read absolute positions —,
-    ``retrained_with_weight_decay``, ``retrained_with_restarts``)."""
+    ``retrained_with_weight_decay``, ``retrained_without_near_inputs``, ``retrained_with_restarts``)."""
     rungs = [_rungs_for(ladder, h.types) for h in hypotheses]
     firsts = [r[0] for r in rungs]
     first_results = {i: r for i, r, _ in _train_grouped(hypotheses, range(len(hypotheses)), firsts.__getitem__)}
     results = [first_results[i] for i in range(len(hypotheses))]
     made_by = list(firsts)
     counts = {"retrained_with_images": 0, "retrained_with_positions": 0, "retrained_with_weight_decay": 0,
-              "retrained_with_restarts": 0}
+              "retrained_without_near_inputs": 0, "retrained_with_restarts": 0}
 
     def rejected(r: TrainResult) -> bool:
         return r.hypothesis.is_complete and not r.val_loss < config.accept_threshold
@@ -494,6 +501,9 @@ def _train_with_retries(ladder: Sequence[Trainer], hypotheses: Sequence[EffectHy
               lambda i: "retrained_with_weight_decay")
     explained = [*accepted, *(r.hypothesis for r in results if r.hypothesis.is_complete and not rejected(r))]
     extensions = {i for i, r in enumerate(results) if near_miss(r) and _extends(r.hypothesis, explained)}
+    if config.retry_without_near_inputs:
+        retry([i for i, r in enumerate(results) if near_miss(r) and made_by[i].config.pair_locality],
+              _variant_of_best(made_by, pair_locality=()), lambda i: "retrained_without_near_inputs")
     for k in range(1, config.retry_restarts + 1):
         retry([i for i, r in enumerate(results) if near_miss(r) and i not in extensions],
               _variant_of_best(made_by, restart=k), lambda i: "retrained_with_restarts")
