@@ -118,9 +118,9 @@ class InventionConfig:
     # 0.0093 from the seed's own start, 0.0023-0.011 from four others (0: no restarts). A near
     # miss that only adds effects to an accepted hypothesis over the same types (the accepted one
     # already explains what they share) gets no restarts: drawing starts until its extra effect
-    # passes accepts a variant the data does not ask for (Satellites, 500 demonstrations, seed 0:
-    # restarts accepted five "move-to adds sees, a reading deletes it" variants at validation
-    # 0.002-0.0047 beside the accepted "move-to adds sees"; 35 trainings instead of 14)
+    # passes would accept a variant the data does not ask for (Satellites, 500 demonstrations,
+    # seed 0: 7 of 35 trainings were restarts of "move-to adds sees, a reading deletes it" variants
+    # beside the accepted "move-to adds sees"; without them the pool is the same)
     retry_restarts: int = 3
 
     def __post_init__(self) -> None:
