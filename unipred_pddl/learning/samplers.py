@@ -17,8 +17,8 @@ its own learned weight and standard deviation, not conditioned on the state. Off
 state cannot memorise a demonstration each, which a mixture whose every part depends on the state
 does with a few hundred pairs (held-out NLL worse than the single Gaussian's). The mixture replaces
 the single Gaussian only where it explains held-out demonstrations better by ``mixture_margin``
-nats per pair (``SamplerConfig.components``). A mixture's "mean" proposal is the mean of its
-heaviest component.
+nats per pair (``SamplerConfig.components``). A mixture's "mean" proposal is the mean of the
+component that is likeliest under the whole mixture.
 
 Parameters named like features of one of the controller's arguments (``x``, ``y`` of a ``move-to``
 whose target has ``x``, ``y``) may be where to go *relative to* that argument: a spot 1-3 units from
@@ -194,8 +194,8 @@ class ParamSampler:
 
     def propose(self, state: State, objects: Sequence[Object | str], rng: np.random.Generator,
                 attempt: int) -> np.ndarray:
-        """The ``attempt``-th proposal of a refinement step: the conditional mean (a mixture's:
-        its heaviest component's), then the marginal mean, then draws."""
+        """The ``attempt``-th proposal of a refinement step: the conditional mean (a mixture's: see
+        ``_forward``), then the marginal mean, then draws."""
         if self.spec.params.dim == 0:
             return np.zeros(0)
         if attempt == 0:
@@ -287,35 +287,25 @@ def _train_net(x: np.ndarray, u: np.ndarray, d: int, config: SamplerConfig, k: i
                for p, t in net[m].named_parameters()}
         return {**out, **{key: t.detach().numpy().astype(np.float64).copy() for key, t in (mix or {}).items()}}
 
+    def nll_of(x_in: Any, u_in: Any) -> Any:
+        h = torch.relu(net["l2"](torch.relu(net["l1"](x_in))))
+        return _nll(net["out"](h), mix, u_in, d, log_min)
+
+    xv, uv = ((torch.as_tensor(held_out[0], dtype=torch.float32), torch.as_tensor(held_out[1], dtype=torch.float32))
+              if held_out is not None else (None, None))
     steps = config.epochs if epochs is None else epochs
     best: tuple[dict[str, np.ndarray], int, float] | None = None
     for step in range(1, steps + 1):
-        h = torch.relu(net["l1"](xt))
-        h = torch.relu(net["l2"](h))
-        nll = _nll(net["out"](h), mix, ut, d, log_min).mean() / d
+        nll = nll_of(xt, ut).mean() / d
         opt.zero_grad()
         nll.backward()
         opt.step()
-        if held_out is not None and (step % max(1, config.check_every) == 0 or step == steps):
-            w = weights()
-            v = _held_out_nll(w, held_out[0], held_out[1], d, config)
+        if xv is not None and (step % max(1, config.check_every) == 0 or step == steps):
+            with torch.no_grad():
+                v = float(nll_of(xv, uv).mean())
             if best is None or v < best[2]:
-                best = (w, step, v)
+                best = (weights(), step, v)  # copied only when it is the best so far
     return best if best is not None else (weights(), steps, float("nan"))
-
-
-def _held_out_nll(weights: Mapping[str, np.ndarray], x: np.ndarray, u: np.ndarray, d: int,
-                  config: SamplerConfig) -> float:
-    """The mean NLL per pair of held-out ``(x, u)`` (``x`` already standardised) under a trained net."""
-    import torch
-
-    w = {key: torch.as_tensor(v, dtype=torch.float32) for key, v in weights.items()}
-    mix = {key: v for key, v in w.items() if key.startswith("mix.")} or None
-    with torch.no_grad():
-        h = torch.relu(torch.as_tensor(x, dtype=torch.float32) @ w["l1.weight"].T + w["l1.bias"])
-        h = torch.relu(h @ w["l2.weight"].T + w["l2.bias"])
-        out = h @ w["out.weight"].T + w["out.bias"]
-        return float(_nll(out, mix, torch.as_tensor(u, dtype=torch.float32), d, float(np.log(config.min_std))).mean())
 
 
 def fit_sampler(spec: ControllerSpec, x: np.ndarray, y: np.ndarray, config: SamplerConfig,
