@@ -342,3 +342,52 @@ def test_pair_locality_keeps_a_relation_local_between_objects_closer_than_any_se
     back = LearnedClassifier.load(tmp_path / "in.pt")
     assert back.net.locality == (0.3, 0.1)
     assert np.allclose(back.probabilities(near)[1], local.classifier.probabilities(near)[1], atol=1e-6)
+
+
+LAMP = Type("lamp", ("object",), ("switch", "dust", "warm"))
+LIT = EffectHypothesis(("lamp",), (ControllerEffect("switch-on", ADD, (0,)), ControllerEffect("switch-off", DEL, (0,))))
+
+
+def _lamp_world(n_traj: int = 24, steps: int = 8, seed: int = 0) -> Dataset:
+    """``switch-on`` / ``switch-off`` set a lamp's switch; ``warm`` is below 0.5 whenever the lamp
+    is on and anything while it is off (no demonstration shows a warm lit lamp), and ``dust`` is
+    noise. Whether it is lit is the switch."""
+    rng = np.random.default_rng(seed)
+    fn = {"lamp": LAMP.feature_names}
+    trajs = []
+    for _ in range(n_traj):
+        lamps = tuple(Object(f"l{i}", ("lamp",)) for i in range(2))
+        vals = {o.name: [0.0, float(rng.uniform()), 0.0] for o in lamps}
+        states = [State(lamps, {k: np.asarray(v, np.float32) for k, v in vals.items()}, fn)]
+        actions = []
+        for _ in range(steps):
+            o = str(rng.choice([x.name for x in lamps]))
+            on = vals[o][0] < 0.5
+            actions.append(Action("switch-on" if on else "switch-off", (o,)))
+            vals[o] = [float(on), float(rng.uniform()), float(rng.uniform(0.0, 0.5 if on else 1.0))]
+            states.append(State(lamps, {k: np.asarray(v, np.float32) for k, v in vals.items()}, fn))
+        trajs.append(Trajectory(lamps, tuple(states), tuple(actions), ()))
+    return Dataset("lamps", (LAMP,), trajs, (ControllerSpec("switch-on", ("lamp",)),
+                                                ControllerSpec("switch-off", ("lamp",))))
+
+
+def test_input_sparsity_drops_an_input_the_labels_do_not_need() -> None:
+    """Without the group lasso the classifier reads ``warm`` and ``dust`` too (their columns keep
+    their weights), so a warm lit lamp, never demonstrated, is anybody's guess; with it their
+    columns go to zero and the switch alone decides."""
+    index = DatasetIndex(_lamp_world(n_traj=64))
+    lamps = (Object("l0", ("lamp",)), Object("l1", ("lamp",)))
+    # l0 on and warm (never demonstrated), l1 off and warm
+    probe = State(lamps, {"l0": np.asarray([1.0, 0.5, 1.0], np.float32), "l1": np.asarray([0.0, 0.5, 1.0], np.float32)},
+                  {"lamp": LAMP.feature_names})
+    norms = {}
+    for lam in (0.0, 1e-5):
+        (res,) = train_hypotheses(Trainer(index, TrainConfig(epochs=100, seed=1, input_sparsity=lam)), [LIT])
+        assert res.val_loss < 0.005
+        norms[lam] = res.classifier.net.head[0].weight.detach().norm(dim=0).numpy()
+        if lam > 0:
+            assert {o.name for (o,) in res.classifier.true_groundings(probe)} == {"l0"}
+    switch, dust, warm = (LAMP.feature_names.index(n) for n in ("switch", "dust", "warm"))
+    assert norms[0.0][warm] > 0.5 and norms[0.0][dust] > 0.5  # read without the penalty
+    assert norms[1e-5][warm] < 0.05 * norms[1e-5][switch] and norms[1e-5][dust] < 0.05 * norms[1e-5][switch]
+    assert norms[1e-5][switch] > 0.02  # the input that decides stays

@@ -32,7 +32,7 @@ import time
 from collections.abc import Iterable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field, replace
 from pathlib import Path
-from typing import Any
+from typing import Any, cast
 
 import numpy as np
 import torch
@@ -67,6 +67,13 @@ class TrainConfig:
     batch_transitions: int = 32  # transitions per minibatch
     lr: float = 3e-3  # Adam learning rate
     weight_decay: float = 0.0  # Adam weight decay
+    # group lasso on the head's inputs: this weight (per training transition) times the sum over
+    # input columns of the L2 norm of the first layer's weights on that column, for the columns of
+    # named features and the pair and pose inputs built from them (embedding dimensions of point
+    # sets and images are not single quantities of the world and are left alone). An input the
+    # labels do not need is driven to zero, so the classifier does not read it where the
+    # demonstrations never varied it together with the inputs that matter (0: off)
+    input_sparsity: float = 1e-5
     hidden: tuple[int, ...] = (64, 64)  # hidden layer widths of the MLP head
     val_fraction: float = 0.2  # share of trajectories held out for the validation loss
     seed: int = 0  # initial weights, minibatch order and the split (set from the run seed)
@@ -210,6 +217,13 @@ class PredicateNet(nn.Module):
             layers += [nn.Linear(a, b), nn.ReLU()]
         layers.append(nn.Linear(dims[-1], 1))
         self.head = nn.Sequential(*layers)
+
+    def named_inputs(self) -> torch.Tensor:
+        """Per column of the head's input, whether it is a named feature or a pair or pose input
+        built from named features (bool), not an embedding dimension of a point set or image."""
+        parts = [cast(FeatureExtractor, self.extractors[self.slot[t]]).named_columns() for t in self.arg_types]
+        n_rest = cast(nn.Linear, self.head[0]).in_features - sum(len(p) for p in parts)
+        return torch.as_tensor(np.concatenate([*parts, np.ones(n_rest, bool)]))
 
     def _without_absolute(self, t: str, inputs: Mapping[str, torch.Tensor]) -> Mapping[str, torch.Tensor]:
         """The extractor's inputs of type ``t``: its hidden columns set to their standardisation mean,
@@ -463,6 +477,11 @@ def _losses(forward: Any, trainer: Trainer, prep: _Prepared, t_all: torch.Tensor
     return total
 
 
+def _column_norms(weight: torch.Tensor) -> torch.Tensor:
+    """Sum over input columns (last axis) of the L2 norm of each column's weights (smoothed at 0)."""
+    return torch.sqrt(torch.square(weight).sum(dim=-2) + 1e-12).sum()
+
+
 def _train_group(trainer: Trainer, hyps: Sequence[EffectHypothesis], stacked: bool) -> list[TrainResult]:
     cfg = trainer.config
     torch.set_num_threads(cfg.threads)
@@ -495,6 +514,10 @@ def _train_group(trainer: Trainer, hyps: Sequence[EffectHypothesis], stacked: bo
             return nets[0](x, i).unsqueeze(0)
 
         opts = [torch.optim.Adam(nets[0].parameters(), lr=cfg.lr, weight_decay=cfg.weight_decay)]
+    # the head's first layer, [hypotheses, hidden, inputs] (stacked) or [hidden, inputs], and the
+    # inputs the group lasso weighs (named features and what is built from them)
+    first_layer = cast(torch.Tensor, params["head.0.weight"] if stacked else nets[0].head[0].weight)
+    sparse = nets[0].named_inputs()
     rng = np.random.default_rng(_seed_of(cfg.seed, list(hyps[0].types), "order", *_restart_salt(cfg)))
     train_ids = trainer.train_ids
     n_train = train_ids.shape[0]
@@ -510,6 +533,8 @@ def _train_group(trainer: Trainer, hyps: Sequence[EffectHypothesis], stacked: bo
             r = rows.shape[0]
             lt = per_transition_loss(z[:, :r], z[:, r:], t_all[:, rows], torch.as_tensor(seg), tr.shape[0], cfg.loss)
             loss = (lt * w_tr[:, tr]).sum() * (n_train / tr.shape[0])
+            if cfg.input_sparsity > 0:
+                loss = loss + cfg.input_sparsity * n_train * _column_norms(first_layer[..., sparse])
             for o in opts:
                 o.zero_grad()
             loss.backward()

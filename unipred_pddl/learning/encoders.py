@@ -93,6 +93,14 @@ class FeatureExtractor(nn.Module):
     def forward(self, inputs: Mapping[str, torch.Tensor]) -> torch.Tensor:  # pragma: no cover - abstract
         raise NotImplementedError
 
+    def named_columns(self) -> np.ndarray:
+        """Per output column, whether it is one named feature (standardised) rather than a
+        learned or frozen embedding dimension (bool [out_dim])."""
+        return np.zeros(self.out_dim, bool)
+
+    def _embedding_then_features(self, emb_dim: int) -> np.ndarray:
+        return np.arange(self.out_dim) >= emb_dim
+
 
 class _Standardise(nn.Module):
     mean: torch.Tensor
@@ -135,6 +143,11 @@ class VectorEncoder(FeatureExtractor):
             self.out_dim = int(np.asarray(keep, bool).sum()) + int(basis.shape[0])
         else:
             self.out_dim = int(np.asarray(mean).shape[0])
+
+    def named_columns(self) -> np.ndarray:
+        if not self.projected:
+            return np.ones(self.out_dim, bool)
+        return np.arange(self.out_dim) < int(self.keep.sum())
 
     def forward(self, inputs: Mapping[str, torch.Tensor]) -> torch.Tensor:
         z = self.norm(inputs["features"])
@@ -192,7 +205,11 @@ class PointNetEncoder(FeatureExtractor):
         self.point_mlp = nn.Sequential(nn.Linear(2, hidden), nn.ReLU(), nn.Linear(hidden, out_dim), nn.ReLU())
         self.post = nn.Linear(out_dim, out_dim)
         self.fnorm = None if feature_mean is None else _Standardise(feature_mean, _given(feature_std))
+        self.embedding_dim = out_dim
         self.out_dim = out_dim + (0 if feature_mean is None else int(np.asarray(feature_mean).shape[0]))
+
+    def named_columns(self) -> np.ndarray:
+        return self._embedding_then_features(self.embedding_dim)
 
     def forward(self, inputs: Mapping[str, torch.Tensor]) -> torch.Tensor:
         pts = inputs["points"]
@@ -228,7 +245,11 @@ class CropCNNEncoder(FeatureExtractor):
         )
         self.head = nn.Linear(hidden, out_dim)
         self.fnorm = None if feature_mean is None else _Standardise(feature_mean, _given(feature_std))
+        self.embedding_dim = out_dim
         self.out_dim = out_dim + (0 if feature_mean is None else int(np.asarray(feature_mean).shape[0]))
+
+    def named_columns(self) -> np.ndarray:
+        return self._embedding_then_features(self.embedding_dim)
 
     def forward(self, inputs: Mapping[str, torch.Tensor]) -> torch.Tensor:
         h = self.conv(inputs["crops"] - 0.5).mean(dim=(-2, -1))
