@@ -43,13 +43,14 @@ def test_batched_training_equals_sequential(toy: tuple) -> None:
     # absolute positions kept: with them hidden, "holding" is read off the held flag alone and is
     # learned in a few epochs, after which Adam amplifies float noise of ~0 gradients; the pose test
     # below checks the same equivalence with positions hidden. The near inputs of the pair
-    # differences (exp of a difference's square) add more near-zero gradients: the losses agree with
-    # them too, the weight-by-weight check is made without them
+    # differences (exp of a difference's square) add more near-zero gradients, and so does the group
+    # lasso (the gradient of a column norm near 0 is its sign): the losses agree with them too, the
+    # weight-by-weight check is made without them
     cfg = TrainConfig(epochs=15, seed=3, relative_positions=False)
     for b, s in zip(train_hypotheses(Trainer(index, cfg), [HOLDING, WRONG]),
                     train_sequential(Trainer(index, cfg), [HOLDING, WRONG]), strict=True):
         assert b.val_loss == pytest.approx(s.val_loss, rel=1e-4, abs=1e-6)
-    cfg = replace(cfg, pair_locality=())
+    cfg = replace(cfg, pair_locality=(), input_sparsity=0.0)
     hyps = [HOLDING, ONLY_ADD, WRONG, HOLDING.with_scope(("pick", "place"))]
     batched = train_hypotheses(Trainer(index, cfg), hyps)
     seq = train_sequential(Trainer(index, cfg), hyps)

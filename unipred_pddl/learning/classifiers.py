@@ -68,12 +68,12 @@ class TrainConfig:
     lr: float = 3e-3  # Adam learning rate
     weight_decay: float = 0.0  # Adam weight decay
     # group lasso on the head's inputs: this weight (per training transition) times the sum over
-    # input columns of the L2 norm of the first layer's weights on that column, for the columns of
-    # named features and the pair and pose inputs built from them (embedding dimensions of point
-    # sets and images are not single quantities of the world and are left alone). An input the
-    # labels do not need is driven to zero, so the classifier does not read it where the
-    # demonstrations never varied it together with the inputs that matter (0: off)
-    input_sparsity: float = 1e-5
+    # input columns of the L2 norm of the first layer's weights on that column. An input the labels
+    # do not need is driven to zero, so the classifier does not read it where the demonstrations
+    # never varied it together with the inputs that matter. Only for a classifier whose inputs are
+    # all named features and the pair and pose inputs built from them: an embedding dimension of a
+    # point set or image is no single quantity of the world (0: off)
+    input_sparsity: float = 0.0
     hidden: tuple[int, ...] = (64, 64)  # hidden layer widths of the MLP head
     val_fraction: float = 0.2  # share of trajectories held out for the validation loss
     seed: int = 0  # initial weights, minibatch order and the split (set from the run seed)
@@ -514,10 +514,11 @@ def _train_group(trainer: Trainer, hyps: Sequence[EffectHypothesis], stacked: bo
             return nets[0](x, i).unsqueeze(0)
 
         opts = [torch.optim.Adam(nets[0].parameters(), lr=cfg.lr, weight_decay=cfg.weight_decay)]
-    # the head's first layer, [hypotheses, hidden, inputs] (stacked) or [hidden, inputs], and the
-    # inputs the group lasso weighs (named features and what is built from them)
+    # the head's first layer, [hypotheses, hidden, inputs] (stacked) or [hidden, inputs]; the group
+    # lasso weighs it only when every input is a named quantity (a penalty on the named inputs alone
+    # would push the classifier onto the embedding of its point set or image)
     first_layer = cast(torch.Tensor, params["head.0.weight"] if stacked else nets[0].head[0].weight)
-    sparse = nets[0].named_inputs()
+    lasso = cfg.input_sparsity if bool(nets[0].named_inputs().all()) else 0.0
     rng = np.random.default_rng(_seed_of(cfg.seed, list(hyps[0].types), "order", *_restart_salt(cfg)))
     train_ids = trainer.train_ids
     n_train = train_ids.shape[0]
@@ -533,8 +534,8 @@ def _train_group(trainer: Trainer, hyps: Sequence[EffectHypothesis], stacked: bo
             r = rows.shape[0]
             lt = per_transition_loss(z[:, :r], z[:, r:], t_all[:, rows], torch.as_tensor(seg), tr.shape[0], cfg.loss)
             loss = (lt * w_tr[:, tr]).sum() * (n_train / tr.shape[0])
-            if cfg.input_sparsity > 0:
-                loss = loss + cfg.input_sparsity * n_train * _column_norms(first_layer[..., sparse])
+            if lasso > 0:
+                loss = loss + lasso * n_train * _column_norms(first_layer)
             for o in opts:
                 o.zero_grad()
             loss.backward()
