@@ -384,7 +384,7 @@ def test_input_sparsity_drops_an_input_the_labels_do_not_need() -> None:
     norms = {}
     for lam in (0.0, 1e-5):
         (res,) = train_hypotheses(Trainer(index, TrainConfig(epochs=100, seed=1, input_sparsity=lam)), [LIT])
-        assert res.val_loss < 0.005
+        assert res.val_loss < 0.005 and res.classifier.net.named_inputs_only
         norms[lam] = res.classifier.net.head[0].weight.detach().norm(dim=0).numpy()
         if lam > 0:
             assert {o.name for (o,) in res.classifier.true_groundings(probe)} == {"l0"}

@@ -127,3 +127,16 @@ def test_a_builtin_classifier_with_components_saves_and_loads(rich: DatasetIndex
     back = LearnedClassifier.load(tmp_path / "c.pt")
     s = rich.dataset.trajectories[0].states[3]
     assert np.allclose(back.probabilities(s)[1], r.classifier.probabilities(s)[1], atol=1e-6)
+
+
+def test_only_plain_vector_encoders_count_as_named_inputs() -> None:
+    """The group lasso of ``TrainConfig.input_sparsity`` weighs a classifier only when every input
+    is a named feature: plain standardised features are; point-set, crop and projected image
+    embeddings are not."""
+    from unipred_pddl.learning.encoders import CropCNNEncoder, PointNetEncoder, VectorEncoder
+
+    assert VectorEncoder(np.zeros(3), np.ones(3)).named_only
+    projected = VectorEncoder(np.zeros(4), np.ones(4), keep=np.array([1, 1, 0, 0], bool), basis=np.ones((1, 4)))
+    assert not projected.named_only
+    assert not PointNetEncoder(np.zeros(2), np.ones(2)).named_only
+    assert not CropCNNEncoder().named_only

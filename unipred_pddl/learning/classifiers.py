@@ -218,12 +218,11 @@ class PredicateNet(nn.Module):
         layers.append(nn.Linear(dims[-1], 1))
         self.head = nn.Sequential(*layers)
 
-    def named_inputs(self) -> torch.Tensor:
-        """Per column of the head's input, whether it is a named feature or a pair or pose input
-        built from named features (bool), not an embedding dimension of a point set or image."""
-        parts = [cast(FeatureExtractor, self.extractors[self.slot[t]]).named_columns() for t in self.arg_types]
-        n_rest = cast(nn.Linear, self.head[0]).in_features - sum(len(p) for p in parts)
-        return torch.as_tensor(np.concatenate([*parts, np.ones(n_rest, bool)]))
+    @property
+    def named_inputs_only(self) -> bool:
+        """Whether every input of the head is a named feature or a pair or pose input built from
+        named features (no embedding dimension of a point set or image)."""
+        return all(cast(FeatureExtractor, e).named_only for e in self.extractors.values())
 
     def _without_absolute(self, t: str, inputs: Mapping[str, torch.Tensor]) -> Mapping[str, torch.Tensor]:
         """The extractor's inputs of type ``t``: its hidden columns set to their standardisation mean,
@@ -518,7 +517,7 @@ def _train_group(trainer: Trainer, hyps: Sequence[EffectHypothesis], stacked: bo
     # lasso weighs it only when every input is a named quantity (a penalty on the named inputs alone
     # would push the classifier onto the embedding of its point set or image)
     first_layer = cast(torch.Tensor, params["head.0.weight"] if stacked else nets[0].head[0].weight)
-    lasso = cfg.input_sparsity if bool(nets[0].named_inputs().all()) else 0.0
+    lasso = cfg.input_sparsity if nets[0].named_inputs_only else 0.0
     rng = np.random.default_rng(_seed_of(cfg.seed, list(hyps[0].types), "order", *_restart_salt(cfg)))
     train_ids = trainer.train_ids
     n_train = train_ids.shape[0]

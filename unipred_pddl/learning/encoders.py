@@ -89,17 +89,11 @@ class FeatureExtractor(nn.Module):
 
     out_dim: int
     needs: tuple[str, ...] = ("features",)
+    # every output column is one named feature (standardised), no embedding dimension
+    named_only: bool = False
 
     def forward(self, inputs: Mapping[str, torch.Tensor]) -> torch.Tensor:  # pragma: no cover - abstract
         raise NotImplementedError
-
-    def named_columns(self) -> np.ndarray:
-        """Per output column, whether it is one named feature (standardised) rather than a
-        learned or frozen embedding dimension (bool [out_dim])."""
-        return np.zeros(self.out_dim, bool)
-
-    def _embedding_then_features(self, emb_dim: int) -> np.ndarray:
-        return np.arange(self.out_dim) >= emb_dim
 
 
 class _Standardise(nn.Module):
@@ -136,6 +130,7 @@ class VectorEncoder(FeatureExtractor):
         super().__init__()
         self.norm = _Standardise(mean, std)
         self.projected = basis is not None
+        self.named_only = not self.projected
         if basis is not None:
             self.register_buffer("keep", torch.as_tensor(np.asarray(keep, bool)))
             self.register_buffer("basis", torch.as_tensor(np.asarray(basis, np.float32)))
@@ -143,11 +138,6 @@ class VectorEncoder(FeatureExtractor):
             self.out_dim = int(np.asarray(keep, bool).sum()) + int(basis.shape[0])
         else:
             self.out_dim = int(np.asarray(mean).shape[0])
-
-    def named_columns(self) -> np.ndarray:
-        if not self.projected:
-            return np.ones(self.out_dim, bool)
-        return np.arange(self.out_dim) < int(self.keep.sum())
 
     def forward(self, inputs: Mapping[str, torch.Tensor]) -> torch.Tensor:
         z = self.norm(inputs["features"])
@@ -205,11 +195,7 @@ class PointNetEncoder(FeatureExtractor):
         self.point_mlp = nn.Sequential(nn.Linear(2, hidden), nn.ReLU(), nn.Linear(hidden, out_dim), nn.ReLU())
         self.post = nn.Linear(out_dim, out_dim)
         self.fnorm = None if feature_mean is None else _Standardise(feature_mean, _given(feature_std))
-        self.embedding_dim = out_dim
         self.out_dim = out_dim + (0 if feature_mean is None else int(np.asarray(feature_mean).shape[0]))
-
-    def named_columns(self) -> np.ndarray:
-        return self._embedding_then_features(self.embedding_dim)
 
     def forward(self, inputs: Mapping[str, torch.Tensor]) -> torch.Tensor:
         pts = inputs["points"]
@@ -245,11 +231,7 @@ class CropCNNEncoder(FeatureExtractor):
         )
         self.head = nn.Linear(hidden, out_dim)
         self.fnorm = None if feature_mean is None else _Standardise(feature_mean, _given(feature_std))
-        self.embedding_dim = out_dim
         self.out_dim = out_dim + (0 if feature_mean is None else int(np.asarray(feature_mean).shape[0]))
-
-    def named_columns(self) -> np.ndarray:
-        return self._embedding_then_features(self.embedding_dim)
 
     def forward(self, inputs: Mapping[str, torch.Tensor]) -> torch.Tensor:
         h = self.conv(inputs["crops"] - 0.5).mean(dim=(-2, -1))
