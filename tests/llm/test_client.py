@@ -61,8 +61,9 @@ def test_429_then_success_respects_retry_after() -> None:
 
 def test_timeout_is_retried_with_backoff() -> None:
     sleeps: list[float] = []
-    with FakeChatServer([Reply("late", delay_s=0.6), Reply("on time")]) as srv:
-        c = make_client(srv.url, sleeps=sleeps, timeout_s=0.2)
+    # the late reply waits far past the deadline; the deadline leaves a loaded machine room to answer the retry
+    with FakeChatServer([Reply("late", delay_s=3.0), Reply("on time")]) as srv:
+        c = make_client(srv.url, sleeps=sleeps, timeout_s=0.6)
         r = c.complete(MSG)
     assert r.text == "on time" and sleeps == [0.01]
 

@@ -45,7 +45,7 @@ REFINE_BUSY = """Looking at the scores, move should not change it:
 ```"""
 SCRIPT = [
     Reply("I am not sure what you mean."),  # completion 1: garbage
-    Reply("late", delay_s=0.8),  # completion 2: a timeout ...
+    Reply("late", delay_s=3.0),  # completion 2: a timeout ...
     Reply("slow down", status=429, headers={"Retry-After": "0"}),  # ... then a 429 ...
     Reply(COMPLETION),  # ... then prose-wrapped, truncated PDDL with bad predicates
     Reply(REFINE_BUSY),  # refinement of the worst seed
@@ -59,7 +59,7 @@ def invention_config() -> InventionConfig:
 
 
 def run_llm(url: str, folder: Path) -> tuple[PredicatePool, LLMProposer]:
-    cfg = LLMConfig(url, "scripted", api_key_env="LOOP_KEY", timeout_s=0.3, max_retries=3, backoff_s=0.0,
+    cfg = LLMConfig(url, "scripted", api_key_env="LOOP_KEY", timeout_s=1.0, max_retries=3, backoff_s=0.0,
                     max_calls=MAX_CALLS)
     client = OpenAICompatibleClient(cfg, Recorder(folder / "llm_calls.jsonl"), environ={"LOOP_KEY": KEY},
                                     sleep=lambda s: None)

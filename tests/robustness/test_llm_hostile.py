@@ -47,7 +47,9 @@ MSG = [ChatMessage("user", "complete the domain")]
 DEEP = 10**5
 def client(url: str, tmp: Path | None = None, sleeps: list[float] | None = None,
            **kw: Any) -> OpenAICompatibleClient:
-    options: dict[str, Any] = {"timeout_s": 0.5, "max_retries": 0, "backoff_s": 0.01, **kw}
+    # a try's deadline far above a loopback reply on a loaded machine (two test suites on two cores
+    # once took over 0.5 s); the deadline tests set their own
+    options: dict[str, Any] = {"timeout_s": 5.0, "max_retries": 0, "backoff_s": 0.01, **kw}
     rec = Recorder(tmp / "llm_calls.jsonl") if tmp is not None else None
     return OpenAICompatibleClient(LLMConfig(url, "hostile-test", **options), rec, environ={},
                                   sleep=sleeps.append if sleeps is not None else (lambda s: None))
@@ -70,7 +72,7 @@ def fail(c: OpenAICompatibleClient) -> LLMError:
 
 def test_a_trickling_server_cannot_extend_the_deadline_of_a_try(tmp_path: Path) -> None:
     with FakeChatServer([Reply("hello there", trickle_s=0.05)] * 2) as srv:  # ~10 s for the whole body
-        c = client(srv.url, tmp_path, max_retries=1)
+        c = client(srv.url, tmp_path, timeout_s=0.5, max_retries=1)
         t0 = time.monotonic()
         err = fail(c)
         took = time.monotonic() - t0
