@@ -19,7 +19,7 @@ from typing import TYPE_CHECKING, Any, Literal
 import numpy as np
 
 from unipred_pddl.data import Action, Dataset, DemoSource, State, Trajectory
-from unipred_pddl.logic import And, Domain, GroundAtom, Object, Predicate, PredicateKind, Problem, Task
+from unipred_pddl.logic import And, Domain, GroundAtom, Object, Predicate, PredicateKind, Problem, Task, TypeHierarchy
 
 from .base import Env, EnvTask, GoalAtom, ground_atoms
 
@@ -247,11 +247,53 @@ def _pddl_name(s: str) -> str:
     return out if out and out[0].isalpha() else "t" + out
 
 
+PROBE_SEED = 7_919  # the probes of demonstration ``i`` draw from ``(seed, PROBE_SEED, i)``
+
+
+def probe_actions(env: Env, objects: tuple[Object, ...], rng: np.random.Generator) -> Action | None:
+    """A random ground controller of ``env`` over ``objects``: a controller drawn uniformly, then
+    distinct objects of its argument types and parameters uniform in its box (None when the
+    objects fit no controller)."""
+    h = TypeHierarchy(env.types)
+    fitting = []
+    for c in env.controllers:
+        pools = [[o for o in objects if h.is_subtype(o.type, t)] for t in c.arg_types]
+        if all(pools):
+            fitting.append((c, pools))
+    for _ in range(20):  # a draw with a repeated object is redrawn
+        if not fitting:
+            return None
+        c, pools = fitting[int(rng.integers(len(fitting)))]
+        args = [p[int(rng.integers(len(p)))].name for p in pools]
+        if len(set(args)) == len(args):
+            return Action(c.name, tuple(args), tuple(float(x) for x in c.params.sample(rng)))
+    return None
+
+
+def collect_probes(env: Env, objects: tuple[Object, ...], states: list[State], k: int,
+                   rng: np.random.Generator, origin: int) -> list[Trajectory]:
+    """``k`` tries of random ground controllers (``probe_actions``) in states of one demonstration
+    (drawn uniformly from its simulator ``states``), each a one-step trajectory of observations
+    with an empty goal, whatever the controller did."""
+    out = []
+    for _ in range(k):
+        t = int(rng.integers(len(states)))
+        a = probe_actions(env, objects, rng)
+        if a is None:
+            break
+        s2 = env.step(states[t], a)
+        out.append(Trajectory(objects, (env.observe(states[t]), env.observe(s2)), (a,), (),
+                              {"demonstration": origin, "state": t}))
+    return out
+
+
 def collect_demos(env: Env, split: str, n: int, seed: int, config: OracleConfig | None = None,
-                  progress: Callable[[], object] | None = None) -> tuple[Dataset, dict[str, Any]]:
+                  progress: Callable[[], object] | None = None, probes: int = 0) -> tuple[Dataset, dict[str, Any]]:
     """``n`` solved oracle demonstrations of ``split`` tasks; task ``k`` is seeded ``(seed, k)``.
 
-    Unsolved tasks are skipped and counted (the oracle should solve all of them).
+    Unsolved tasks are skipped and counted (the oracle should solve all of them). With ``probes``
+    > 0, each demonstration also gets that many probes (``collect_probes``, ``Dataset.probes``);
+    the demonstrations are the same with or without them.
     """
     solver = OracleSolver(env, config)
     ds = env.empty_dataset(split=split, seed=seed, source="oracle")
@@ -267,6 +309,10 @@ def collect_demos(env: Env, split: str, n: int, seed: int, config: OracleConfig 
             ds.trajectories.append(Trajectory(task.objects, tuple(states), tuple(res.actions), task.goal,
                                               {"task_seed": [seed, k], "split": split, "task": task.name,
                                                "samples": res.samples}))
+            if probes > 0:
+                i = len(ds.trajectories) - 1
+                ds.probes.extend(collect_probes(env, task.objects, list(res.states), probes,
+                                                np.random.default_rng([seed, PROBE_SEED, i]), i))
             if progress is not None:
                 progress()
         else:
@@ -275,6 +321,8 @@ def collect_demos(env: Env, split: str, n: int, seed: int, config: OracleConfig 
         if failed > max(10, n):
             raise RuntimeError(f"the {env.name} oracle failed on {failed} of {k} tasks")
     stats = {"tasks": k, "failed": failed, "seconds": time.perf_counter() - t0}
+    if probes > 0:
+        stats["probes"] = len(ds.probes)
     return ds, stats
 
 
@@ -348,7 +396,7 @@ if __name__ == "__main__":
 def demo_source(env: Env, config: OracleConfig | None = None) -> DemoSource:
     """Oracle demonstrations of ``env`` as the learning pipeline asks for them (``split, n, seed``)."""
 
-    def demos(split: str, n: int, seed: int) -> tuple[Dataset, dict[str, object]]:
-        return collect_demos(env, split, n, seed, config)
+    def demos(split: str, n: int, seed: int, probes: int = 0) -> tuple[Dataset, dict[str, object]]:
+        return collect_demos(env, split, n, seed, config, probes=probes)
 
     return demos

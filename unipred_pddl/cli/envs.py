@@ -48,6 +48,9 @@ def demos_cmd(
     split: Annotated[str, typer.Option(help="task distribution: train or test")] = "train",
     n: Annotated[int, typer.Option(help="number of demonstrations")] = 50,
     seed: Annotated[int, typer.Option(help="task k is sampled with seed (seed, k)")] = 0,
+    probes: Annotated[int, typer.Option(
+        help="also record this many random controller tries per demonstration, whatever they do "
+             "(the dataset's probes/, docs/dataset.md)")] = 0,
 ) -> None:
     """Solve N sampled tasks with the oracle bilevel planner and save them as a dataset."""
     import time
@@ -60,18 +63,22 @@ def demos_cmd(
     if n < 1:
         print(f"error: --n must be at least 1, got {n}", file=sys.stderr)
         raise typer.Exit(2)
+    if probes < 0:
+        print(f"error: --probes must be 0 or more, got {probes}", file=sys.stderr)
+        raise typer.Exit(2)
     env = _env(domain)
     _writable(out)
     t0 = time.perf_counter()
     with Progress(TextColumn(f"[bold]{domain}[/] {split} demos"), BarColumn(), MofNCompleteColumn(),
                   TimeElapsedColumn(), transient=False) as bar:
         job = bar.add_task("demos", total=n)
-        ds, stats = collect_demos(env, split, n, seed, progress=lambda: bar.advance(job))
+        ds, stats = collect_demos(env, split, n, seed, progress=lambda: bar.advance(job), probes=probes)
     ds.meta.update(tasks=stats["tasks"], failed=stats["failed"])  # no timings: same seed, same files
     ds.save(out)
     dt = time.perf_counter() - t0
     steps = ds.num_transitions
-    print(f"wrote {len(ds)} demonstrations ({steps} transitions) to {out} in {dt:.1f}s "
+    tries = f" and {len(ds.probes)} probes" if ds.probes else ""
+    print(f"wrote {len(ds)} demonstrations ({steps} transitions){tries} to {out} in {dt:.1f}s "
           f"({len(ds) / max(dt, 1e-9):.1f} demos/s); oracle failures: {stats['failed']}")
 
 

@@ -68,7 +68,8 @@ _DOMAIN_OVERRIDE_HELP = ("environment to build instead of the one the model reco
 # Flags that set an option of the config tree: parameter name -> its path in ``LearnConfig``.
 # A flag the user did not give is None and leaves the config file's (or the default) value alone.
 FLAG_PATHS = {
-    "domain": "data.domain", "data": "data.data", "demos": "data.demos", "proposer": "proposer.name",
+    "domain": "data.domain", "data": "data.data", "demos": "data.demos", "probes": "data.probes",
+    "proposer": "proposer.name",
     "seed": "seed", "derived_aware": "selection.derived_aware", "sampler_epochs": "samplers.epochs",
     "epochs": "invention.train.epochs", "auto_encoders": "invention.auto_encoders",
     "image_encoder": "invention.image_encoder",
@@ -81,7 +82,7 @@ FLAG_PATHS = {
     "llm_max_seconds": "proposer.endpoint.max_seconds", "replay": "proposer.transcript",
 }
 # The effective defaults the help texts state (tests/cli/test_learn_config.py checks them against the tree).
-DEFAULTS = {"domain": "table_clean", "demos": 50, "seed": 0, "derived_aware": True, "sampler_epochs": 250,
+DEFAULTS = {"domain": "table_clean", "demos": 50, "probes": 0, "seed": 0, "derived_aware": True, "sampler_epochs": 250,
             "epochs": 100, "auto_encoders": True, "image_encoder": "builtin"}
 
 
@@ -100,6 +101,10 @@ def learn_cmd(
     data: Annotated[Path | None, typer.Option(help="dataset folder; default: generate --demos oracle demos")] = None,
     demos: Annotated[int | None, typer.Option(
         help="oracle demonstrations to generate when --data is not given (default: 50)")] = None,
+    probes: Annotated[int | None, typer.Option(
+        help="random controller tries to record per generated demonstration, whatever they do; operators drop "
+             "preconditions that tries which had their effects show unneeded (not the paper's setting) "
+             "(default: 0)")] = None,
     proposer: Annotated[str | None, typer.Option(
         help="enumerate | offline | llm | replay | auto (default: auto: llm when an endpoint is set "
              "(--llm-base-url, UNIPRED_LLM_BASE_URL), else offline)")] = None,

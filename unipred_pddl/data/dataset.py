@@ -5,6 +5,9 @@ Layout of a dataset folder (format version 1; docs/dataset.md is the user-facing
     manifest.json            format, format_version, domain, types, controllers, meta, trajectories
     traj_00000.npz           arrays of trajectory 0 (names listed in the manifest entry)
     ...
+    probes/                  optional, named by the manifest's ``probes``: one-step trajectories of
+                             controllers tried in demonstration states, whatever they did (a dataset
+                             folder of this format itself, with empty goals)
 
 Every trajectory entry of the manifest gives ``file``, ``objects`` ([name, type] pairs),
 ``goal`` (atoms as [predicate, arg, ...]), ``actions`` ([{controller, objects, params}]) and
@@ -38,6 +41,7 @@ from .state import Action, State, Trajectory
 FORMAT_NAME = "unipred-dataset"
 FORMAT_VERSION = 1
 MANIFEST = "manifest.json"
+PROBES = "probes"  # the sub-folder of the probes, when a dataset has any
 
 
 class DatasetFormatError(InputError, ValueError):
@@ -51,13 +55,19 @@ class DatasetFormatError(InputError, ValueError):
 
 @dataclass
 class Dataset:
-    """Demonstrations of one domain: types with feature names, controllers, trajectories."""
+    """Demonstrations of one domain: types with feature names, controllers, trajectories.
+
+    ``probes`` are one-step trajectories that are not demonstrations: a controller tried in some
+    state, successful or not, and the state it left (``envs2d.oracle.collect_demos(probes=k)``, or
+    a robot's recorded tries). Learning reads them only to drop preconditions that a try which had
+    the operator's effects shows were not needed (``SelectionConfig.probe_evidence``)."""
 
     domain: str
     types: tuple[Type, ...]
     trajectories: list[Trajectory] = field(default_factory=list)
     controllers: tuple[ControllerSpec, ...] = ()
     meta: dict[str, Any] = field(default_factory=dict)
+    probes: list[Trajectory] = field(default_factory=list)
 
     @property
     def feature_names(self) -> dict[str, tuple[str, ...]]:
@@ -144,6 +154,10 @@ def save_dataset(ds: Dataset, folder: Path | str) -> Path:
         "meta": ds.meta,
         "trajectories": entries,
     }
+    if ds.probes:
+        save_dataset(Dataset(ds.domain, ds.types, list(ds.probes), ds.controllers, {"kind": "probes"}),
+                     folder / PROBES)
+        manifest["probes"] = PROBES
     # the manifest last and atomically: a folder with a manifest is a complete dataset
     write_text(folder / MANIFEST, json.dumps(manifest, indent=1, default=_json_default) + "\n")
     return folder
@@ -226,7 +240,24 @@ def load_dataset(folder: Path | str) -> Dataset:
     trajs = [_load_trajectory(folder, mpath, i, e, fnames) for i, e in enumerate(entries)]
     if controllers:
         _check_actions(mpath, trajs, {c.name: c for c in controllers})
-    return Dataset(domain, tuple(types), trajs, tuple(controllers), meta)
+    probes: list[Trajectory] = []
+    if "probes" in m:
+        sub = _probe_folder(m["probes"], folder, mpath)
+        inner = load_dataset(sub)
+        if inner.feature_names != fnames:
+            raise DatasetFormatError(sub / MANIFEST, "types", "the probes' types differ from the dataset's")
+        probes = inner.trajectories
+    return Dataset(domain, tuple(types), trajs, tuple(controllers), meta, probes)
+
+
+def _probe_folder(name: Any, folder: Path, mpath: Path) -> Path:
+    """The probes' sub-folder the manifest names: a plain folder name inside the dataset folder."""
+    if not isinstance(name, str) or not name or "/" in name or "\\" in name or name in (".", ".."):
+        raise DatasetFormatError(mpath, "probes", f"expected the name of a sub-folder, got {name!r}")
+    sub = folder / name
+    if not (sub / MANIFEST).is_file():
+        raise DatasetFormatError(mpath, "probes", f"{sub} holds no {MANIFEST}")
+    return sub
 
 
 def _load_trajectory(
@@ -355,4 +386,4 @@ def merge_datasets(parts: Sequence[Dataset]) -> Dataset:
         if p.domain != first.domain or p.feature_names != first.feature_names:
             raise ValueError("datasets of different domains or types cannot be merged")
     return Dataset(first.domain, first.types, [t for p in parts for t in p.trajectories],
-                   first.controllers, dict(first.meta))
+                   first.controllers, dict(first.meta), [t for p in parts for t in p.probes])

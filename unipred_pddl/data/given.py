@@ -26,8 +26,10 @@ from .state import Action, GoalAtom, State
 GivenClassifier = Callable[[State, tuple[Object, ...]], bool]
 """``holds(state, objects)`` of a given goal or static predicate."""
 
-DemoSource = Callable[[str, int, int], tuple[Dataset, dict[str, object]]]
-"""``demos(split, n, seed) -> (dataset, info)``: ``n`` demonstrations of tasks from ``split``."""
+DemoSource = Callable[..., tuple[Dataset, dict[str, object]]]
+"""``demos(split, n, seed) -> (dataset, info)``: ``n`` demonstrations of tasks from ``split``.
+Called as ``demos(split, n, seed, probes=k)`` when the config asks for ``k`` probes per
+demonstration (``DataConfig.probes``); a source that cannot probe need not take the keyword."""
 
 
 @dataclass(frozen=True)

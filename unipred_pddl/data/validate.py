@@ -17,7 +17,9 @@ with every problem named instead of minutes later (or never, with a silently wor
 - point sets and crops over the whole dataset: for each type either every object in every state
   has one or none does (learning drops a modality that some objects lack), and the crops of a type
   share one size (learning stacks them). Point sets may differ in size ``P`` between objects
-  (learning resamples them to a common size).
+  (learning resamples them to a common size);
+- the probes (``manifest["probes"]``, a sub-folder that is a dataset of this format itself), by
+  the same checks; their problems are listed with the dataset's.
 
 Problems are collected, not raised one at a time: ``DatasetValidationError`` (a
 ``DatasetFormatError``, so an ``InputError``: the command line exits with code 2) lists up to
@@ -125,6 +127,7 @@ class DatasetCheck:
     crop_types: tuple[str, ...] = ()
     crop_sizes: Mapping[str, tuple[int, int]] = field(default_factory=dict)
     images: bool = False
+    probes: int = 0  # one-step trajectories in the probes' sub-folder (``Dataset.probes``)
 
 
 # -- the content hash ----------------------------------------------------------------------------
@@ -173,8 +176,9 @@ def dataset_hash(folder: Path | str) -> str:
     of the file's bytes (streamed in 1 MiB chunks). Only names relative to the folder and bytes
     enter, so the hash is the same on every machine and after copying the folder; any changed byte,
     renamed, added or removed trajectory changes it. Files the manifest does not list are not part
-    of the dataset and do not count. Raises ``DatasetFormatError`` when the manifest cannot be read
-    or a listed file is missing."""
+    of the dataset and do not count. A dataset with probes (``Dataset.probes``) adds one last line
+    for their sub-folder, ``<name>/ 64 <sha256 of its hash>``. Raises ``DatasetFormatError`` when
+    the manifest cannot be read or a listed file is missing."""
     folder = Path(folder)
     mpath = folder / MANIFEST
     if not mpath.is_file():
@@ -191,6 +195,10 @@ def dataset_hash(folder: Path | str) -> str:
         if not path.is_file():
             raise DatasetFormatError(path, "file", "listed in the manifest but does not exist")
         digest.add(name, _read_chunks(path))
+    probes = manifest.get("probes") if isinstance(manifest, dict) else None
+    if isinstance(probes, str) and probes:
+        # the probes' folder enters as its own hash: a dataset without probes hashes as before
+        digest.add(f"{probes}/", [dataset_hash(folder / probes).encode()])
     return digest.hexdigest()
 
 
@@ -333,6 +341,20 @@ def validate_dataset(folder: Path | str, given: GivenDomain | None = None) -> Da
         _check_npz(path, data, i, objects, n_actions + 1, fnames, points, crops, images, problems)
 
     _check_controllers_declared(m.get("controllers"), entries, specs, mpath, problems)
+    n_probes = 0
+    if "probes" in m:
+        sub = _probe_folder(m["probes"], folder, mpath, problems)
+        if sub is not None:
+            try:
+                inner = validate_dataset(sub, given)
+            except DatasetValidationError as e:
+                problems.items.extend(e.problems)
+            else:
+                if given is None and inner.types != tuple(fnames):
+                    problems.add(sub / MANIFEST, "types", "the probes' types differ from the dataset's")
+                digest.add(f"{sub.name}/", [inner.hash.encode()])
+                total_bytes += inner.bytes
+                n_probes = inner.trajectories
     for kind, noun, table in (("points", "point set", points), ("crops", "crop", crops)):
         for tname in sorted(table):
             mod = table[tname]
@@ -361,8 +383,16 @@ def validate_dataset(folder: Path | str, given: GivenDomain | None = None) -> Da
         point_types=tuple(sorted(t for t, mod in points.items() if mod.with_ and not mod.without)),
         crop_types=tuple(sorted(t for t, mod in crops.items() if mod.with_ and not mod.without)),
         crop_sizes={t: next(iter(mod.sizes)) for t, mod in sorted(crops.items()) if mod.with_ and not mod.without},
-        images=images.with_ > 0,
+        images=images.with_ > 0, probes=n_probes,
     )
+
+
+def _probe_folder(name: Any, folder: Path, mpath: Path, problems: _Problems) -> Path | None:
+    """The probes' sub-folder that the manifest's ``probes`` names, or None (a problem is added)."""
+    if not isinstance(name, str) or not name or "/" in name or "\\" in name or name in (".", ".."):
+        problems.add(mpath, "probes", f"expected the name of a sub-folder, got {name!r}")
+        return None
+    return folder / name
 
 
 def _check_types(types_j: Any, mpath: Path, given: GivenDomain | None,

@@ -1,6 +1,6 @@
 """``make bench-learn``: learn every domain (seed 0) and evaluate on train and test tasks.
 
-    python -m unipred_pddl.eval.bench_learn [--domains table_clean,tools] [--tasks 50] [--out runs/bench]
+    python -m unipred_pddl.eval.bench_learn [--domains table_clean,tools] [--tasks 50] [--probes K] [--out runs/bench]
 
 Per domain: a run folder ``OUT/<domain>`` (resumable), ``eval_train.json`` / ``eval_test.json``, and one
 Markdown table ``OUT/bench_learn.md`` with success, τ and its breakdown, and classifier trainings,
@@ -45,6 +45,8 @@ def main() -> int:
     ap.add_argument("--seed", type=int, default=0)
     ap.add_argument("--proposer", default="offline", help="offline (default, no network) | enumerate | llm")
     ap.add_argument("--demos", type=int, default=None, help="override the paper's demonstration counts")
+    ap.add_argument("--probes", type=int, default=0,
+                    help="random controller tries per demonstration (data.probes; not the paper's setting)")
     ap.add_argument("--out", type=Path, default=Path("runs/bench_learn"))
     args = ap.parse_args()
     from envs2d.registry import UnknownEnvError, make_env
@@ -63,7 +65,7 @@ def main() -> int:
             def progress(stage: str, msg: str, d: str = d) -> None:
                 print(f"[{d}] {stage}: {msg}", flush=True)
 
-            learn(LearnConfig(seed=args.seed, data=DataConfig(domain=d, demos=n),
+            learn(LearnConfig(seed=args.seed, data=DataConfig(domain=d, demos=n, probes=args.probes),
                               proposer=ProposerConfig(name=args.proposer)), run, env, progress=progress)
             res = {s: _evaluation(run, EvalConfig(s, args.tasks, args.seed), env) for s in ("train", "test")}
         except Exception as e:  # a benchmark row, not a crash: say what failed

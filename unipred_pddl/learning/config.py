@@ -48,10 +48,19 @@ class DataConfig:
     data: str | None = None  # a dataset folder; None: generate `demos` oracle demonstrations
     demos: int = 50  # oracle demonstrations to generate when `data` is None
     split: str = "train"  # the task distribution the demonstrations are drawn from
+    # with generated demonstrations: random controller tries recorded per demonstration, whatever
+    # they did (``Dataset.probes``). Not the paper's setting (successful demonstrations only): they
+    # let operators drop preconditions a try shows unneeded (``SelectionConfig.probe_evidence``).
+    probes: int = 0
 
     def __post_init__(self) -> None:
         if self.data is None and self.demos < 1:
             raise ConfigError(f"data.demos: at least 1 demonstration is needed, got {self.demos}")
+        if self.probes < 0:
+            raise ConfigError(f"data.probes: a number of tries per demonstration (0 or more), got {self.probes}")
+        if self.probes and self.data is not None:
+            raise ConfigError("data.probes: probes are generated with the demonstrations; a dataset folder "
+                              "(data.data) brings its own (its probes/ sub-folder)")
 
 
 @dataclass(frozen=True)

@@ -73,13 +73,19 @@ class DemoTask:
 
 
 class AbstractDemos:
-    """Per predicate, the true atoms of every demonstration state (``atoms[name][traj][t]``)."""
+    """Per predicate, the true atoms of every demonstration state (``atoms[name][traj][t]``), and
+    of the two states of every probe of the dataset (``probe_atoms[name][k]``, ``Dataset.probes``)."""
 
     def __init__(self, dataset: Dataset, hierarchy: TypeHierarchy, goal_predicates: Sequence[Predicate]) -> None:
         self.dataset = dataset
         self.hierarchy = hierarchy
         self.predicates: dict[str, Predicate] = {}
         self.atoms: dict[str, list[list[frozenset[GroundAtom]]]] = {}
+        self.probe_atoms: dict[str, list[list[frozenset[GroundAtom]]]] = {}
+        self.probes: list[tuple[str, tuple[str, ...]]] = []  # the tried ground controller of each probe
+        self.probes_of: dict[str, list[int]] = {}  # the probes of each controller
+        self.probe_universes: list[Universe] = []
+        self._probe_keys: dict[tuple[str, int, int], frozenset[tuple[str, ...]]] = {}
         by_name = {p.name: p for p in goal_predicates}
         self.tasks: list[DemoTask] = []
         self.universes: list[Universe] = []
@@ -94,6 +100,10 @@ class AbstractDemos:
             self.tasks.append(DemoTask(tr.objects, tuple((a.controller, a.objects) for a in tr.actions),
                                        tuple(goal)))
             self.universes.append(Universe(tr.objects, hierarchy))
+        for k, pr in enumerate(dataset.probes):
+            self.probes.append((pr.actions[0].controller, pr.actions[0].objects))
+            self.probes_of.setdefault(pr.actions[0].controller, []).append(k)
+            self.probe_universes.append(Universe(pr.objects, hierarchy))
 
     def __len__(self) -> int:
         return len(self.tasks)
@@ -106,14 +116,9 @@ class AbstractDemos:
             return
         self.predicates[pred.name] = pred
         self.atoms[pred.name] = [grounder(list(tr.states)) for tr in self.dataset.trajectories]
-
-    def add_atoms(self, pred: Predicate, atoms: list[list[frozenset[GroundAtom]]]) -> None:
-        """Atoms computed elsewhere (e.g. batched classifier outputs), one list per trajectory."""
-        if len(atoms) != len(self.tasks) or any(
-                len(a) != len(tr.states) for a, tr in zip(atoms, self.dataset.trajectories, strict=True)):
-            raise ValueError(f"{pred.name}: atoms must have one entry per demonstration state")
-        self.predicates[pred.name] = pred
-        self.atoms[pred.name] = atoms
+        if self.dataset.probes:
+            flat = grounder([s for pr in self.dataset.probes for s in pr.states])
+            self.probe_atoms[pred.name] = [flat[2 * k:2 * k + 2] for k in range(len(self.dataset.probes))]
 
     def add_derived(self, form: DerivedForm) -> None:
         if self.predicates.get(form.name) == form.predicate:
@@ -124,12 +129,24 @@ class AbstractDemos:
         self.predicates[form.name] = form.predicate
         self.atoms[form.name] = [[form.atoms(s, u) for s in traj]
                                  for traj, u in zip(base, self.universes, strict=True)]
+        if form.base.name in self.probe_atoms:
+            self._probe_keys = {key: v for key, v in self._probe_keys.items() if key[0] != form.name}
+            self.probe_atoms[form.name] = [[form.atoms(s, u) for s in pair] for pair, u in
+                                           zip(self.probe_atoms[form.base.name], self.probe_universes, strict=True)]
 
     def state(self, traj: int, t: int, names: Iterable[str]) -> frozenset[GroundAtom]:
         out: set[GroundAtom] = set()
         for n in names:
             out |= self.atoms[n][traj][t]
         return frozenset(out)
+
+    def probe_holds(self, name: str, k: int, t: int, objects: tuple[str, ...]) -> bool:
+        """Whether ``name(objects)`` is true before (``t = 0``) or after (``t = 1``) probe ``k``."""
+        key = (name, k, t)
+        got = self._probe_keys.get(key)
+        if got is None:
+            got = self._probe_keys[key] = frozenset(a.key[1:] for a in self.probe_atoms[name][k][t])
+        return objects in got
 
 
 def controller_variables(c: ControllerSpec) -> tuple[Variable, ...]:
@@ -165,6 +182,7 @@ def learn_operators(
     data_effects: Sequence[str] = (),
     precondition_support: float = 1.0,
     negated: Sequence[str] = (),
+    probe_evidence: int = 0,
 ) -> tuple[Operator, ...]:
     """One operator per demonstrated controller over ``predicates`` (names grounded in ``demos``).
 
@@ -179,6 +197,17 @@ def learn_operators(
     ``hypotheses`` gives the effects of the basic predicates; ``data_effects`` names the predicates
     whose effects are read off the data (consistent lifted adds/deletes). Every other predicate
     (derived ones, static ones) only appears in preconditions.
+
+    Probes (``demos.probes``; used when ``probe_evidence`` > 0): a try of the controller *worked*
+    when the operator's lifted effects all hold after it and at least one of them changed (every
+    add true after, every delete false after, one add false or one delete true before). A
+    precondition false before at least ``probe_evidence`` tries that worked (an absence: true
+    before them) is dropped as unneeded. Successful demonstrations alone cannot tell "true before
+    every demonstrated use" from "needed"; tries that worked without it can. More than one try is
+    asked for because a learned classifier misreads a state now and then. What "worked" means is
+    the simulator's: a precondition that only makes success likelier (no item in a region before
+    sliding its divider, which physics allows with items present when they are not in the way)
+    is dropped too.
     """
     names = sorted(set(predicates))
     data_names = sorted(set(data_effects) & set(names))
@@ -248,6 +277,10 @@ def learn_operators(
             need = precondition_support * steps[c.name] - 1e-9
             demonstrated = frozenset(a for a, k in seen[c.name].items() if k >= need)
             never = frozenset(a for a, k in absent_seen[c.name].items() if k >= need)
+        if probe_evidence > 0 and demos.probes and (add or delete):
+            unneeded = _unneeded_by_probes(demos, c.name, vs, frozenset(add), frozenset(delete),
+                                           demonstrated, never, probe_evidence)
+            demonstrated, never = demonstrated - unneeded, never - unneeded
         required: list[Atom | Not] = [*sorted(demonstrated, key=_atom_key),
                                       *(Not(a) for a in sorted(never, key=_atom_key))]
         precondition = conjunction(required)
@@ -256,6 +289,34 @@ def learn_operators(
             sorted(exclusive, key=lambda x: _atom_key(x.delete[0])))
         ops.append(Operator(c.name, vs, precondition, clauses))
     return tuple(ops)
+
+
+def _unneeded_by_probes(demos: AbstractDemos, cname: str, params: Sequence[Variable],
+                        add: frozenset[Atom], delete: frozenset[Atom], present: frozenset[Atom],
+                        absent: frozenset[Atom], evidence: int) -> frozenset[Atom]:
+    """The preconditions (``present``: atoms; ``absent``: atoms whose absence is required) that
+    were false before at least ``evidence`` probes of ``cname`` which had the operator's effects
+    (see ``learn_operators``)."""
+    against: dict[Atom, int] = {}
+    for k in demos.probes_of.get(cname, ()):
+        objs = demos.probes[k][1]
+        if len(set(objs)) != len(objs):
+            continue
+        obj = {v.name: o for v, o in zip(params, objs, strict=True)}
+
+        def holds(a: Atom, t: int, k: int = k, obj: dict[str, str] = obj) -> bool:
+            return demos.probe_holds(a.predicate.name, k, t, tuple(obj[x.name] for x in a.terms))
+
+        changed = any(not holds(a, 0) for a in add) or any(holds(a, 0) for a in delete)
+        if not changed or not all(holds(a, 1) for a in add) or any(holds(a, 1) for a in delete):
+            continue  # the try did not show the operator's effects
+        for a in present:
+            if not holds(a, 0):
+                against[a] = against.get(a, 0) + 1
+        for a in absent:
+            if holds(a, 0):
+                against[a] = against.get(a, 0) + 1
+    return frozenset(a for a, n in against.items() if n >= evidence)
 
 
 def _lifted_candidates(preds: Sequence[Predicate], params: Sequence[Variable],

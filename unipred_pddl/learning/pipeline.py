@@ -121,17 +121,19 @@ def select(dataset: Dataset, given: GivenDomain, pool: Sequence[LearnedPredicate
 
 def build_model(dataset: Dataset, given: GivenDomain, pool: Sequence[LearnedPredicate], selection: SelectionResult,
                 sampler_config: SamplerConfig | None = None, meta: dict[str, Any] | None = None,
-                precondition_support: float | None = None) -> LearnedModel:
-    """Operators (intersection rule, ``SelectionConfig.precondition_support`` unless given) over the
-    selected predicates, samplers, and the model."""
+                precondition_support: float | None = None, probe_evidence: int | None = None) -> LearnedModel:
+    """Operators (intersection rule, ``SelectionConfig.precondition_support`` and ``probe_evidence``
+    unless given) over the selected predicates, samplers, and the model."""
     if precondition_support is None:
         precondition_support = SelectionConfig().precondition_support
+    if probe_evidence is None:
+        probe_evidence = SelectionConfig().probe_evidence
     sampler_config = sampler_config or SamplerConfig()
     chosen = [b for b in pool if b.name in set(selection.basic)]
     demos = ground_demos(dataset, given, chosen)
     sym = assemble(learned_domain_name(given.name), dataset.types, dataset.controllers, demos,
                    given.given_predicates, chosen, selection.derived, selection.derived_aware, precondition_support,
-                   selection.definitions)
+                   selection.definitions, probe_evidence)
     samplers = learn_samplers(dataset, dataset.controllers, sampler_config)
     return LearnedModel(given.name, tuple(dataset.types), tuple(dataset.controllers), tuple(given.given_predicates),
                         chosen, sym.derived, sym.derived_aware, sym.domain, samplers, dict(given.given_classifiers),
@@ -144,7 +146,7 @@ def learn_from_pool(dataset: Dataset, given: GivenDomain, pool: Sequence[Learned
     selection = selection or SelectionConfig()
     sel = select(dataset, given, pool, selection)
     return build_model(dataset, given, pool, sel, samplers, {"selection": sel.to_json()},
-                       selection.precondition_support), sel
+                       selection.precondition_support, selection.probe_evidence), sel
 
 
 def _check_same_dataset(run: Run, data_dir: Path) -> None:
@@ -316,16 +318,20 @@ def _run_stages(run: Run, config: LearnConfig, given: GivenDomain, demos: DemoSo
         elif demos is None:
             raise InputError("no dataset folder in the config and no demonstration source given")
         else:
-            made_ds, made = demos(data_cfg.split, data_cfg.demos, derive_seeds(config.seed).demos)
+            seed = derive_seeds(config.seed).demos
+            made_ds, made = (demos(data_cfg.split, data_cfg.demos, seed, probes=data_cfg.probes) if data_cfg.probes
+                             else demos(data_cfg.split, data_cfg.demos, seed))
             made_ds.save(data_dir)
             info = {"source": "oracle", **made}
         check = validate_dataset(data_dir, given)
         run.save_stage("data", {**info, "trajectories": check.trajectories, "transitions": check.transitions,
-                                "dataset_hash": check.hash, "seconds": time.perf_counter() - t0})
+                                "probes": check.probes, "dataset_hash": check.hash,
+                                "seconds": time.perf_counter() - t0})
     else:
         _check_same_dataset(run, data_dir)
     ds = load_dataset(data_dir)
-    say("data", f"{len(ds)} demonstrations, {ds.num_transitions} transitions")
+    say("data", f"{len(ds)} demonstrations, {ds.num_transitions} transitions"
+        + (f", {len(ds.probes)} probes" if ds.probes else ""))
 
     # 2. invention
     if not run.done("invention"):
@@ -391,7 +397,7 @@ def _run_stages(run: Run, config: LearnConfig, given: GivenDomain, demos: DemoSo
         t0 = time.perf_counter()
         model = build_model(ds, given, pool, sel, config.samplers,
                             {"selection": sel.to_json(), "config": config.to_json()},
-                            config.selection.precondition_support)
+                            config.selection.precondition_support, config.selection.probe_evidence)
         model.save(run.model_dir)
         tau = time.perf_counter() - t0
         run.save_stage("skills", {"operators": [o.name for o in model.domain.operators], "seconds": tau})

@@ -71,6 +71,10 @@ class SelectionConfig:
     # an operator's precondition: lifted atoms true before at least this share of its demonstrated
     # steps (1.0 is the plain intersection rule; learned classifiers misground a state now and then)
     precondition_support: float = 0.98
+    # with probes in the dataset (``Dataset.probes``, ``DataConfig.probes``): drop a precondition
+    # that at least this many tries which had the operator's effects show unneeded
+    # (``operators.learn_operators``); 0 ignores the probes
+    probe_evidence: int = 2
     # define a given goal predicate by an agreeing derived form of the selected basics (module
     # docstring): without it a goal that quantifies over the world is never reached. Derived-aware
     # only (a definition is an axiom); False keeps every given predicate a plain one.
@@ -298,7 +302,8 @@ class Selector:
     def model(self, names: Sequence[str], forms: dict[str, DerivedForm]) -> SymbolicModel:
         basics, derived = self._split(names, forms)
         return assemble(self.name, self.types, self.controllers, self.demos, self.given, basics, derived,
-                        self.config.derived_aware, self.config.precondition_support, self.definitions(names))
+                        self.config.derived_aware, self.config.precondition_support, self.definitions(names),
+                        self.config.probe_evidence)
 
     def evaluate(self, names: Sequence[str], forms: dict[str, DerivedForm]) -> ScoreResult:
         self.evaluations += 1
