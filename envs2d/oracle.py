@@ -271,29 +271,36 @@ def probe_actions(env: Env, objects: tuple[Object, ...], rng: np.random.Generato
 
 
 def collect_probes(env: Env, objects: tuple[Object, ...], states: list[State], k: int,
-                   rng: np.random.Generator, origin: int) -> list[Trajectory]:
-    """``k`` tries of random ground controllers (``probe_actions``) in states of one demonstration
-    (drawn uniformly from its simulator ``states``), each a one-step trajectory of observations
-    with an empty goal, whatever the controller did."""
+                   rng: np.random.Generator, origin: int, walk: int = 1) -> list[Trajectory]:
+    """``k`` tries of random ground controllers (``probe_actions``) from the states of one
+    demonstration, each a one-step trajectory of observations with an empty goal, whatever the
+    controller did. The tries come in walks of ``walk``: the first from a state of the
+    demonstration drawn uniformly from its simulator ``states``, each next one from the state the
+    previous one left (so later tries reach states the demonstrator never visited)."""
     out = []
-    for _ in range(k):
-        t = int(rng.integers(len(states)))
+    state, t = states[0], 0
+    for i in range(k):
+        if i % walk == 0:
+            t = int(rng.integers(len(states)))
+            state = states[t]
         a = probe_actions(env, objects, rng)
         if a is None:
             break
-        s2 = env.step(states[t], a)
-        out.append(Trajectory(objects, (env.observe(states[t]), env.observe(s2)), (a,), (),
-                              {"demonstration": origin, "state": t}))
+        s2 = env.step(state, a)
+        out.append(Trajectory(objects, (env.observe(state), env.observe(s2)), (a,), (),
+                              {"demonstration": origin, "state": t, "step": i % walk}))
+        state = s2
     return out
 
 
 def collect_demos(env: Env, split: str, n: int, seed: int, config: OracleConfig | None = None,
-                  progress: Callable[[], object] | None = None, probes: int = 0) -> tuple[Dataset, dict[str, Any]]:
+                  progress: Callable[[], object] | None = None, probes: int = 0,
+                  probe_walk: int = 1) -> tuple[Dataset, dict[str, Any]]:
     """``n`` solved oracle demonstrations of ``split`` tasks; task ``k`` is seeded ``(seed, k)``.
 
     Unsolved tasks are skipped and counted (the oracle should solve all of them). With ``probes``
-    > 0, each demonstration also gets that many probes (``collect_probes``, ``Dataset.probes``);
-    the demonstrations are the same with or without them.
+    > 0, each demonstration also gets that many probes in walks of ``probe_walk`` tries
+    (``collect_probes``, ``Dataset.probes``); the demonstrations are the same with or without them.
     """
     solver = OracleSolver(env, config)
     ds = env.empty_dataset(split=split, seed=seed, source="oracle")
@@ -312,7 +319,7 @@ def collect_demos(env: Env, split: str, n: int, seed: int, config: OracleConfig 
             if probes > 0:
                 i = len(ds.trajectories) - 1
                 ds.probes.extend(collect_probes(env, task.objects, list(res.states), probes,
-                                                np.random.default_rng([seed, PROBE_SEED, i]), i))
+                                                np.random.default_rng([seed, PROBE_SEED, i]), i, probe_walk))
             if progress is not None:
                 progress()
         else:
@@ -396,7 +403,7 @@ if __name__ == "__main__":
 def demo_source(env: Env, config: OracleConfig | None = None) -> DemoSource:
     """Oracle demonstrations of ``env`` as the learning pipeline asks for them (``split, n, seed``)."""
 
-    def demos(split: str, n: int, seed: int, probes: int = 0) -> tuple[Dataset, dict[str, object]]:
-        return collect_demos(env, split, n, seed, config, probes=probes)
+    def demos(split: str, n: int, seed: int, probes: int = 0, probe_walk: int = 1) -> tuple[Dataset, dict[str, object]]:
+        return collect_demos(env, split, n, seed, config, probes=probes, probe_walk=probe_walk)
 
     return demos

@@ -6,6 +6,7 @@ demonstrated use, not needed)."""
 
 from __future__ import annotations
 
+import itertools
 import json
 from collections.abc import Sequence
 from pathlib import Path
@@ -223,3 +224,25 @@ def test_the_pipeline_asks_the_demo_source_for_probes_and_the_operators_read_the
         pre0, pre1 = (set(o.precondition.parts) if isinstance(o.precondition, And) else {o.precondition}
                       for o in (op0, op1))
         assert pre1 <= pre0
+
+
+def test_probes_in_walks_start_where_the_last_try_left() -> None:
+    from envs2d.oracle import collect_demos
+    from envs2d.registry import make_env
+    from unipred_pddl.learning.config import ConfigError, DataConfig
+
+    env = make_env("table_clean")
+    single, _ = collect_demos(env, "train", 2, seed=3, probes=6)
+    walked, _ = collect_demos(env, "train", 2, seed=3, probes=6, probe_walk=3)
+    assert [p.meta["step"] for p in walked.probes] == [0, 1, 2] * 4
+    for a, b in itertools.pairwise(walked.probes):
+        if b.meta["step"]:
+            assert b.meta["state"] == a.meta["state"] and b.meta["demonstration"] == a.meta["demonstration"]
+            assert all(np.array_equal(b.states[0].features[n], a.states[1].features[n]) for n in a.states[1].features)
+    # walks of one are the independent tries, draw for draw
+    assert [p.actions for p in single.probes] == [p.actions for p in collect_demos(
+        env, "train", 2, seed=3, probes=6, probe_walk=1)[0].probes]
+    with pytest.raises(ConfigError, match="probe_walk"):
+        DataConfig(probes=4, probe_walk=0)
+    with pytest.raises(ConfigError, match="brings its own"):
+        DataConfig(data="somewhere", probes=4)

@@ -51,6 +51,8 @@ def demos_cmd(
     probes: Annotated[int, typer.Option(
         help="also record this many random controller tries per demonstration, whatever they do "
              "(the dataset's probes/, docs/dataset.md)")] = 0,
+    probe_walk: Annotated[int, typer.Option(
+        help="the probes come in walks of this many tries, each from the state the last one left")] = 1,
 ) -> None:
     """Solve N sampled tasks with the oracle bilevel planner and save them as a dataset."""
     import time
@@ -63,8 +65,9 @@ def demos_cmd(
     if n < 1:
         print(f"error: --n must be at least 1, got {n}", file=sys.stderr)
         raise typer.Exit(2)
-    if probes < 0:
-        print(f"error: --probes must be 0 or more, got {probes}", file=sys.stderr)
+    if probes < 0 or probe_walk < 1:
+        print(f"error: --probes must be 0 or more and --probe-walk 1 or more, got {probes} and {probe_walk}",
+              file=sys.stderr)
         raise typer.Exit(2)
     env = _env(domain)
     _writable(out)
@@ -72,7 +75,8 @@ def demos_cmd(
     with Progress(TextColumn(f"[bold]{domain}[/] {split} demos"), BarColumn(), MofNCompleteColumn(),
                   TimeElapsedColumn(), transient=False) as bar:
         job = bar.add_task("demos", total=n)
-        ds, stats = collect_demos(env, split, n, seed, progress=lambda: bar.advance(job), probes=probes)
+        ds, stats = collect_demos(env, split, n, seed, progress=lambda: bar.advance(job), probes=probes,
+                                  probe_walk=probe_walk)
     ds.meta.update(tasks=stats["tasks"], failed=stats["failed"])  # no timings: same seed, same files
     ds.save(out)
     dt = time.perf_counter() - t0

@@ -69,7 +69,7 @@ _DOMAIN_OVERRIDE_HELP = ("environment to build instead of the one the model reco
 # A flag the user did not give is None and leaves the config file's (or the default) value alone.
 FLAG_PATHS = {
     "domain": "data.domain", "data": "data.data", "demos": "data.demos", "probes": "data.probes",
-    "proposer": "proposer.name",
+    "probe_walk": "data.probe_walk", "proposer": "proposer.name",
     "seed": "seed", "derived_aware": "selection.derived_aware", "sampler_epochs": "samplers.epochs",
     "epochs": "invention.train.epochs", "auto_encoders": "invention.auto_encoders",
     "image_encoder": "invention.image_encoder",
@@ -82,8 +82,8 @@ FLAG_PATHS = {
     "llm_max_seconds": "proposer.endpoint.max_seconds", "replay": "proposer.transcript",
 }
 # The effective defaults the help texts state (tests/cli/test_learn_config.py checks them against the tree).
-DEFAULTS = {"domain": "table_clean", "demos": 50, "probes": 0, "seed": 0, "derived_aware": True, "sampler_epochs": 250,
-            "epochs": 100, "auto_encoders": True, "image_encoder": "builtin"}
+DEFAULTS = {"domain": "table_clean", "demos": 50, "probes": 0, "probe_walk": 1, "seed": 0, "derived_aware": True,
+            "sampler_epochs": 250, "epochs": 100, "auto_encoders": True, "image_encoder": "builtin"}
 
 
 def learn_cmd(
@@ -105,6 +105,9 @@ def learn_cmd(
         help="random controller tries to record per generated demonstration, whatever they do; operators drop "
              "preconditions that tries which had their effects show unneeded (not the paper's setting) "
              "(default: 0)")] = None,
+    probe_walk: Annotated[int | None, typer.Option(
+        help="the probes come in walks of this many tries, each from the state the last one left "
+             "(default: 1)")] = None,
     proposer: Annotated[str | None, typer.Option(
         help="enumerate | offline | llm | replay | auto (default: auto: llm when an endpoint is set "
              "(--llm-base-url, UNIPRED_LLM_BASE_URL), else offline)")] = None,

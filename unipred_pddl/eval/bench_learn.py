@@ -47,6 +47,7 @@ def main() -> int:
     ap.add_argument("--demos", type=int, default=None, help="override the paper's demonstration counts")
     ap.add_argument("--probes", type=int, default=0,
                     help="random controller tries per demonstration (data.probes; not the paper's setting)")
+    ap.add_argument("--probe-walk", type=int, default=1, help="tries per walk of the probes (data.probe_walk)")
     ap.add_argument("--out", type=Path, default=Path("runs/bench_learn"))
     args = ap.parse_args()
     from envs2d.registry import UnknownEnvError, make_env
@@ -65,7 +66,8 @@ def main() -> int:
             def progress(stage: str, msg: str, d: str = d) -> None:
                 print(f"[{d}] {stage}: {msg}", flush=True)
 
-            learn(LearnConfig(seed=args.seed, data=DataConfig(domain=d, demos=n, probes=args.probes),
+            data = DataConfig(domain=d, demos=n, probes=args.probes, probe_walk=args.probe_walk)
+            learn(LearnConfig(seed=args.seed, data=data,
                               proposer=ProposerConfig(name=args.proposer)), run, env, progress=progress)
             res = {s: _evaluation(run, EvalConfig(s, args.tasks, args.seed), env) for s in ("train", "test")}
         except Exception as e:  # a benchmark row, not a crash: say what failed

@@ -52,12 +52,15 @@ class DataConfig:
     # they did (``Dataset.probes``). Not the paper's setting (successful demonstrations only): they
     # let operators drop preconditions a try shows unneeded (``SelectionConfig.probe_evidence``).
     probes: int = 0
+    probe_walk: int = 1  # the probes come in walks of this many tries, each from where the last one left
 
     def __post_init__(self) -> None:
         if self.data is None and self.demos < 1:
             raise ConfigError(f"data.demos: at least 1 demonstration is needed, got {self.demos}")
         if self.probes < 0:
             raise ConfigError(f"data.probes: a number of tries per demonstration (0 or more), got {self.probes}")
+        if self.probe_walk < 1:
+            raise ConfigError(f"data.probe_walk: tries per walk (1 or more), got {self.probe_walk}")
         if self.probes and self.data is not None:
             raise ConfigError("data.probes: probes are generated with the demonstrations; a dataset folder "
                               "(data.data) brings its own (its probes/ sub-folder)")

@@ -319,7 +319,8 @@ def _run_stages(run: Run, config: LearnConfig, given: GivenDomain, demos: DemoSo
             raise InputError("no dataset folder in the config and no demonstration source given")
         else:
             seed = derive_seeds(config.seed).demos
-            made_ds, made = (demos(data_cfg.split, data_cfg.demos, seed, probes=data_cfg.probes) if data_cfg.probes
+            made_ds, made = (demos(data_cfg.split, data_cfg.demos, seed, probes=data_cfg.probes,
+                                   probe_walk=data_cfg.probe_walk) if data_cfg.probes
                              else demos(data_cfg.split, data_cfg.demos, seed))
             made_ds.save(data_dir)
             info = {"source": "oracle", **made}
