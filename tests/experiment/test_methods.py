@@ -84,17 +84,18 @@ def test_the_llm_cell_is_skipped_with_its_reason_without_an_endpoint(tmp_path: P
 
 
 def test_each_learning_method_fixes_its_proposer_and_selection(tmp_path: Path) -> None:
-    cfg = toy(tmp_path, methods=("unipred", "no-derived-aware", "ivntr"), seeds=(3,), demos=7,
+    cfg = toy(tmp_path, methods=("unipred", "no-derived-aware", "ivntr", "unipred-probes"), seeds=(3,), demos=7,
               learn={"invention": {"train": {"epochs": 9}}, "proposer": {"name": "llm"}},
               method_learn={"ivntr": {"invention": {"train": {"epochs": 4}}}})
     got = {}
     for cell in cfg.cells():
         lc = get_method(cell.method).learn_config(cell)  # type: ignore[attr-defined]
         got[cell.method] = (lc.proposer.name, lc.selection.derived_aware, lc.invention.train.epochs, lc.seed,
-                            lc.data.demos, lc.data.domain)
-    assert got == {"unipred": ("offline", True, 9, 3, 7, "table_clean"),
-                   "no-derived-aware": ("offline", False, 9, 3, 7, "table_clean"),
-                   "ivntr": ("enumerate", False, 4, 3, 7, "table_clean")}
+                            lc.data.demos, lc.data.domain, lc.data.probes)
+    assert got == {"unipred": ("offline", True, 9, 3, 7, "table_clean", 0),
+                   "no-derived-aware": ("offline", False, 9, 3, 7, "table_clean", 0),
+                   "ivntr": ("enumerate", False, 4, 3, 7, "table_clean", 0),
+                   "unipred-probes": ("offline", True, 9, 3, 7, "table_clean", 10)}
 
 
 def test_the_paper_config_holds_the_paper_grid_and_flags_override_it() -> None:

@@ -12,6 +12,8 @@ Built-in methods:
 * ``unipred``: the learning pipeline as ``unipred learn`` runs it (offline proposer, derived-aware
   selection), evaluated by bilevel planning;
 * ``no-derived-aware``: the same with ``selection.derived_aware = False`` (the prior-work ablation);
+* ``unipred-probes``: the same with 10 probes per demonstration (``data.probes``; not the paper's
+  setting, see :class:`UniPredProbes`);
 * ``ivntr``: see :class:`IVNTR`;
 * ``unipred-llm``: the LLM proposer; skipped (with its reason) unless an endpoint is configured;
 * ``gnn-bc`` and ``transformer-bc`` (``experiment.bc``): behaviour cloning of the demonstrations;
@@ -237,6 +239,19 @@ class NoDerivedAware(LearnedMethod):
     description = "UniPred without derived-aware selection (selection.derived_aware = false)"
     settings: ClassVar[Mapping[str, Any]] = {"proposer": {"name": "offline"},
                                              "selection": {"derived_aware": False}}
+
+
+@register_method
+class UniPredProbes(LearnedMethod):
+    """UniPred with ten probes per demonstration (``data.probes``): controller tries recorded
+    whatever they did, from which operators drop preconditions the tries show unneeded. Not the
+    paper's setting (successful demonstrations only), so not in the paper's grid; a column to
+    report beside it."""
+
+    name = "unipred-probes"
+    description = "UniPred with 10 probes per demonstration (controller tries; not the paper's setting)"
+    settings: ClassVar[Mapping[str, Any]] = {"proposer": {"name": "offline"}, "selection": {"derived_aware": True},
+                                             "data": {"probes": 10}}
 
 
 @register_method
