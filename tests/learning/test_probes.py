@@ -185,9 +185,8 @@ def test_the_pipeline_asks_the_demo_source_for_probes_and_the_operators_read_the
     from envs2d.oracle import demo_source
     from envs2d.registry import make_env
     from unipred_pddl.learning.config import DataConfig, LearnConfig
-    from unipred_pddl.learning.pipeline import build_model, ground_demos, run_pipeline
+    from unipred_pddl.learning.pipeline import ground_demos, run_pipeline
     from unipred_pddl.learning.samplers import SamplerConfig
-    from unipred_pddl.learning.selection import SelectionResult
 
     env = make_env("table_clean")
     asked: list[int] = []
@@ -200,26 +199,25 @@ def test_the_pipeline_asks_the_demo_source_for_probes_and_the_operators_read_the
     def invent(*_: object) -> tuple[list, dict[str, int]]:
         return learned_pool(), {"classifier_trainings": 0}
 
+    models = {}
     for k in (0, 10):
         cfg = LearnConfig(seed=0, data=DataConfig(domain="table_clean", demos=12, probes=k),
                           samplers=SamplerConfig(epochs=5))
-        run_pipeline(tmp_path / f"run{k}", cfg, env.given_domain(), demos, invent=invent)
+        models[k] = run_pipeline(tmp_path / f"run{k}", cfg, env.given_domain(), demos, invent=invent)
     assert asked == [0, 10]
     stage = json.loads((tmp_path / "run10" / "stages" / "data.json").read_text())
     probed = load_dataset(tmp_path / "run10" / "data")
     assert stage["probes"] == 120 == len(probed.probes)
     # every predicate is grounded on both states of every probe
     given = env.given_domain()
-    demos = ground_demos(probed, given, learned_pool())
-    assert set(demos.probe_atoms) == set(demos.atoms)
-    assert all(len(v) == 120 and all(len(pair) == 2 for pair in v) for v in demos.probe_atoms.values())
-    # on one selection, the probes can only drop preconditions (which ones is the unit tests' part)
-    sel = SelectionResult.from_json(json.loads((tmp_path / "run10" / "stages" / "selection.json").read_text()),
-                                    [*given.given_predicates, *(b.predicate for b in learned_pool())])
-    without, with_ = (build_model(probed, given, learned_pool(), sel, SamplerConfig(epochs=5), probe_evidence=e)
-                      for e in (0, 1))
-    for op0 in without.domain.operators:
-        op1 = with_.domain.operator(op0.name)
+    demos_ = ground_demos(probed, given, learned_pool())
+    assert set(demos_.probe_atoms) == set(demos_.atoms)
+    assert all(len(v) == 120 and all(len(pair) == 2 for pair in v) for v in demos_.probe_atoms.values())
+    # selection never reads the probes; the final operators can only lose preconditions to them
+    selected = [json.loads((tmp_path / f"run{k}" / "stages" / "selection.json").read_text()) for k in (0, 10)]
+    assert selected[0]["basic"] == selected[1]["basic"] and selected[0]["derived"] == selected[1]["derived"]
+    for op0 in models[0].domain.operators:
+        op1 = models[10].domain.operator(op0.name)
         assert op0.effects == op1.effects
         pre0, pre1 = (set(o.precondition.parts) if isinstance(o.precondition, And) else {o.precondition}
                       for o in (op0, op1))

@@ -28,9 +28,9 @@ GivenClassifier = Callable[[State, tuple[Object, ...]], bool]
 
 DemoSource = Callable[..., tuple[Dataset, dict[str, object]]]
 """``demos(split, n, seed) -> (dataset, info)``: ``n`` demonstrations of tasks from ``split``.
-Called as ``demos(split, n, seed, probes=k, probe_walk=w)`` when the config asks for ``k`` probes
-per demonstration in walks of ``w`` (``DataConfig.probes``, ``probe_walk``); a source that cannot
-probe need not take the keywords."""
+Called with ``probes=k`` when the config asks for ``k`` probes per demonstration
+(``DataConfig.probes``), and ``probe_walk=w`` when they come in walks of ``w`` > 1; a source that
+cannot probe need not take the keywords."""
 
 
 @dataclass(frozen=True)

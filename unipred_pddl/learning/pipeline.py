@@ -38,6 +38,7 @@ import math
 import time
 from collections.abc import Callable, Iterator, Sequence
 from contextlib import contextmanager
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
@@ -114,7 +115,10 @@ def ground_demos(dataset: Dataset, given: GivenDomain, pool: Sequence[LearnedPre
 
 def select(dataset: Dataset, given: GivenDomain, pool: Sequence[LearnedPredicate], config: SelectionConfig,
            progress: Callable[[int, str, float], None] | None = None) -> SelectionResult:
-    demos = ground_demos(dataset, given, pool)
+    """Derived-aware hill climbing over ``pool`` on the demonstrations. The dataset's probes are
+    left out: they prune the final operators only (``build_model``), so that the selected set is
+    the one the demonstrations alone choose."""
+    demos = ground_demos(replace(dataset, probes=[]), given, pool)
     return Selector(f"{given.name}-learned", dataset.types, dataset.controllers, demos,
                     given.given_predicates, pool, config).run(progress)
 
@@ -319,9 +323,11 @@ def _run_stages(run: Run, config: LearnConfig, given: GivenDomain, demos: DemoSo
             raise InputError("no dataset folder in the config and no demonstration source given")
         else:
             seed = derive_seeds(config.seed).demos
-            made_ds, made = (demos(data_cfg.split, data_cfg.demos, seed, probes=data_cfg.probes,
-                                   probe_walk=data_cfg.probe_walk) if data_cfg.probes
-                             else demos(data_cfg.split, data_cfg.demos, seed))
+            # only the keywords a probing source needs, so that any other source keeps working
+            probing: dict[str, int] = {"probes": data_cfg.probes} if data_cfg.probes else {}
+            if data_cfg.probes and data_cfg.probe_walk != 1:
+                probing["probe_walk"] = data_cfg.probe_walk
+            made_ds, made = demos(data_cfg.split, data_cfg.demos, seed, **probing)
             made_ds.save(data_dir)
             info = {"source": "oracle", **made}
         check = validate_dataset(data_dir, given)

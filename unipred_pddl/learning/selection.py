@@ -71,9 +71,11 @@ class SelectionConfig:
     # an operator's precondition: lifted atoms true before at least this share of its demonstrated
     # steps (1.0 is the plain intersection rule; learned classifiers misground a state now and then)
     precondition_support: float = 0.98
-    # with probes in the dataset (``Dataset.probes``, ``DataConfig.probes``): drop a precondition
-    # that at least this many tries which had the operator's effects show unneeded
-    # (``operators.learn_operators``); 0 ignores the probes
+    # with probes in the dataset (``Dataset.probes``, ``DataConfig.probes``): the final operators
+    # drop a precondition that at least this many tries which had the operator's effects show
+    # unneeded (``operators.learn_operators``); 0 ignores the probes. Selection itself never
+    # reads the probes: with them, the operators built while scoring candidates changed which
+    # predicates were selected (Satellites seed 1: a set without "chemical X applied", 20 % test)
     probe_evidence: int = 2
     # define a given goal predicate by an agreeing derived form of the selected basics (module
     # docstring): without it a goal that quantifies over the world is never reached. Derived-aware
@@ -302,8 +304,7 @@ class Selector:
     def model(self, names: Sequence[str], forms: dict[str, DerivedForm]) -> SymbolicModel:
         basics, derived = self._split(names, forms)
         return assemble(self.name, self.types, self.controllers, self.demos, self.given, basics, derived,
-                        self.config.derived_aware, self.config.precondition_support, self.definitions(names),
-                        self.config.probe_evidence)
+                        self.config.derived_aware, self.config.precondition_support, self.definitions(names))
 
     def evaluate(self, names: Sequence[str], forms: dict[str, DerivedForm]) -> ScoreResult:
         self.evaluations += 1
