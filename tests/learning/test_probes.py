@@ -72,13 +72,13 @@ def lamp_world(n_traj: int = 4, probes: Sequence[tuple[float, str, float] | tupl
     return Dataset("lamps", TYPES, trajs, CONTROLLERS, probes=tries)
 
 
-def _switch_precondition(ds: Dataset, evidence: int) -> frozenset[Formula]:
+def _switch_precondition(ds: Dataset, evidence: int, share: float = 0.5) -> frozenset[Formula]:
     demos = AbstractDemos(ds, TypeHierarchy(TYPES), ())
     demos.add_grounded(LIT, classifier_grounder(LIT, lambda s, o: s.get(o[0], "lit") > 0.5))
     demos.add_grounded(PLUGGED, classifier_grounder(PLUGGED, lambda s, o: s.get(o[0], "plugged") > 0.5))
     demos.add_grounded(AT_WALL, classifier_grounder(AT_WALL, lambda s, o: s.get(o[0], "at_wall") > 0.5))
     ops = learn_operators(CONTROLLERS, demos, ["lit", "plugged", "at-wall"], {"lit": LIT_HYP},
-                          probe_evidence=evidence, negated=["lit"])
+                          probe_evidence=evidence, negated=["lit"], probe_share=share)
     op = next(o for o in ops if o.name == "switch-on")
     pre = op.precondition
     return frozenset(pre.parts if isinstance(pre, And) else (pre,))
@@ -111,6 +111,15 @@ def test_two_tries_that_worked_away_from_the_wall_drop_the_unneeded_precondition
     # a try that jammed away from the wall is no evidence either way
     jammed = lamp_world(probes=[(0.0, "l0", 1.0), (0.0, "l1", 1.0, True)])
     assert "at-wall" in _names(_switch_precondition(jammed, 2))
+
+
+def test_a_precondition_false_before_few_of_the_tries_that_worked_stays() -> None:
+    # 2 of the 5 tries that worked were away from the wall: under half, so "at the wall" may be
+    # a misread that the classifier makes on the states tries reach
+    at_wall = [(1.0, "l0", 1.0), (1.0, "l1", 1.0), (1.0, "l0", 1.0)]
+    ds = lamp_world(probes=[*at_wall, (0.0, "l0", 1.0), (0.0, "l1", 1.0)])
+    assert "at-wall" in _names(_switch_precondition(ds, 2))
+    assert "at-wall" not in _names(_switch_precondition(ds, 2, share=0.4))
 
 
 def test_tries_without_the_effect_drop_nothing_so_a_needed_precondition_stays() -> None:

@@ -49,13 +49,14 @@ def assemble(
     precondition_support: float = 1.0,
     definitions: Sequence[DerivedForm] = (),
     probe_evidence: int = 0,
+    probe_share: float = 0.5,
 ) -> SymbolicModel:
     """Operators and domain of the given predicates, ``basics`` and ``derived`` (all grounded in ``demos``).
 
     ``definitions`` (derived-aware only) define given predicates by forms of ``basics``: such a
     predicate keeps its classifier's atoms for the preconditions read off the data, gets an axiom,
-    and no effects (PDDL forbids derived predicates in effects). ``probe_evidence``: see
-    ``learn_operators`` (0: the probes of the dataset, if any, are not read)."""
+    and no effects (PDDL forbids derived predicates in effects). ``probe_evidence``, ``probe_share``:
+    see ``learn_operators`` (0: the probes of the dataset, if any, are not read)."""
     forms = tuple(d if derived_aware else d.as_basic() for d in derived)
     for f in forms:
         demos.add_derived(f)
@@ -70,7 +71,8 @@ def assemble(
     # derived-aware: the absence of a learned predicate may be a precondition too (its negation is a
     # derived form that needs no selection); the ablation keeps prior work's positive preconditions
     negated = [b.name for b in basics] if derived_aware else []
-    ops = learn_operators(controllers, demos, state_preds, hyps, data, precondition_support, negated, probe_evidence)
+    ops = learn_operators(controllers, demos, state_preds, hyps, data, precondition_support, negated, probe_evidence,
+                          probe_share)
     axioms: list[Axiom] = [f.axiom for f in (*forms, *definitions)] if derived_aware else []
     preds = [*(defined[p.name].predicate if p.name in defined else p for p in given),
              *(b.predicate for b in basics), *(f.predicate for f in forms)]

@@ -183,6 +183,7 @@ def learn_operators(
     precondition_support: float = 1.0,
     negated: Sequence[str] = (),
     probe_evidence: int = 0,
+    probe_share: float = 0.5,
 ) -> tuple[Operator, ...]:
     """One operator per demonstrated controller over ``predicates`` (names grounded in ``demos``).
 
@@ -201,13 +202,16 @@ def learn_operators(
     Probes (``demos.probes``; used when ``probe_evidence`` > 0): a try of the controller *worked*
     when the operator's lifted effects all hold after it and at least one of them changed (every
     add true after, every delete false after, one add false or one delete true before). A
-    precondition false before at least ``probe_evidence`` tries that worked (an absence: true
-    before them) is dropped as unneeded. Successful demonstrations alone cannot tell "true before
-    every demonstrated use" from "needed"; tries that worked without it can. More than one try is
-    asked for because a learned classifier misreads a state now and then. What "worked" means is
-    the simulator's: a precondition that only makes success likelier (no item in a region before
-    sliding its divider, which physics allows with items present when they are not in the way)
-    is dropped too.
+    precondition false (an absence: true) before at least ``probe_evidence`` of the tries that
+    worked, and before at least ``probe_share`` of them, is dropped as unneeded. Successful
+    demonstrations alone cannot tell "true before every demonstrated use" from "needed"; tries
+    that worked without it can. The share is there because a learned classifier misreads the
+    states tries reach far more often than the demonstrated ones: Satellites' "sees" read false
+    before 14 to 23 % of the tries of a shot that worked (validation seed 7), which physics allows
+    only when the target is seen, while "holds something" before Table Clean's ``push-box`` was
+    false before 60 % of them. What "worked" means is the simulator's: a precondition that only
+    makes success likelier (no item in a region before sliding its divider, which physics allows
+    with items present when they are not in the way) goes too.
     """
     names = sorted(set(predicates))
     data_names = sorted(set(data_effects) & set(names))
@@ -279,7 +283,7 @@ def learn_operators(
             never = frozenset(a for a, k in absent_seen[c.name].items() if k >= need)
         if probe_evidence > 0 and demos.probes and (add or delete):
             unneeded = _unneeded_by_probes(demos, c.name, vs, frozenset(add), frozenset(delete),
-                                           demonstrated, never, probe_evidence)
+                                           demonstrated, never, probe_evidence, probe_share)
             demonstrated, never = demonstrated - unneeded, never - unneeded
         required: list[Atom | Not] = [*sorted(demonstrated, key=_atom_key),
                                       *(Not(a) for a in sorted(never, key=_atom_key))]
@@ -293,11 +297,12 @@ def learn_operators(
 
 def _unneeded_by_probes(demos: AbstractDemos, cname: str, params: Sequence[Variable],
                         add: frozenset[Atom], delete: frozenset[Atom], present: frozenset[Atom],
-                        absent: frozenset[Atom], evidence: int) -> frozenset[Atom]:
+                        absent: frozenset[Atom], evidence: int, share: float) -> frozenset[Atom]:
     """The preconditions (``present``: atoms; ``absent``: atoms whose absence is required) that
-    were false before at least ``evidence`` probes of ``cname`` which had the operator's effects
-    (see ``learn_operators``)."""
+    were false before at least ``evidence`` probes of ``cname`` which had the operator's effects,
+    and before at least ``share`` of those (see ``learn_operators``)."""
     against: dict[Atom, int] = {}
+    worked = 0
     for k in demos.probes_of.get(cname, ()):
         objs = demos.probes[k][1]
         if len(set(objs)) != len(objs):
@@ -310,13 +315,14 @@ def _unneeded_by_probes(demos: AbstractDemos, cname: str, params: Sequence[Varia
         changed = any(not holds(a, 0) for a in add) or any(holds(a, 0) for a in delete)
         if not changed or not all(holds(a, 1) for a in add) or any(holds(a, 1) for a in delete):
             continue  # the try did not show the operator's effects
+        worked += 1
         for a in present:
             if not holds(a, 0):
                 against[a] = against.get(a, 0) + 1
         for a in absent:
             if holds(a, 0):
                 against[a] = against.get(a, 0) + 1
-    return frozenset(a for a, n in against.items() if n >= evidence)
+    return frozenset(a for a, n in against.items() if n >= evidence and n >= share * worked)
 
 
 def _lifted_candidates(preds: Sequence[Predicate], params: Sequence[Variable],

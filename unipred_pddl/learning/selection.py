@@ -77,6 +77,10 @@ class SelectionConfig:
     # reads the probes: with them, the operators built while scoring candidates changed which
     # predicates were selected (Satellites seed 1: a set without "chemical X applied", 20 % test)
     probe_evidence: int = 2
+    # ... and that was false before at least this share of those tries (a learned classifier
+    # misreads the states tries reach more often than the demonstrated ones; chosen on validation
+    # seed 7: misreads of a needed one reached 23 %, an unneeded one 60 %)
+    probe_share: float = 0.5
     # define a given goal predicate by an agreeing derived form of the selected basics (module
     # docstring): without it a goal that quantifies over the world is never reached. Derived-aware
     # only (a definition is an axiom); False keeps every given predicate a plain one.
