@@ -18,7 +18,7 @@ from typing import TYPE_CHECKING, Any, Literal
 
 import numpy as np
 
-from unipred_pddl.data import Action, Dataset, DemoSource, State, Trajectory
+from unipred_pddl.data import Action, ControllerSpec, Dataset, DemoSource, State, Trajectory
 from unipred_pddl.logic import And, Domain, GroundAtom, Object, Predicate, PredicateKind, Problem, Task, TypeHierarchy
 
 from .base import Env, EnvTask, GoalAtom, ground_atoms
@@ -250,16 +250,25 @@ def _pddl_name(s: str) -> str:
 PROBE_SEED = 7_919  # the probes of demonstration ``i`` draw from ``(seed, PROBE_SEED, i)``
 
 
-def probe_actions(env: Env, objects: tuple[Object, ...], rng: np.random.Generator) -> Action | None:
-    """A random ground controller of ``env`` over ``objects``: a controller drawn uniformly, then
-    distinct objects of its argument types and parameters uniform in its box (None when the
-    objects fit no controller)."""
+ControllerPools = list[tuple[ControllerSpec, list[list[Object]]]]
+"""Each controller that ``objects`` fit, with the objects of each of its argument types."""
+
+
+def controller_pools(env: Env, objects: tuple[Object, ...]) -> ControllerPools:
+    """The controllers of ``env`` that ``objects`` fit, with the objects of each argument type."""
     h = TypeHierarchy(env.types)
-    fitting = []
+    out = []
     for c in env.controllers:
         pools = [[o for o in objects if h.is_subtype(o.type, t)] for t in c.arg_types]
         if all(pools):
-            fitting.append((c, pools))
+            out.append((c, pools))
+    return out
+
+
+def probe_action(fitting: ControllerPools, rng: np.random.Generator) -> Action | None:
+    """A random ground controller: a controller of ``fitting`` drawn uniformly, then distinct
+    objects of its argument types and parameters uniform in its box (None when no draw of 20 has
+    distinct objects, or nothing fits)."""
     for _ in range(20):  # a draw with a repeated object is redrawn
         if not fitting:
             return None
@@ -272,18 +281,19 @@ def probe_actions(env: Env, objects: tuple[Object, ...], rng: np.random.Generato
 
 def collect_probes(env: Env, objects: tuple[Object, ...], states: list[State], k: int,
                    rng: np.random.Generator, origin: int, walk: int = 1) -> list[Trajectory]:
-    """``k`` tries of random ground controllers (``probe_actions``) from the states of one
+    """``k`` tries of random ground controllers (``probe_action``) from the states of one
     demonstration, each a one-step trajectory of observations with an empty goal, whatever the
     controller did. The tries come in walks of ``walk``: the first from a state of the
     demonstration drawn uniformly from its simulator ``states``, each next one from the state the
     previous one left (so later tries reach states the demonstrator never visited)."""
+    fitting = controller_pools(env, objects)
     out = []
     state, t = states[0], 0
     for i in range(k):
         if i % walk == 0:
             t = int(rng.integers(len(states)))
             state = states[t]
-        a = probe_actions(env, objects, rng)
+        a = probe_action(fitting, rng)
         if a is None:
             break
         s2 = env.step(state, a)

@@ -50,6 +50,7 @@ class DatasetFormatError(InputError, ValueError):
     def __init__(self, file: Path | str, fld: str, message: str) -> None:
         self.file = str(file)
         self.field = fld
+        self.detail = message
         super().__init__(f"{file}: field '{fld}': {message}")
 
 
@@ -242,7 +243,7 @@ def load_dataset(folder: Path | str) -> Dataset:
         _check_actions(mpath, trajs, {c.name: c for c in controllers})
     probes: list[Trajectory] = []
     if "probes" in m:
-        sub = _probe_folder(m["probes"], folder, mpath)
+        sub = probe_folder(m["probes"], folder, mpath)
         inner = load_dataset(sub)
         if inner.feature_names != fnames:
             raise DatasetFormatError(sub / MANIFEST, "types", "the probes' types differ from the dataset's")
@@ -250,7 +251,7 @@ def load_dataset(folder: Path | str) -> Dataset:
     return Dataset(domain, tuple(types), trajs, tuple(controllers), meta, probes)
 
 
-def _probe_folder(name: Any, folder: Path, mpath: Path) -> Path:
+def probe_folder(name: Any, folder: Path, mpath: Path) -> Path:
     """The probes' sub-folder the manifest names: a plain folder name inside the dataset folder."""
     if not isinstance(name, str) or not name or "/" in name or "\\" in name or name in (".", ".."):
         raise DatasetFormatError(mpath, "probes", f"expected the name of a sub-folder, got {name!r}")

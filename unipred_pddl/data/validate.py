@@ -50,7 +50,7 @@ import numpy as np
 from unipred_pddl.errors import InputError
 
 from .controllers import ControllerSpec, ParamSpace
-from .dataset import FORMAT_NAME, FORMAT_VERSION, MANIFEST, DatasetFormatError
+from .dataset import FORMAT_NAME, FORMAT_VERSION, MANIFEST, DatasetFormatError, probe_folder
 from .given import GivenDomain
 
 MAX_LISTED = 10
@@ -343,7 +343,11 @@ def validate_dataset(folder: Path | str, given: GivenDomain | None = None) -> Da
     _check_controllers_declared(m.get("controllers"), entries, specs, mpath, problems)
     n_probes = 0
     if "probes" in m:
-        sub = _probe_folder(m["probes"], folder, mpath, problems)
+        try:
+            sub: Path | None = probe_folder(m["probes"], folder, mpath)
+        except DatasetFormatError as e:
+            problems.add(e.file, e.field, e.detail)
+            sub = None
         if sub is not None:
             try:
                 inner = validate_dataset(sub, given)
@@ -385,14 +389,6 @@ def validate_dataset(folder: Path | str, given: GivenDomain | None = None) -> Da
         crop_sizes={t: next(iter(mod.sizes)) for t, mod in sorted(crops.items()) if mod.with_ and not mod.without},
         images=images.with_ > 0, probes=n_probes,
     )
-
-
-def _probe_folder(name: Any, folder: Path, mpath: Path, problems: _Problems) -> Path | None:
-    """The probes' sub-folder that the manifest's ``probes`` names, or None (a problem is added)."""
-    if not isinstance(name, str) or not name or "/" in name or "\\" in name or name in (".", ".."):
-        problems.add(mpath, "probes", f"expected the name of a sub-folder, got {name!r}")
-        return None
-    return folder / name
 
 
 def _check_types(types_j: Any, mpath: Path, given: GivenDomain | None,

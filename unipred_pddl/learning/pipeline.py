@@ -125,22 +125,17 @@ def select(dataset: Dataset, given: GivenDomain, pool: Sequence[LearnedPredicate
 
 def build_model(dataset: Dataset, given: GivenDomain, pool: Sequence[LearnedPredicate], selection: SelectionResult,
                 sampler_config: SamplerConfig | None = None, meta: dict[str, Any] | None = None,
-                precondition_support: float | None = None, probe_evidence: int | None = None,
-                probe_share: float | None = None) -> LearnedModel:
-    """Operators (intersection rule, ``SelectionConfig.precondition_support`` and ``probe_evidence``
-    unless given) over the selected predicates, samplers, and the model."""
-    if precondition_support is None:
-        precondition_support = SelectionConfig().precondition_support
-    if probe_evidence is None:
-        probe_evidence = SelectionConfig().probe_evidence
-    if probe_share is None:
-        probe_share = SelectionConfig().probe_share
+                rules: SelectionConfig | None = None) -> LearnedModel:
+    """Operators over the selected predicates (the precondition rules of ``rules``:
+    ``precondition_support``, ``probe_evidence``, ``probe_share``; the defaults unless given),
+    samplers, and the model."""
+    rules = rules or SelectionConfig()
     sampler_config = sampler_config or SamplerConfig()
     chosen = [b for b in pool if b.name in set(selection.basic)]
     demos = ground_demos(dataset, given, chosen)
     sym = assemble(learned_domain_name(given.name), dataset.types, dataset.controllers, demos,
-                   given.given_predicates, chosen, selection.derived, selection.derived_aware, precondition_support,
-                   selection.definitions, probe_evidence, probe_share)
+                   given.given_predicates, chosen, selection.derived, selection.derived_aware,
+                   rules.precondition_support, selection.definitions, rules.probe_evidence, rules.probe_share)
     samplers = learn_samplers(dataset, dataset.controllers, sampler_config)
     return LearnedModel(given.name, tuple(dataset.types), tuple(dataset.controllers), tuple(given.given_predicates),
                         chosen, sym.derived, sym.derived_aware, sym.domain, samplers, dict(given.given_classifiers),
@@ -152,8 +147,7 @@ def learn_from_pool(dataset: Dataset, given: GivenDomain, pool: Sequence[Learned
                     samplers: SamplerConfig | None = None) -> tuple[LearnedModel, SelectionResult]:
     selection = selection or SelectionConfig()
     sel = select(dataset, given, pool, selection)
-    return build_model(dataset, given, pool, sel, samplers, {"selection": sel.to_json()},
-                       selection.precondition_support, selection.probe_evidence, selection.probe_share), sel
+    return build_model(dataset, given, pool, sel, samplers, {"selection": sel.to_json()}, selection), sel
 
 
 def _check_same_dataset(run: Run, data_dir: Path) -> None:
@@ -406,9 +400,7 @@ def _run_stages(run: Run, config: LearnConfig, given: GivenDomain, demos: DemoSo
         say("skills", "operators and samplers")
         t0 = time.perf_counter()
         model = build_model(ds, given, pool, sel, config.samplers,
-                            {"selection": sel.to_json(), "config": config.to_json()},
-                            config.selection.precondition_support, config.selection.probe_evidence,
-                            config.selection.probe_share)
+                            {"selection": sel.to_json(), "config": config.to_json()}, config.selection)
         model.save(run.model_dir)
         tau = time.perf_counter() - t0
         run.save_stage("skills", {"operators": [o.name for o in model.domain.operators], "seconds": tau})
