@@ -44,6 +44,52 @@ def test_a_user_registered_method_runs_without_editing_the_runner(tmp_path: Path
     assert row["status"] == "done" and row["test_success"] == 0.0 and row["failures"] == "no-plan:4"
 
 
+class Patient(Method):
+    """A user's method whose evaluation depends on a setting (how many tasks it may try): a change
+    of the setting evaluates its done cells again, and what it trained is kept."""
+
+    name = "patient"
+    patience: ClassVar[int] = 0
+    trainings: ClassVar[int] = 0
+
+    def evaluation_settings(self, cell: Cell) -> dict[str, object]:
+        return {"patience": Patient.patience}
+
+    def train(self, cell: Cell) -> dict[str, object]:
+        model = cell.folder / "model.json"
+        if not model.is_file():
+            Patient.trainings += 1
+            model.write_text(json.dumps({"tau_total_s": 12.5}))
+        return json.loads(model.read_text())
+
+    def solve(self, cell: Cell, env: Env, task: EnvTask, rng: np.random.Generator, budget: float) -> TaskResult:
+        return TaskResult(Patient.patience > 0, 0.0, 0.0, 0, "" if Patient.patience > 0 else "gave up")
+
+
+def test_a_done_cell_evaluated_with_other_settings_is_evaluated_again_and_keeps_its_training(
+        tmp_path: Path) -> None:
+    register_method(Patient)
+    Patient.patience, Patient.trainings = 0, 0
+    cfg = toy(tmp_path, methods=("patient",))
+    first = run_grid(cfg)
+    assert [r["test_success"] for r in first] == [0.0] and Patient.trainings == 1
+    assert not any(r["computed"] for r in run_grid(cfg))  # the same settings: nothing recomputed
+    Patient.patience = 3
+    again = run_grid(cfg)
+    assert [(r["computed"], r["test_success"], r["tau_s"]) for r in again] == [(True, 1.0, 12.5)]
+    assert Patient.trainings == 1
+    doc = json.loads((tmp_path / "table_clean" / "patient" / "seed0" / "cell.json").read_text())
+    assert doc["evaluation"] == {"patience": 3} and doc["status"] == "done"
+    assert not any(r["computed"] for r in run_grid(cfg))
+
+
+def test_the_learned_methods_record_the_planner_they_were_evaluated_with() -> None:
+    cell = Cell("table_clean", "unipred", 0, 10, 2, 7.0, Path("unused"))
+    settings = get_method("unipred").evaluation_settings(cell)["planner"]
+    assert settings["time_limit"] == 7.0 and settings["failure_scope"] == "local-state"
+    assert get_method("oracle").evaluation_settings(cell) == {}
+
+
 def test_a_plugin_module_registers_a_method_for_the_command(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
     (tmp_path / "my_methods.py").write_text(textwrap.dedent("""
         from unipred_pddl.experiment import Method, TaskResult, register_method

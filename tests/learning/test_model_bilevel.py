@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import time
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -14,6 +15,7 @@ from unipred_pddl.learning.model import LearnedModel
 from unipred_pddl.learning.pipeline import learn_from_pool
 from unipred_pddl.learning.samplers import SamplerConfig
 from unipred_pddl.learning.selection import SelectionConfig
+from unipred_pddl.logic import TRUE
 
 FAST = SamplerConfig(epochs=150)
 # the threshold pool's own derived forms only: these tests are about derived-aware selection of
@@ -155,6 +157,42 @@ def test_a_step_that_cannot_be_refined_is_excluded_from_the_next_skeleton(learne
     assert with_memory.solved and with_memory.skeletons[1] != with_memory.skeletons[0]
     picks = [a.objects[1] for a in with_memory.actions if a.controller == "pick-toy-from-table"]
     assert picks[0] != first_pick and first_pick in picks
+
+
+def test_a_failed_step_stays_excluded_wherever_its_own_objects_look_as_they_did(learned) -> None:
+    # a model that has lost "holding the toy" from placing it: its plans place a toy that lies on
+    # the table, and no cheap step before the placement (fetching or pushing the box) makes it
+    # refinable; only picking the toy changes what the step's own objects look like
+    env, _, aware, _ = learned
+    place = aware.domain.operator("place-toy-in-box")
+    broken_domain = replace(aware.domain, operators=tuple(
+        replace(op, precondition=TRUE) if op.name == place.name else op for op in aware.domain.operators))
+    broken = replace(aware, domain=broken_domain)
+    def boxed(t) -> set[str]:
+        return {a.objects[0].name for a in broken.ground(env.observe(t.init)) if a.predicate.name == "in-box"}
+
+    tasks = [(t, r) for t, r in sample_test_tasks(env, 12) if t.meta["scenario"] != "holding-toy"
+             and len(boxed(t)) < len(t.init.objects_of_type("toy"))][:3]
+    assert len(tasks) == 3
+    results = {}
+    for scope in ("abstract-state", "local-state"):
+        cfg = BilevelConfig(failure_scope=scope, samples_per_step=3, max_samples=60)
+        results[scope] = [BilevelPlanner(broken, env, cfg).solve(t.init, t.goal, np.random.default_rng(k), t.name)
+                          for k, (t, _) in enumerate(tasks)]
+    local, abstract = results["local-state"], results["abstract-state"]
+    assert all(r.solved for r in local)
+    assert sum(r.solved for r in abstract) < len(tasks)
+    for (t, _), r in zip(tasks, local, strict=True):
+        # a toy was placed from the robot's hand, or it lay in the box already (a step that
+        # changes nothing refines as planned)
+        held, inside = None, boxed(t)
+        for a in r.actions:
+            if a.controller == "pick-toy-from-table":
+                held = a.objects[1]
+            elif a.controller == "place-toy-in-box":
+                assert a.objects[1] in (held, *inside)
+                inside.add(a.objects[1])
+                held = None
 
 
 class _NeverAsPlanned:

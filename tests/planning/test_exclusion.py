@@ -1,5 +1,7 @@
-"""exclude_steps: a ground step excluded from the first step (or from the whole plan), read alike
-by the built-in planner and Fast Downward; every plan of the new task is a plan of the old one."""
+"""exclude_steps: a ground step excluded from the first step (or from the whole plan);
+exclude_in_local_states: a ground step excluded wherever the atoms over its objects are as they
+were where it failed. Both are read alike by the built-in planner and Fast Downward, and every plan
+of the new task is a plan of the old one."""
 
 from __future__ import annotations
 
@@ -10,7 +12,7 @@ import pytest
 from unipred_pddl.pddl_io import read_task
 from unipred_pddl.pddl_io.bench import find_benchmarks
 from unipred_pddl.planning import plan
-from unipred_pddl.planning.exclusion import exclude_steps
+from unipred_pddl.planning.exclusion import exclude_in_local_states, exclude_steps
 from unipred_pddl.planning.fd import solve_task
 from unipred_pddl.planning.validate import validate_plan
 
@@ -77,3 +79,71 @@ def test_names_taken_by_the_domain_are_not_reused(task, tmp_path: Path) -> None:
     assert len(names) == len(set(names)) and "at-start-2" in names
     assert validate_plan(task, _steps(plan(twice))).valid
     (tmp_path / "d.pddl").write_text(write_domain(twice.domain))
+
+
+def _local_states_where_taken(task, steps, step) -> list[frozenset[tuple[str, ...]]]:
+    """The true dynamic atoms over ``step``'s objects in each state of ``steps`` where it is taken."""
+    from unipred_pddl.logic import PredicateKind
+    from unipred_pddl.planning import ground
+
+    gt = ground(task)
+    dynamic = {p.name for p in task.domain.predicates if p.kind in (PredicateKind.BASIC, PredicateKind.GOAL)}
+    index = {(op.name, tuple(op.objects)): op for op in gt.operators}
+    s, out = gt.init, []
+    for st in steps:
+        if st == step:
+            out.append(frozenset(k for k, i in gt.atom_index.items() if (s >> i) & 1 and k[0] in dynamic
+                                 and set(k[1:]) <= set(step[1])))
+        s = gt.successor(s, index[st])
+    return out
+
+
+def _init_keys(task) -> frozenset[tuple[str, ...]]:
+    return frozenset(a.key for a in task.problem.init)
+
+
+def test_a_step_that_failed_in_a_local_state_is_never_taken_in_it_again(task) -> None:
+    original = _steps(plan(task))
+    assert original
+    checked = 0
+    for step in original:
+        failed_local = _local_states_where_taken(task, original, step)[0]
+        # the failure as seen where the original plan takes the step
+        before = original[:original.index(step)]
+        holding = _state_keys_after(task, before)
+        excluded = exclude_in_local_states(task, [(step[0], step[1], holding)])
+        res = plan(excluded)
+        fd = solve_task(excluded, timeout=30)
+        assert (res.status == "unsolvable") == (not fd.solved)
+        if not res.solved:
+            continue
+        checked += 1
+        for steps in (_steps(res), [(n, tuple(o)) for n, o in fd.plan]):
+            assert validate_plan(task, steps).valid
+            assert failed_local not in _local_states_where_taken(task, steps, step)
+    assert checked >= 1
+
+
+def _state_keys_after(task, steps) -> frozenset[tuple[str, ...]]:
+    from unipred_pddl.planning import ground
+
+    gt = ground(task)
+    index = {(op.name, tuple(op.objects)): op for op in gt.operators}
+    s = gt.init
+    for st in steps:
+        s = gt.successor(s, index[st])
+    return frozenset(k for k, i in gt.atom_index.items() if (s >> i) & 1)
+
+
+def test_a_local_state_that_never_recurs_forbids_nothing(task) -> None:
+    step = _steps(plan(task))[0]
+    # the step's objects as no reachable state has them: a block on itself
+    impossible = _init_keys(task) | {("on", step[1][0], step[1][0])}
+    res = plan(exclude_in_local_states(task, [(step[0], step[1], impossible)]))
+    assert res.solved and _steps(res)[0] == step
+
+
+def test_unknown_failures_change_nothing(task) -> None:
+    init = _init_keys(task)
+    assert exclude_in_local_states(task, [("fly", ("a",), init), ("pick-up", ("nothing",), init),
+                                          ("pick-up", ("a", "b"), init)]) is task

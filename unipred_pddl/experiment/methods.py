@@ -111,6 +111,12 @@ class Method(ABC):
         resumable: a finished training is loaded, not redone. By default: nothing to learn."""
         return {}
 
+    def evaluation_settings(self, cell: Cell) -> dict[str, Any]:
+        """What besides the task set decides the outcome of an evaluation (e.g. the planner's
+        settings), as plain JSON. A done cell evaluated with other settings is evaluated again
+        (what it learned is kept). By default: nothing."""
+        return {}
+
     def solve(self, cell: Cell, env: Env, task: EnvTask, rng: np.random.Generator, budget: float) -> TaskResult:
         """Solve one task in the simulator within ``budget`` seconds."""
         raise NotImplementedError(f"method {self.name} defines neither solve nor evaluate")
@@ -212,6 +218,11 @@ class LearnedMethod(Method):
         from unipred_pddl.learning.bilevel import BilevelConfig
 
         return BilevelConfig(planner_time_limit=budget, time_limit=budget)
+
+    def evaluation_settings(self, cell: Cell) -> dict[str, Any]:
+        from dataclasses import asdict
+
+        return {"planner": asdict(self.bilevel_config(cell.budget))}
 
     def evaluate(self, cell: Cell, split: str, tasks: int, seed: int, budget: float) -> dict[str, Any]:
         from unipred_pddl.eval.learned import EvalConfig, evaluate_model

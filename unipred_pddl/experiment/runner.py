@@ -156,10 +156,13 @@ def _write_cell(folder: Path, doc: Mapping[str, Any]) -> None:
 
 
 def finished_row(cell: Cell) -> dict[str, Any] | None:
-    """The results row of a cell that is done with these settings, else None."""
+    """The results row of a cell that is done with these settings, and evaluated with the method's
+    current evaluation settings (``Method.evaluation_settings``), else None."""
     doc = read_cell(cell.folder)
     if doc is None or doc.get("status") != "done" or doc.get("spec") != cell.spec():
         return None
+    if doc.get("evaluation", {}) != get_method(cell.method).evaluation_settings(cell):
+        return None  # evaluated otherwise (a changed planner): evaluated again, nothing relearned
     row = doc.get("row")
     return row if isinstance(row, dict) else None
 
@@ -207,14 +210,16 @@ def run_cell(cell: Cell) -> dict[str, Any]:
         return {**row, "computed": True, "seconds": seconds}
     row = _row(cell, "done", metrics, evals)
     seconds = time.perf_counter() - t0
-    _write_cell(cell.folder, {**doc, "status": "done", "finished": _now(), "row": row, "seconds": seconds})
+    _write_cell(cell.folder, {**doc, "status": "done", "finished": _now(), "row": row, "seconds": seconds,
+                              "evaluation": method.evaluation_settings(cell)})
     return {**row, "computed": True, "seconds": seconds}
 
 
 def _evaluation(method: Any, cell: Cell, split: str) -> dict[str, Any]:
     """``eval_<split>.json`` when it was made with these settings, else a new evaluation (written)."""
     path = cell.folder / f"eval_{split}.json"
-    key = {"tasks": cell.tasks, "seed": cell.seed, "budget": cell.budget, "max_steps": cell.max_steps}
+    key = {"tasks": cell.tasks, "seed": cell.seed, "budget": cell.budget, "max_steps": cell.max_steps,
+           **method.evaluation_settings(cell)}
     try:
         old = json.loads(path.read_text())
         if isinstance(old, dict) and old.get("settings") == key:

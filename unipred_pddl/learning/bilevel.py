@@ -15,8 +15,14 @@ closed-loop planning").
 5. failure memory: when a skeleton's step ``k`` cannot be refined, the refined prefix runs and
    the ground step ``k`` is excluded (``planning.exclusion``) from the next skeletons planned from
    the abstract state it failed in, so replanning tries another skeleton instead of the planner's
-   first choice again (failure discovery in the spirit of SeSamE). When no skeleton avoids the
-   excluded steps, the planner plans without them.
+   first choice again (failure discovery in the spirit of SeSamE). With
+   ``BilevelConfig.failure_scope = "local-state"`` (the default) it is moreover excluded, at any
+   position of later skeletons, wherever the atoms over its own objects are as they were where it
+   failed (``planning.exclusion.exclude_in_local_states``): a shot at a target the satellite does
+   not see stays excluded after the satellite flies elsewhere, not only where it first failed, and
+   is allowed again once the satellite sees the target. When no skeleton avoids the excluded
+   steps, the planner excludes only the steps that failed in the current abstract state, and when
+   none avoids those either, it plans without exclusions.
 
 One wall-clock deadline per task (``BilevelConfig.time_limit``, in the spirit of Fast Downward's
 ``--overall-time-limit``) covers all of it: grounding and every skeleton's search get the time that
@@ -60,6 +66,9 @@ class BilevelConfig:
     max_replans: int = 10
     # exclude a step that could not be refined from the next skeletons planned where it failed
     exclude_failed_steps: bool = True
+    # where a failed step stays excluded: "abstract-state" (as the first step from the abstract
+    # state it failed in) or "local-state" (also anywhere the atoms over its objects are as there)
+    failure_scope: Literal["abstract-state", "local-state"] = "local-state"
     max_actions: int = 80  # executed in the world per episode
 
 
@@ -89,6 +98,34 @@ class Skeleton:
     seconds: float
 
 
+@dataclass(frozen=True)
+class _Failure:
+    step: tuple[str, tuple[str, ...]]
+    abstract: frozenset[tuple[str, ...]]  # the abstract state it failed in
+
+
+class _FailureMemory:
+    """The ground steps that could not be refined, and where (``BilevelConfig.failure_scope``)."""
+
+    def __init__(self, scope: str) -> None:
+        self.scope = scope
+        self.failures: list[_Failure] = []
+
+    def add(self, step: tuple[str, tuple[str, ...]], abstract: frozenset[tuple[str, ...]]) -> None:
+        self.failures.append(_Failure(step, abstract))
+
+    def first_steps(self, abstract: frozenset[tuple[str, ...]]) -> set[tuple[str, tuple[str, ...]]]:
+        """Steps excluded as the first step from ``abstract``: those that failed there."""
+        return {f.step for f in self.failures if f.abstract == abstract}
+
+    def local(self) -> list[tuple[str, tuple[str, ...], frozenset[tuple[str, ...]]]]:
+        """Steps excluded wherever their local state is the one they failed in."""
+        return [(*f.step, f.abstract) for f in self.failures] if self.scope == "local-state" else []
+
+    def __bool__(self) -> bool:
+        return bool(self.failures)
+
+
 class BilevelPlanner:
     """Plans with a ``LearnedModel`` in an environment (``env.step`` simulates, ``env.observe``
     gives what the classifiers see, ``env.goal_reached`` checks the given goal classifiers)."""
@@ -106,17 +143,22 @@ class BilevelPlanner:
     # -- task planning ----------------------------------------------------------------------------
     def skeleton(self, state: State, goal: Sequence[Sequence[str]], name: str = "task",
                  exclude: Iterable[tuple[str, tuple[str, ...]]] = (),
-                 deadline: Deadline | None = None) -> Skeleton | None:
-        """A skeleton from ``state`` that avoids the ground steps ``exclude`` (None: no plan).
+                 deadline: Deadline | None = None,
+                 exclude_local: Iterable[tuple[str, tuple[str, ...], frozenset[tuple[str, ...]]]] = ()
+                 ) -> Skeleton | None:
+        """A skeleton from ``state`` whose first step is none of the ground steps ``exclude`` and
+        that takes no step of ``exclude_local`` (step and the atoms where it failed) where that
+        step's local state is the failed one (None: no plan).
         ``deadline`` (the task's overall one) bounds grounding, and the search gets what remains of
         it, at most ``planner_time_limit``; ``DeadlineExceeded`` once it passed."""
         from unipred_pddl.planning import SearchConfig, ground, search_ground
-        from unipred_pddl.planning.exclusion import exclude_steps
+        from unipred_pddl.planning.exclusion import exclude_in_local_states, exclude_steps
 
         overall = deadline if deadline is not None else Deadline.unlimited()
         t0 = time.perf_counter()
         overall.check("skeleton planning")
-        task = exclude_steps(self.model.task(self.env.observe(state), goal, name), exclude)
+        task = exclude_in_local_states(exclude_steps(self.model.task(self.env.observe(state), goal, name), exclude),
+                                       exclude_local)
         gt = ground(task, overall)
         left = overall.remaining()
         limit = self.config.planner_time_limit if left is None else min(self.config.planner_time_limit, left)
@@ -198,17 +240,19 @@ class BilevelPlanner:
         """Plan, refine, execute and replan into ``out``; ``DeadlineExceeded`` when ``deadline`` passes."""
         cfg = self.config
         state = init
-        # ground steps that could not be refined, per abstract state they were tried in
-        failed: dict[frozenset[tuple[str, ...]], set[tuple[str, tuple[str, ...]]]] = {}
+        failed = _FailureMemory(cfg.failure_scope)
         for attempt in range(cfg.max_replans + 1):
             out.replans = attempt
             if self.env.goal_reached(state, goal):
                 out.solved = True
                 break
             here = self.abstract(state)
-            sk = self.skeleton(state, goal, name, failed.get(here, set()), deadline)
-            if sk is None and failed.get(here):
-                sk = self.skeleton(state, goal, name, deadline=deadline)  # none avoids them: try the old ones
+            first, local = failed.first_steps(here), failed.local()
+            sk = self.skeleton(state, goal, name, first, deadline, local)
+            if sk is None and local:  # none avoids them all: only the steps that failed right here
+                sk = self.skeleton(state, goal, name, first, deadline)
+            if sk is None and first:  # none avoids those: try the old ones
+                sk = self.skeleton(state, goal, name, deadline=deadline)
             if sk is None:
                 out.reason = "no abstract plan from the current state"
                 break
@@ -223,7 +267,7 @@ class BilevelPlanner:
                 else None
             if not acts:
                 if stuck is not None:
-                    failed.setdefault(here, set()).add(stuck)
+                    failed.add(stuck, here)
                 out.reason = f"could not refine step 0 ({sk.steps[0][0]})" if sk.steps else "empty plan"
                 continue
             for i, a in enumerate(acts):
@@ -242,7 +286,7 @@ class BilevelPlanner:
                 if not ok:
                     out.reason = "refinement failed part-way; replanning"
                     if stuck is not None:  # the world is where the prefix was planned to end
-                        failed.setdefault(self.abstract(state), set()).add(stuck)
+                        failed.add(stuck, self.abstract(state))
             if len(out.actions) >= cfg.max_actions:
                 break
         else:

@@ -15,16 +15,28 @@ well be refinable, and needed, later in the plan (pick the other toy first, then
 
 Steps naming an unknown operator, the wrong number of objects or objects the task does not have
 are ignored: they cannot be in any plan of the task anyway.
+
+``exclude_in_local_states(task, failures)`` excludes a ground step at any position of the plan, but
+only in states that look, around the step's own objects, like the one it failed in: its *local
+state* is the truth value of every dynamic (basic or goal) atom whose arguments are all objects
+of the step. A step whose refinement failed in some local state is forbidden wherever that local
+state holds again, and allowed once one of those atoms changed (a satellite moved to the target
+it should shoot, a toy was put down). The guard added to the operator's precondition is
+``(not (and (failed-<operator>-<k> ?params...) <local literals over ?params>))`` with the static
+``failed-<operator>-<k>`` true of the failed grounding only; an operator's precondition can speak
+only of atoms over its parameters, so this is the one ground precondition the failure teaches.
 """
 
 from __future__ import annotations
 
 from collections.abc import Iterable
 from dataclasses import replace
+from itertools import product
 
 from unipred_pddl.logic import (
     And,
     Atom,
+    Domain,
     EffectClause,
     Formula,
     GroundAtom,
@@ -90,6 +102,67 @@ def exclude_steps(task: Task, steps: Iterable[tuple[str, tuple[str, ...]]], firs
     new_domain = replace(domain, requirements=requirements, predicates=(*domain.predicates, *new_predicates),
                          operators=tuple(operators))
     return Task(new_domain, replace(task.problem, init=task.problem.init | facts))
+
+
+def exclude_in_local_states(task: Task, failures: Iterable[tuple[str, tuple[str, ...], frozenset[tuple[str, ...]]]]
+                            ) -> Task:
+    """``task`` where each failure ``(operator, objects, atoms)`` (``atoms``: the keys of the
+    atoms true where the step failed) forbids that ground step wherever the step's local state is
+    as it was there; see the module docstring."""
+    domain = task.domain
+    objects: dict[str, Object] = {o.name: o for o in task.objects}
+    dynamic = [p for p in domain.predicates if p.kind in (PredicateKind.BASIC, PredicateKind.GOAL)]
+    taken = {p.name for p in domain.predicates}
+    guards: dict[str, list[Formula]] = {}
+    new_predicates: list[Predicate] = []
+    facts: set[GroundAtom] = set()
+    seen: set[tuple[str, tuple[str, ...], tuple[Formula, ...]]] = set()
+    for name, args, holding in failures:
+        if not domain.has_operator(name):
+            continue
+        op = domain.operator(name)
+        if len(args) != len(op.parameters) or any(a not in objects for a in args):
+            continue
+        literals = tuple(_local_literals(domain, op, args, objects, dynamic, holding))
+        if (name, args, literals) in seen:
+            continue
+        seen.add((name, args, literals))
+        pred = Predicate(_fresh(f"failed-{op.name}-{len(guards.get(name, [])) + 1}", taken), op.parameters,
+                         PredicateKind.STATIC)
+        taken.add(pred.name)
+        new_predicates.append(pred)
+        facts.add(GroundAtom(pred, tuple(objects[a] for a in args)))
+        guards.setdefault(name, []).append(Not(And((Atom(pred, op.parameters), *literals))))
+    if not guards:
+        return task
+    operators = tuple(replace(op, precondition=And((op.precondition, *guards[op.name]))) if op.name in guards
+                      else op for op in domain.operators)
+    requirements = domain.requirements
+    if ":adl" not in requirements:
+        requirements = (*requirements, *(r for r in (":disjunctive-preconditions", ":negative-preconditions")
+                                         if r not in requirements))
+    new_domain = replace(domain, requirements=requirements, predicates=(*domain.predicates, *new_predicates),
+                         operators=operators)
+    return Task(new_domain, replace(task.problem, init=task.problem.init | facts))
+
+
+def _local_literals(domain: Domain, op: Operator, args: tuple[str, ...], objects: dict[str, Object],
+                    dynamic: list[Predicate], holding: frozenset[tuple[str, ...]]) -> list[Formula]:
+    """The literals over ``op``'s parameters that give, for the grounding ``args``, the truth of
+    every dynamic atom over the step's objects in ``holding``'s state (one literal per atom)."""
+    hierarchy = domain.hierarchy
+    first = {a: i for i, a in reversed(list(enumerate(args)))}  # an object repeated: its first parameter
+    names = list(first)
+    out: list[Formula] = []
+    for pred in dynamic:
+        for combo in product(names, repeat=pred.arity):
+            fits = all(hierarchy.object_has_type(objects[o], v.types) for o, v in zip(combo, pred.parameters,
+                                                                                      strict=True))
+            if not fits:
+                continue
+            atom = Atom(pred, tuple(op.parameters[first[o]] for o in combo))
+            out.append(atom if (pred.name, *combo) in holding else Not(atom))
+    return out
 
 
 def _fresh(name: str, taken: set[str]) -> str:
