@@ -62,3 +62,19 @@ def test_selection_curve_is_recorded_per_step(run_dir) -> None:
     curve = selection_curve(run_dir)  # (step, J, added); step 0 is the empty set
     assert curve[0][0] == 0 and curve[0][2] is None and len(curve) >= 2
     assert all(a[1] > b[1] for a, b in itertools.pairwise(curve))  # J falls with every accepted step
+
+
+def test_the_benchmark_reads_an_evaluation_back_only_when_it_was_made_with_the_same_planner(run_dir) -> None:
+    from envs2d import make_env
+    from unipred_pddl.eval.bench_learn import _evaluation
+    from unipred_pddl.eval.learned import EvalConfig
+    from unipred_pddl.learning.bilevel import BilevelConfig
+
+    env = make_env("table_clean")
+    path = run_dir / "eval_train.json"
+    first = _evaluation(run_dir, EvalConfig("train", 2, 5), env)
+    made = path.stat().st_mtime_ns
+    assert _evaluation(run_dir, EvalConfig("train", 2, 5), env) == first and path.stat().st_mtime_ns == made
+    other = _evaluation(run_dir, EvalConfig("train", 2, 5, BilevelConfig(failure_scope="abstract-state")), env)
+    assert other["config"]["bilevel"]["failure_scope"] == "abstract-state"
+    assert json.loads(path.read_text())["config"] == other["config"]

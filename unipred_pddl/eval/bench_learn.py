@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import argparse
 import json
+from dataclasses import asdict
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -28,12 +29,15 @@ PAPER = {"satellites": (99.6, 95.2), "blocks": (99.2, 81.6), "tools": (100.0, 10
 
 
 def _evaluation(run: Path, config: EvalConfig, env: Env) -> dict[str, Any]:
-    """The run's ``eval_<split>.json`` when it was made with these tasks and seed, else a new evaluation
-    (a rerun of the benchmark only collects the table)."""
+    """The run's ``eval_<split>.json`` when it was made with these tasks, seed and planner settings,
+    else a new evaluation (a rerun of the benchmark only collects the table; after a change of the
+    planner it evaluates again, without learning again)."""
     done = run / f"eval_{config.split}.json"
     if done.is_file():
         res = json.loads(done.read_text())
-        if res.get("tasks") == config.tasks and res.get("config", {}).get("seed") == config.seed:
+        made = res.get("config", {})
+        if res.get("tasks") == config.tasks and made.get("seed") == config.seed \
+                and made.get("bilevel") == asdict(config.bilevel):
             return res
     return evaluate_run(run, config, env)
 
