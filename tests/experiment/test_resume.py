@@ -71,3 +71,29 @@ def test_a_cell_killed_during_training_resumes_at_its_unfinished_stage(tmp_path:
     # a finished cell: a rerun reads it back
     again = run_grid(toy(out, methods=("unipred",)))
     assert not again[0]["computed"] and json.loads((folder / "cell.json").read_text())["computed"] == 2
+
+
+def test_a_report_writes_the_finished_cells_and_computes_nothing(tmp_path: Path) -> None:
+    from dataclasses import replace
+
+    from typer.testing import CliRunner
+
+    from unipred_pddl.cli import get_app
+    from unipred_pddl.experiment.results import read_csv
+    from unipred_pddl.experiment.runner import report_grid
+
+    cfg = toy(tmp_path)
+    run_grid(cfg)
+    done = read_csv(tmp_path / "results.csv")
+    (tmp_path / "results.csv").unlink()
+    rows, left = report_grid(replace(cfg, seeds=(0, 1)))
+    assert [(r["method"], r["seed"]) for r in rows] == [("random", 0), ("oracle", 0)]
+    assert sorted((c.method, c.seed) for c in left) == [("oracle", 1), ("random", 1)]
+    assert read_csv(tmp_path / "results.csv") == done
+    assert not (tmp_path / "table_clean" / "random" / "seed1").exists()
+    empty = tmp_path / "elsewhere"
+    res = CliRunner().invoke(get_app(), ["experiment", "--report", "--methods", "random,unipred", "--domains",
+                                         "table_clean", "--seeds", "0", "--out", str(empty)])
+    assert res.exit_code == 0, res.output
+    assert "0 of 2 cells finished; not finished: table_clean/random/seed0, table_clean/unipred/seed0" in res.output
+    assert not empty.exists()

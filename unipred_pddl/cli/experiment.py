@@ -71,6 +71,8 @@ def experiment_cmd(
     plugin: Annotated[list[str] | None, typer.Option(
         "--plugin", metavar="MODULE", help="import MODULE first (it registers methods; repeatable)")] = None,
     list_methods: Annotated[bool, typer.Option("--list-methods", help="list the registered methods and exit")] = False,
+    report: Annotated[bool, typer.Option(
+        "--report", help="write the results of the cells finished so far and exit; computes nothing")] = False,
 ) -> None:
     """Run a grid of methods x domains x seeds; results.csv, results.md and plots in the grid folder.
 
@@ -82,6 +84,7 @@ def experiment_cmd(
         ExperimentConfig,
         import_plugins,
         read_config,
+        report_grid,
         run_grid,
         with_overrides,
     )
@@ -106,6 +109,13 @@ def experiment_cmd(
             demos=demos, tasks=tasks, budget=budget, out=None if out is None else str(out), address=address,
             cpus_per_cell=cpus_per_cell, ray_cpus=ray_cpus, ray=ray,
             plugins=(*cfg.plugins, *(plugin or [])) if plugin else None)
+        if report:
+            rows, left = report_grid(cfg)
+            print(f"{len(rows)} of {len(rows) + len(left)} cells finished"
+                  + (f"; results in {Path(cfg.out) / 'results.md'}" if rows else "")
+                  + (f"; not finished: {', '.join(_cell_name(c) for c in left[:20])}"
+                     + (f" and {len(left) - 20} more" if len(left) > 20 else "") if left else ""))
+            return
         with _display() as show:
             rows = run_grid(cfg, show)
     except InputError as e:
@@ -119,6 +129,10 @@ def experiment_cmd(
           f"{sum(r['status'] == 'skipped' for r in rows)} skipped; results in {Path(cfg.out) / 'results.md'}")
     if failed:
         raise typer.Exit(EXIT_FAILED)
+
+
+def _cell_name(c: Any) -> str:
+    return f"{c.domain}/{c.method}/seed{c.seed}"
 
 
 def _tuple(xs: list[str] | None) -> tuple[str, ...] | None:

@@ -367,6 +367,34 @@ def run_grid(config: ExperimentConfig, display: Display | None = None) -> list[d
     return ordered
 
 
+def report_grid(config: ExperimentConfig) -> tuple[list[dict[str, Any]], list[Cell]]:
+    """``OUT/results.csv``, ``results.md`` and the plots from the cells of the grid that are
+    finished (done with these settings and evaluation settings, skipped or failed), computing
+    nothing: the results so far of a grid that is still running elsewhere or will resume later.
+    Returns the rows and the cells left out (never started, running, or to be evaluated again)."""
+    import_plugins(config.plugins)
+    check_methods(config)
+    out = Path(config.out)
+    rows: list[dict[str, Any]] = []
+    left: list[Cell] = []
+    for c in config.cells():
+        row = finished_row(c)
+        if row is None:
+            doc = read_cell(c.folder)
+            ended = doc is not None and doc.get("status") in ("skipped", "failed") \
+                and doc.get("spec") == c.spec() and isinstance(doc.get("row"), dict)
+            row = doc["row"] if ended and doc is not None else None
+        if row is None:
+            left.append(c)
+        else:
+            rows.append({**row, "computed": False})
+    if rows:
+        from .results import write_results
+
+        write_results(check_writable(out), rows)
+    return rows, left
+
+
 def _name(c: Cell) -> str:
     return f"{c.domain}/{c.method}/seed{c.seed}"
 
