@@ -21,10 +21,14 @@ only in states that look, around the step's own objects, like the one it failed 
 state* is the truth value of every dynamic (basic or goal) atom whose arguments are all objects
 of the step. A step whose refinement failed in some local state is forbidden wherever that local
 state holds again, and allowed once one of those atoms changed (a satellite moved to the target
-it should shoot, a toy was put down). The guard added to the operator's precondition is
-``(not (and (failed-<operator>-<k> ?params...) <local literals over ?params>))`` with the static
-``failed-<operator>-<k>`` true of the failed grounding only; an operator's precondition can speak
-only of atoms over its parameters, so this is the one ground precondition the failure teaches.
+it should shoot, a toy was put down). The operator's precondition gets
+``(not (as-failed-<operator>-<k> ?params...))``, a derived predicate defined by
+``(and (failed-<operator>-<k> ?params...) <local literals over ?params>)`` with the static
+``failed-<operator>-<k>`` true of the failed grounding only. An operator's precondition can speak
+only of atoms over its parameters, so this is the one ground precondition the failure teaches. The
+guard is an axiom rather than a negated conjunction in the precondition because Fast Downward's
+translator splits a disjunctive precondition into one operator per disjunct: the negated
+conjunctions of several failures of one operator would multiply.
 """
 
 from __future__ import annotations
@@ -36,6 +40,7 @@ from itertools import product
 from unipred_pddl.logic import (
     And,
     Atom,
+    Axiom,
     Domain,
     EffectClause,
     Formula,
@@ -114,6 +119,7 @@ def exclude_in_local_states(task: Task, failures: Iterable[tuple[str, tuple[str,
     dynamic = [p for p in domain.predicates if p.kind in (PredicateKind.BASIC, PredicateKind.GOAL)]
     taken = {p.name for p in domain.predicates}
     guards: dict[str, list[Formula]] = {}
+    axioms: list[Axiom] = []
     new_predicates: list[Predicate] = []
     facts: set[GroundAtom] = set()
     seen: set[tuple[str, tuple[str, ...], tuple[Formula, ...]]] = set()
@@ -127,22 +133,23 @@ def exclude_in_local_states(task: Task, failures: Iterable[tuple[str, tuple[str,
         if (name, args, literals) in seen:
             continue
         seen.add((name, args, literals))
-        pred = Predicate(_fresh(f"failed-{op.name}-{len(guards.get(name, [])) + 1}", taken), op.parameters,
-                         PredicateKind.STATIC)
+        k = len(guards.get(name, [])) + 1
+        pred = Predicate(_fresh(f"failed-{op.name}-{k}", taken), op.parameters, PredicateKind.STATIC)
         taken.add(pred.name)
-        new_predicates.append(pred)
+        like = Predicate(_fresh(f"as-failed-{op.name}-{k}", taken), op.parameters, PredicateKind.DERIVED)
+        taken.add(like.name)
+        new_predicates += [pred, like]
         facts.add(GroundAtom(pred, tuple(objects[a] for a in args)))
-        guards.setdefault(name, []).append(Not(And((Atom(pred, op.parameters), *literals))))
+        axioms.append(Axiom(Atom(like, op.parameters), And((Atom(pred, op.parameters), *literals))))
+        guards.setdefault(name, []).append(Not(Atom(like, op.parameters)))
     if not guards:
         return task
     operators = tuple(replace(op, precondition=And((op.precondition, *guards[op.name]))) if op.name in guards
                       else op for op in domain.operators)
-    requirements = domain.requirements
-    if ":adl" not in requirements:
-        requirements = (*requirements, *(r for r in (":disjunctive-preconditions", ":negative-preconditions")
-                                         if r not in requirements))
+    needs = [":derived-predicates", *((":negative-preconditions",) if ":adl" not in domain.requirements else ())]
+    requirements = (*domain.requirements, *(r for r in needs if r not in domain.requirements))
     new_domain = replace(domain, requirements=requirements, predicates=(*domain.predicates, *new_predicates),
-                         operators=operators)
+                         operators=operators, axioms=(*domain.axioms, *axioms))
     return Task(new_domain, replace(task.problem, init=task.problem.init | facts))
 
 
