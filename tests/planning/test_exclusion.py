@@ -147,3 +147,26 @@ def test_unknown_failures_change_nothing(task) -> None:
     init = _init_keys(task)
     assert exclude_in_local_states(task, [("fly", ("a",), init), ("pick-up", ("nothing",), init),
                                           ("pick-up", ("a", "b"), init)]) is task
+
+
+def test_many_failures_of_one_operator_stay_one_guard_each_for_fast_downward(task) -> None:
+    # each failure is one negated derived atom in the precondition, not a negated conjunction that
+    # Fast Downward's translator would split into one operator per disjunct (multiplying per failure)
+    from unipred_pddl.logic import Atom, Not, PredicateKind
+
+    original = _steps(plan(task))
+    failures = [(st[0], st[1], _state_keys_after(task, original[:i])) for i, st in enumerate(original)
+                if st[0] == original[0][0]]
+    assert len(failures) >= 2
+    excluded = exclude_in_local_states(task, failures)
+    op = excluded.domain.operator(original[0][0])
+    guards = [p for p in op.precondition.parts if isinstance(p, Not) and isinstance(p.body, Atom)
+              and p.body.predicate.kind == PredicateKind.DERIVED]
+    # one guard per ground step and local state (the atoms over the step's objects)
+    local = {(n, a, frozenset(k for k in h if set(k[1:]) <= set(a))) for n, a, h in failures}
+    assert len(guards) == len(local) >= 2
+    fd = solve_task(excluded, timeout=30)
+    ours = plan(excluded)
+    assert fd.solved == ours.solved
+    if fd.solved:
+        assert validate_plan(task, [(n, tuple(o)) for n, o in fd.plan]).valid
