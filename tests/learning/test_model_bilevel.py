@@ -195,6 +195,20 @@ def test_a_failed_step_stays_excluded_wherever_its_own_objects_look_as_they_did(
                 held = None
 
 
+def test_a_step_excluded_in_its_local_state_is_not_the_first_step_either(learned) -> None:
+    # beside first-step exclusions (whose start marker must not count as part of a local state)
+    env, _, aware, _ = learned
+    planner = BilevelPlanner(aware, env)
+    for task, _ in sample_test_tasks(env, 4):
+        sk = planner.skeleton(task.init, task.goal)
+        assert sk is not None and len(sk.steps) >= 2
+        other = next(st for st in sk.steps[1:] if st != sk.steps[0])
+        again = planner.skeleton(task.init, task.goal, exclude=[other],
+                                 exclude_local=[(*sk.steps[0], planner.abstract(task.init))])
+        # none at all when every plan takes that step in that local state (Table Clean's do)
+        assert again is None or again.steps[0] != sk.steps[0]
+
+
 class _NeverAsPlanned:
     """The simulator, except that no action changes anything and each takes ``delay`` seconds:
     every parameter sample fails, so refinement and replanning would run for minutes."""

@@ -157,8 +157,9 @@ class BilevelPlanner:
         overall = deadline if deadline is not None else Deadline.unlimited()
         t0 = time.perf_counter()
         overall.check("skeleton planning")
-        task = exclude_in_local_states(exclude_steps(self.model.task(self.env.observe(state), goal, name), exclude),
-                                       exclude_local)
+        # local states first: the first-step marker of exclude_steps is no atom of the learned model
+        task = exclude_steps(exclude_in_local_states(self.model.task(self.env.observe(state), goal, name),
+                                                     exclude_local), exclude)
         gt = ground(task, overall)
         left = overall.remaining()
         limit = self.config.planner_time_limit if left is None else min(self.config.planner_time_limit, left)
