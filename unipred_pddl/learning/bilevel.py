@@ -122,9 +122,6 @@ class _FailureMemory:
         """Steps excluded wherever their local state is the one they failed in."""
         return [(*f.step, f.abstract) for f in self.failures] if self.scope == "local-state" else []
 
-    def __bool__(self) -> bool:
-        return bool(self.failures)
-
 
 class BilevelPlanner:
     """Plans with a ``LearnedModel`` in an environment (``env.step`` simulates, ``env.observe``

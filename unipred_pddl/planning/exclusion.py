@@ -64,10 +64,7 @@ def exclude_steps(task: Task, steps: Iterable[tuple[str, tuple[str, ...]]], firs
     objects: dict[str, Object] = {o.name: o for o in task.objects}
     by_op: dict[str, list[tuple[Object, ...]]] = {}
     for name, args in steps:
-        if not domain.has_operator(name):
-            continue
-        op = domain.operator(name)
-        if len(args) != len(op.parameters) or any(a not in objects for a in args):
+        if _operator_of(domain, objects, name, args) is None:
             continue
         grounding = tuple(objects[a] for a in args)
         if grounding not in by_op.setdefault(name, []):
@@ -124,10 +121,8 @@ def exclude_in_local_states(task: Task, failures: Iterable[tuple[str, tuple[str,
     facts: set[GroundAtom] = set()
     seen: set[tuple[str, tuple[str, ...], tuple[Formula, ...]]] = set()
     for name, args, holding in failures:
-        if not domain.has_operator(name):
-            continue
-        op = domain.operator(name)
-        if len(args) != len(op.parameters) or any(a not in objects for a in args):
+        op = _operator_of(domain, objects, name, args)
+        if op is None:
             continue
         literals = tuple(_local_literals(domain, op, args, objects, dynamic, holding))
         if (name, args, literals) in seen:
@@ -151,6 +146,15 @@ def exclude_in_local_states(task: Task, failures: Iterable[tuple[str, tuple[str,
     new_domain = replace(domain, requirements=requirements, predicates=(*domain.predicates, *new_predicates),
                          operators=operators, axioms=(*domain.axioms, *axioms))
     return Task(new_domain, replace(task.problem, init=task.problem.init | facts))
+
+
+def _operator_of(domain: Domain, objects: dict[str, Object], name: str, args: tuple[str, ...]) -> Operator | None:
+    """The operator a ground step names, or None when no step of the task can be it (an unknown
+    operator, the wrong number of objects, objects the task does not have)."""
+    if not domain.has_operator(name):
+        return None
+    op = domain.operator(name)
+    return op if len(args) == len(op.parameters) and all(a in objects for a in args) else None
 
 
 def _local_literals(domain: Domain, op: Operator, args: tuple[str, ...], objects: dict[str, Object],
