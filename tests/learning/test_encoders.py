@@ -140,3 +140,19 @@ def test_only_plain_vector_encoders_count_as_named_inputs() -> None:
     assert not projected.named_only
     assert not PointNetEncoder(np.zeros(2), np.ones(2)).named_only
     assert not CropCNNEncoder().named_only
+
+
+def test_a_learned_encoder_trains_in_a_group_as_alone(rich: DatasetIndex) -> None:
+    """A point set encoder has weights, so its group trains through ``vmap`` (a vector encoder's
+    through the precomputed head inputs); either way a hypothesis trains alike alone and in a group."""
+    from unipred_pddl.learning.classifiers import train_sequential
+
+    enc = EncoderConfig("pointnet", out_dim=8, hidden=8)
+    cfg = TrainConfig(epochs=4, batch_transitions=16, seed=0, encoders={"ball": enc}, relative_positions=False)
+    trainer = Trainer(rich, cfg)
+    assert not trainer.new_net(trainer.prepared(("ball",)), HELD).fixed_inputs
+    assert Trainer(rich, TrainConfig()).new_net(Trainer(rich, TrainConfig()).prepared(("ball",)), HELD).fixed_inputs
+    grouped = train_hypotheses(trainer, [HELD, WRONG])
+    alone = train_sequential(Trainer(rich, cfg), [HELD, WRONG])
+    for g, a in zip(grouped, alone, strict=True):
+        assert g.val_loss == pytest.approx(a.val_loss, rel=1e-4, abs=1e-6)

@@ -133,3 +133,32 @@ def test_scores_are_monotonic_and_bounded() -> None:
     assert all(a >= b for a, b in itertools.pairwise(s[:-1]))
     assert 60 < score_from_loss(0.005) < 80
     assert group_scores([0.1, 0.2, 0.3]) == pytest.approx([100.0, 50.0, 0.0])
+
+
+@pytest.mark.parametrize("js_reduction", ["sum", "mean"])
+def test_the_closed_form_gradient_is_the_gradient_of_the_loss(js_reduction: str) -> None:
+    """Training backpropagates through the closed-form slopes of ``_EffectLoss``; they must be the
+    gradient of the elementwise terms (including equal logits, where JS is 0, and exclusive-add
+    rows)."""
+    from unipred_pddl.learning.loss import _loss_and_slopes
+
+    gen = torch.Generator().manual_seed(0)
+    h, r, n = 3, 30, 6
+    z = torch.randn(h, 2 * r, dtype=torch.float64, generator=gen) * 4
+    z[:, :4] = z[:, r:r + 4]
+    t = torch.randint(-1, 2, (h, r), generator=gen)
+    t[:, ::7] = FALSE_AFTER
+    seg = torch.sort(torch.randint(0, n, (r,), generator=gen)).values
+    cfg = LossConfig(js_reduction=js_reduction)
+    w = torch.rand(h, n, dtype=torch.float64, generator=gen)
+    za, zb = z.clone().requires_grad_(), z.clone().requires_grad_()
+    fast = per_transition_loss(za[:, :r], za[:, r:], t, seg, n, cfg)
+    plain = _loss_and_slopes(zb[:, :r], zb[:, r:], t, seg, n, js_reduction == "mean", False)[0]  # autograd
+    assert torch.equal(fast, plain)
+    (fast * w).sum().backward()
+    (plain * w).sum().backward()
+    assert za.grad is not None and zb.grad is not None
+    assert torch.allclose(za.grad, zb.grad, atol=1e-12)
+    assert float(za.grad.abs().max()) > 0.1
+    assert torch.autograd.gradcheck(lambda x: per_transition_loss(x[:, :r], x[:, r:], t, seg, n, cfg),
+                                    (z.clone().requires_grad_(),))

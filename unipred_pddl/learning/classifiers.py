@@ -6,6 +6,12 @@ about. ``train_hypotheses`` therefore trains them as one stacked model: the per-
 parameters are stacked (``torch.func.stack_module_state``) and evaluated with ``torch.func.vmap`` on
 each minibatch; the summed loss has per-hypothesis gradients, and Adam is element-wise, so this is
 numerically the same as training each network alone (``train_sequential``, the reference, checks it).
+When no argument's extractor has weights (standardised named features, frozen image features:
+``PredicateNet.fixed_inputs``), the head's inputs of every atom row are computed once per
+signature and input layout (``Trainer.fixed_head_inputs``) and the stacked heads run as batched
+matrix products on them; only point set and crop encoders, which train with the head, go through
+``vmap``. The loss backpropagates through its closed-form slopes and Adam runs fused: on small
+CPUs the per-operation overhead, not arithmetic, bounds a minibatch of 32 transitions.
 
 Determinism: a hypothesis's initial weights depend only on (seed, hypothesis key) and the minibatch
 order only on (seed, signature), so a hypothesis trains to the same weights whether it is trained
@@ -23,7 +29,9 @@ products — which it learns poorly from a few hundred transitions.
 
 from __future__ import annotations
 
+import contextlib
 import copy
+import gc
 import hashlib
 import itertools
 import json
@@ -256,8 +264,24 @@ class PredicateNet(nn.Module):
                                       inputs[self.arg_types[p[1]]]["features"][index[p[1]]], p)
                           for p in self.poses], dim=-1)
 
+    @property
+    def fixed_inputs(self) -> bool:
+        """Whether the head's inputs are a fixed function of the observations: no extractor has
+        parameters (standardised named features, frozen image features), so every atom row's inputs
+        can be computed once and only the head trains."""
+        return not any(True for _ in self.extractors.parameters())
+
+    def head_linears(self) -> list[nn.Linear]:
+        return [m for m in self.head if isinstance(m, nn.Linear)]
+
     def forward(self, inputs: Mapping[str, Mapping[str, torch.Tensor]],
                 index: Sequence[torch.Tensor]) -> torch.Tensor:
+        return self.head(self.head_inputs(inputs, index)).squeeze(-1)
+
+    def head_inputs(self, inputs: Mapping[str, Mapping[str, torch.Tensor]],
+                    index: Sequence[torch.Tensor]) -> torch.Tensor:
+        """[M, head input width]: the argument embeddings, then the pair and pose inputs, of the M
+        groundings whose per-argument rows into ``inputs`` are ``index``."""
         emb = {t: self.extractors[self.slot[t]](self._without_absolute(t, inputs[t])) for t in self.type_names}
         cols = [emb[t][i] for t, i in zip(self.arg_types, index, strict=True)]
         if self.pair_norm is not None:
@@ -274,7 +298,7 @@ class PredicateNet(nn.Module):
             if self.fine > 0:
                 fc = self._pose_fine_cols
                 cols.append(torch.tanh(q[:, fc] * (self.fine / self.pose_norm.std[fc])))
-        return self.head(torch.cat(cols, dim=-1)).squeeze(-1)
+        return torch.cat(cols, dim=-1)
 
 
 # -- prepared data per signature ----------------------------------------------------------------------
@@ -293,6 +317,9 @@ class _Prepared:
     poses: tuple[Pose, ...] = ()
     pose_mean: np.ndarray | None = None
     pose_std: np.ndarray | None = None
+    # the head inputs of every atom row before and after its transition, per input layout (see
+    # ``Trainer.fixed_head_inputs``)
+    head_inputs: dict[tuple[Any, ...], tuple[torch.Tensor, torch.Tensor]] = field(default_factory=dict)
 
 
 class Trainer:
@@ -406,17 +433,45 @@ class Trainer:
                             prep.pair_std, self.config.pair_fine_scale, prep.poses, prep.pose_mean, prep.pose_std,
                             self.absolute_columns(prep.groundings.arg_types), self.config.pair_locality)
 
+    def fixed_head_inputs(self, prep: _Prepared, net: PredicateNet, chunk: int = 65_536
+                          ) -> tuple[torch.Tensor, torch.Tensor]:
+        """The head inputs [rows, width] of every atom row of ``prep`` before and after its
+        transition, for a net with ``fixed_inputs``; computed once per input layout (which
+        absolute columns are hidden, the fine scale, the near widths) and shared by every training
+        on these data. Every net of a signature gets the same standardisations from ``prep``, so one
+        net's inputs are all of theirs."""
+        key = (net.fine, net.locality, tuple(sorted(net.absolute_hidden.items())))
+        if key not in prep.head_inputs:
+            g = prep.groundings
+            parts: tuple[list[torch.Tensor], list[torch.Tensor]] = ([], [])
+            with torch.no_grad():
+                for s in range(0, g.rows, chunk):
+                    for side, rows in zip(parts, (g.before[s:s + chunk], g.after[s:s + chunk]), strict=True):
+                        index = [torch.as_tensor(rows[:, j]) for j in range(rows.shape[1])]
+                        side.append(net.head_inputs(prep.inputs, index))
+            empty = torch.zeros((0, net.head_linears()[0].in_features))
+            prep.head_inputs[key] = (torch.cat(parts[0]) if parts[0] else empty,
+                                     torch.cat(parts[1]) if parts[1] else empty)
+        return prep.head_inputs[key]
+
     # -- minibatches ----------------------------------------------------------------------------
-    def batch(self, prep: _Prepared, trans: np.ndarray) -> tuple[dict, list[torch.Tensor], np.ndarray, np.ndarray]:
-        """Inputs (only the table rows this batch needs), per-argument indices into them for the
-        before rows then the after rows, the atom rows and their local transition ids."""
+    @staticmethod
+    def batch_rows(prep: _Prepared, trans: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The atom rows of transitions ``trans`` and each row's position in ``trans``."""
         g = prep.groundings
         starts, ends = g.ptr[trans], g.ptr[trans + 1]
         counts = ends - starts
         total = int(counts.sum())
         seg = np.repeat(np.arange(trans.shape[0]), counts)
         offs = np.arange(total) - np.repeat(np.cumsum(counts) - counts, counts)
-        rows = np.repeat(starts, counts) + offs
+        return np.repeat(starts, counts) + offs, seg
+
+    def batch(self, prep: _Prepared, trans: np.ndarray) -> tuple[dict, list[torch.Tensor], np.ndarray, np.ndarray]:
+        """Inputs (only the table rows this batch needs), per-argument indices into them for the
+        before rows then the after rows, the atom rows and their local transition ids."""
+        g = prep.groundings
+        rows, seg = self.batch_rows(prep, trans)
+        total = rows.shape[0]
         k = len(g.arg_types)
         need: dict[str, list[np.ndarray]] = {}
         for j in range(k):
@@ -458,22 +513,64 @@ class TrainResult:
     seconds: float  # wall time of its group, divided evenly
 
 
-def _losses(forward: Any, trainer: Trainer, prep: _Prepared, t_all: torch.Tensor, w: torch.Tensor,
+Logits = Any
+"""(transitions) -> (logits [hypotheses, 2 · rows] of the atom rows before then after, the rows,
+each row's position in the transitions), or None when the transitions have no atom rows."""
+
+
+def _losses(logits: Logits, trainer: Trainer, t_all: torch.Tensor, w: torch.Tensor,
             ids: np.ndarray, chunk: int) -> torch.Tensor:
     """Σ_n w_n L_n over ``ids`` per hypothesis (no gradients)."""
     total = torch.zeros(t_all.shape[0], dtype=torch.float64)
     with torch.no_grad():
         for s in range(0, ids.shape[0], chunk):
             tr = ids[s:s + chunk]
-            sub, index, rows, seg = trainer.batch(prep, tr)
-            if rows.size == 0:
+            got = logits(tr)
+            if got is None:
                 continue
-            z = forward(sub, index)
+            z, rows, seg = got
             r = rows.shape[0]
             lt = per_transition_loss(z[:, :r], z[:, r:], t_all[:, rows], torch.as_tensor(seg), tr.shape[0],
                                      trainer.config.loss)
             total += (lt * w[:, tr]).sum(1).double()
     return total
+
+
+def _stacked_head(params: Mapping[str, torch.Tensor], layers: Sequence[str], x: torch.Tensor) -> torch.Tensor:
+    """The stacked heads' logits [hypotheses, M] on shared inputs ``x`` [M, width]: the same
+    Linear/ReLU stack as ``PredicateNet.head``, with each layer's weights stacked over hypotheses
+    (``layers`` names the Linear layers' parameter prefixes, in order)."""
+    # a batch of one matrix product runs another kernel than a batch of several, with other float
+    # rounding: one hypothesis runs beside a detached copy of itself, so that it trains to the same
+    # weights alone and in a group
+    single = params[layers[0] + ".weight"].shape[0] == 1
+    h: torch.Tensor = x
+    for k, name in enumerate(layers):
+        w, b = params[name + ".weight"], params[name + ".bias"]
+        if single:
+            w, b = torch.cat([w, w.detach()]), torch.cat([b, b.detach()])
+        h = torch.matmul(h, w.transpose(1, 2)) + b.unsqueeze(1)  # [H, M, out]; x broadcasts at the first
+        if k + 1 < len(layers):
+            h = torch.relu(h)
+    return h.squeeze(-1)[:1] if single else h.squeeze(-1)
+
+
+@contextlib.contextmanager
+def _no_cyclic_gc() -> Iterator[None]:
+    """Python's cycle collector paused (it was, re-enabled after)."""
+    was = gc.isenabled()
+    gc.disable()
+    try:
+        yield
+    finally:
+        if was:
+            gc.enable()
+
+
+def _adam(params: list[torch.Tensor], cfg: TrainConfig) -> torch.optim.Adam:
+    """Adam as one fused kernel over all parameters: the per-tensor loop of the default CPU
+    implementation costs more than a small stacked model's forward and backward."""
+    return torch.optim.Adam(params, lr=cfg.lr, weight_decay=cfg.weight_decay, fused=True)
 
 
 def _column_norms(weight: torch.Tensor) -> torch.Tensor:
@@ -491,7 +588,24 @@ def _train_group(trainer: Trainer, hyps: Sequence[EffectHypothesis], stacked: bo
     w_tr = trainer.weights(hyps, trainer.train_ids)
     val_ids = trainer.val_ids if trainer.val_ids.size else trainer.train_ids
     w_va = trainer.weights(hyps, val_ids)
-    if stacked:
+    logits: Logits
+    if stacked and nets[0].fixed_inputs:
+        # only the heads train: every atom row's inputs are computed once, and the stacked heads
+        # run as plain batched matrix products (no per-step feature computation, no vmap)
+        params, buffers = stack_module_state(nets)
+        xb, xa = trainer.fixed_head_inputs(prep, nets[0])
+        names = {id(p): n for n, p in nets[0].named_parameters()}
+        layers = [names[id(m.weight)].rsplit(".", 1)[0] for m in nets[0].head_linears()]
+
+        def logits(tr: np.ndarray) -> tuple[torch.Tensor, np.ndarray, np.ndarray] | None:
+            rows, seg = trainer.batch_rows(prep, tr)
+            if rows.size == 0:
+                return None
+            rt = torch.as_tensor(rows)
+            return _stacked_head(params, layers, torch.cat([xb[rt], xa[rt]])), rows, seg
+
+        opts = [_adam(list(params.values()), cfg)]
+    elif stacked:
         params, buffers = stack_module_state(nets)
         base = copy.deepcopy(nets[0]).to("meta")
 
@@ -500,19 +614,20 @@ def _train_group(trainer: Trainer, hyps: Sequence[EffectHypothesis], stacked: bo
 
         vf = vmap(one, in_dims=(0, 0, None, None))
 
-        def forward(x: Any, i: Any) -> torch.Tensor:
-            return vf(params, buffers, x, i)
+        def logits(tr: np.ndarray) -> tuple[torch.Tensor, np.ndarray, np.ndarray] | None:
+            sub, index, rows, seg = trainer.batch(prep, tr)
+            return None if rows.size == 0 else (vf(params, buffers, sub, index), rows, seg)
 
-        opt_params = list(params.values())
-        opts = [torch.optim.Adam(opt_params, lr=cfg.lr, weight_decay=cfg.weight_decay)]
+        opts = [_adam(list(params.values()), cfg)]
     else:
         if len(nets) != 1:
             raise ValueError("sequential training takes one hypothesis at a time")
 
-        def forward(x: Any, i: Any) -> torch.Tensor:
-            return nets[0](x, i).unsqueeze(0)
+        def logits(tr: np.ndarray) -> tuple[torch.Tensor, np.ndarray, np.ndarray] | None:
+            sub, index, rows, seg = trainer.batch(prep, tr)
+            return None if rows.size == 0 else (nets[0](sub, index).unsqueeze(0), rows, seg)
 
-        opts = [torch.optim.Adam(nets[0].parameters(), lr=cfg.lr, weight_decay=cfg.weight_decay)]
+        opts = [_adam(list(nets[0].parameters()), cfg)]
     # the head's first layer, [hypotheses, hidden, inputs] (stacked) or [hidden, inputs]; the group
     # lasso weighs it only when every input is a named quantity (a penalty on the named inputs alone
     # would push the classifier onto the embedding of its point set or image)
@@ -522,26 +637,28 @@ def _train_group(trainer: Trainer, hyps: Sequence[EffectHypothesis], stacked: bo
     train_ids = trainer.train_ids
     n_train = train_ids.shape[0]
     bsz = max(1, cfg.batch_transitions)
-    for _ in range(cfg.epochs):
-        perm = rng.permutation(train_ids)
-        for s in range(0, n_train, bsz):
-            tr = perm[s:s + bsz]
-            sub, index, rows, seg = trainer.batch(prep, tr)
-            if rows.size == 0:
-                continue
-            z = forward(sub, index)
-            r = rows.shape[0]
-            lt = per_transition_loss(z[:, :r], z[:, r:], t_all[:, rows], torch.as_tensor(seg), tr.shape[0], cfg.loss)
-            loss = (lt * w_tr[:, tr]).sum() * (n_train / tr.shape[0])
-            if lasso > 0:
-                loss = loss + lasso * n_train * _column_norms(first_layer)
-            for o in opts:
-                o.zero_grad()
-            loss.backward()
-            for o in opts:
-                o.step()
-    train_l = _losses(forward, trainer, prep, t_all, w_tr, train_ids, cfg.eval_batch_transitions)
-    val_l = _losses(forward, trainer, prep, t_all, w_va, val_ids, cfg.eval_batch_transitions)
+    with _no_cyclic_gc():  # the loop allocates many short-lived objects and no cycles
+        for _ in range(cfg.epochs):
+            perm = rng.permutation(train_ids)
+            for s in range(0, n_train, bsz):
+                tr = perm[s:s + bsz]
+                got = logits(tr)
+                if got is None:
+                    continue
+                z, rows, seg = got
+                r = rows.shape[0]
+                lt = per_transition_loss(z[:, :r], z[:, r:], t_all[:, rows], torch.as_tensor(seg), tr.shape[0],
+                                         cfg.loss)
+                loss = (lt * w_tr[:, tr]).sum() * (n_train / tr.shape[0])
+                if lasso > 0:
+                    loss = loss + lasso * n_train * _column_norms(first_layer)
+                for o in opts:
+                    o.zero_grad()
+                loss.backward()
+                for o in opts:
+                    o.step()
+    train_l = _losses(logits, trainer, t_all, w_tr, train_ids, cfg.eval_batch_transitions)
+    val_l = _losses(logits, trainer, t_all, w_va, val_ids, cfg.eval_batch_transitions)
     trainer.trainings += len(hyps)
     secs = (time.perf_counter() - t0) / len(hyps)
     out = []

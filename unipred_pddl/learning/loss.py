@@ -44,6 +44,7 @@ from __future__ import annotations
 import math
 from collections.abc import Sequence
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
 import torch
@@ -65,6 +66,11 @@ class LossConfig:
 
 def bernoulli_js(z0: torch.Tensor, z1: torch.Tensor) -> torch.Tensor:
     """Element-wise JS divergence (nats) of Bernoulli(sigmoid(z0)) and Bernoulli(sigmoid(z1))."""
+    return _js_parts(z0, z1)[0].clamp_min(0.0)
+
+
+def _js_parts(z0: torch.Tensor, z1: torch.Tensor) -> tuple[torch.Tensor, torch.Tensor, torch.Tensor, torch.Tensor]:
+    """The JS divergence before clamping its float error below 0, p = sigmoid(z0), q = sigmoid(z1) and logit m."""
     lp, lq = F.logsigmoid(z0), F.logsigmoid(z1)
     lnp, lnq = F.logsigmoid(-z0), F.logsigmoid(-z1)
     lm = torch.logaddexp(lp, lq) - LOG2
@@ -72,7 +78,7 @@ def bernoulli_js(z0: torch.Tensor, z1: torch.Tensor) -> torch.Tensor:
     p, q = lp.exp(), lq.exp()
     kl_p = p * (lp - lm) + (1 - p) * (lnp - lnm)
     kl_q = q * (lq - lm) + (1 - q) * (lnq - lnm)
-    return (0.5 * (kl_p + kl_q)).clamp_min(0.0)
+    return 0.5 * (kl_p + kl_q), p, q, lm - lnm
 
 
 def pair_bce(z0: torch.Tensor, z1: torch.Tensor, t: torch.Tensor) -> torch.Tensor:
@@ -89,20 +95,39 @@ def per_transition_loss(z0: torch.Tensor, z1: torch.Tensor, t: torch.Tensor, seg
 
     ``z0``, ``z1``: logits [..., R] of the atom rows before / after; ``t``: effect entries [..., R]
     (+1, -1, 0 or ``FALSE_AFTER``); ``segment``: int64 [R], the transition (0..num_segments-1) of each
-    row. Returns [..., num_segments].
+    row. Returns [..., num_segments]. With gradients, the backward pass is the closed form of
+    ``_EffectLoss`` (one node instead of the ~40 of the elementwise terms, which cost more than a
+    small classifier's own forward and backward).
     """
+    if torch.is_grad_enabled() and (z0.requires_grad or z1.requires_grad):
+        out: torch.Tensor = _EffectLoss.apply(z0, z1, t, segment, num_segments, config.js_reduction == "mean")
+        return out
+    return _loss_and_slopes(z0, z1, t, segment, num_segments, config.js_reduction == "mean", False)[0]
+
+
+def _loss_and_slopes(z0: torch.Tensor, z1: torch.Tensor, t: torch.Tensor, segment: torch.Tensor,
+                     num_segments: int, js_mean: bool, slopes: bool
+                     ) -> tuple[torch.Tensor, torch.Tensor | None, torch.Tensor | None]:
+    """The per-transition loss and, with ``slopes``, ∂L_seg(r)/∂z0_r and ∂L_seg(r)/∂z1_r per row:
+
+        ∂JS/∂z0 = ½ p (1 - p) (z0 - logit m),   ∂JS/∂z1 = ½ q (1 - q) (z1 - logit m)
+        ∂softplus(z1)/∂z1 = sigmoid(z1),   ∂BCE(z, y)/∂z = sigmoid(z) - y
+
+    (p = sigmoid(z0), q = sigmoid(z1), m = (p + q) / 2; from dH(x)/dx = -logit x for the binary entropy H and
+    JS = H(m) - (H(p) + H(q)) / 2), each scaled by its term's mask and reduction."""
     is_f = t == FALSE_AFTER
     is_1 = (t == 1) | (t == -1)
     m1 = is_1.to(z0.dtype)
     mf = is_f.to(z0.dtype)
     m0 = 1.0 - m1 - mf
-    js = bernoulli_js(z0, z1) * m0
-    if bool(is_f.any()):
+    js_raw, p, q, logit_m = _js_parts(z0, z1)
+    js = js_raw.clamp_min(0.0) * m0
+    any_f = bool(is_f.any())
+    if any_f:
         js = js + F.softplus(z1) * mf  # BCE(v̂', 0) = softplus(z')
-        t = torch.where(is_1, t, torch.zeros_like(t))  # pair_bce reads ±1 only (other rows are masked)
+        t = torch.where(is_1, t, torch.zeros_like(t))  # the pair BCE reads ±1 only (other rows are masked)
     bce = pair_bce(z0, z1, t) * m1
-    lead = z0.shape[:-1]
-    shape = (*lead, num_segments)
+    shape = (*z0.shape[:-1], num_segments)
 
     def seg_sum(x: torch.Tensor) -> torch.Tensor:
         out = torch.zeros(shape, dtype=x.dtype, device=x.device)
@@ -110,8 +135,41 @@ def per_transition_loss(z0: torch.Tensor, z1: torch.Tensor, t: torch.Tensor, seg
 
     s0, s1 = seg_sum(js), seg_sum(bce)
     c0, c1 = seg_sum(m0 + mf), seg_sum(m1)
-    zero = s0 / c0.clamp_min(1.0) if config.js_reduction == "mean" else s0
-    return zero + s1 / c1.clamp_min(1.0)
+    zero_scale = 1.0 / c0.clamp_min(1.0) if js_mean else None
+    one_scale = 1.0 / c1.clamp_min(1.0)
+    loss = (s0 * zero_scale if zero_scale is not None else s0) + s1 * one_scale
+    if not slopes:
+        return loss, None, None
+    on = (js_raw >= 0.0).to(z0.dtype) * m0  # clamp_min passes the gradient where it does not clamp
+    tf = t.to(z0.dtype)
+    a0 = 0.5 * p * (1 - p) * (z0 - logit_m) * on
+    a1 = 0.5 * q * (1 - q) * (z1 - logit_m) * on
+    if any_f:
+        a1 = a1 + torch.sigmoid(z1) * mf
+    if zero_scale is not None:
+        zs = zero_scale.index_select(-1, segment)
+        a0, a1 = a0 * zs, a1 * zs
+    os_ = one_scale.index_select(-1, segment) * m1
+    d0 = a0 + 0.5 * (p - (1 - tf) / 2) * os_
+    d1 = a1 + 0.5 * (q - (1 + tf) / 2) * os_
+    return loss, d0, d1
+
+
+class _EffectLoss(torch.autograd.Function):
+    """``per_transition_loss`` with its closed-form gradient (``_loss_and_slopes``)."""
+
+    @staticmethod
+    def forward(ctx: Any, z0: torch.Tensor, z1: torch.Tensor, t: torch.Tensor, segment: torch.Tensor,
+                num_segments: int, js_mean: bool) -> torch.Tensor:
+        loss, d0, d1 = _loss_and_slopes(z0, z1, t, segment, num_segments, js_mean, True)
+        ctx.save_for_backward(d0, d1, segment)
+        return loss
+
+    @staticmethod
+    def backward(ctx: Any, grad: torch.Tensor) -> tuple[torch.Tensor | None, ...]:
+        d0, d1, segment = ctx.saved_tensors
+        g = grad.index_select(-1, segment)
+        return g * d0, g * d1, None, None, None, None
 
 
 def effect_loss(v0: Sequence[np.ndarray], v1: Sequence[np.ndarray], t: Sequence[np.ndarray],

@@ -19,9 +19,10 @@ in the derived-aware mode never get effects: the planners recompute them by clos
 
 from __future__ import annotations
 
-from collections.abc import Callable, Iterable, Mapping, Sequence
-from dataclasses import dataclass
+from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
+from dataclasses import dataclass, field
 from itertools import product
+from typing import Any
 
 from unipred_pddl.data import ControllerSpec, Dataset, State
 from unipred_pddl.logic import (
@@ -86,6 +87,10 @@ class AbstractDemos:
         self.probes_of: dict[str, list[int]] = {}  # the probes of each controller
         self.probe_universes: list[Universe] = []
         self._probe_keys: dict[tuple[str, int, int], frozenset[tuple[str, ...]]] = {}
+        # what ``learn_operators`` read off the demonstrations per predicate, with the atoms it read
+        # (``_lifted_steps``)
+        self._lifted: dict[tuple[Any, ...], tuple[object, dict[str, _LiftedSteps]]] = {}
+        self._steps: dict[tuple[Any, ...], dict[str, int]] = {}  # ``_step_counts``
         by_name = {p.name: p for p in goal_predicates}
         self.tasks: list[DemoTask] = []
         self.universes: list[Universe] = []
@@ -174,6 +179,80 @@ def _atom_key(a: Atom) -> tuple[str, ...]:
     return (a.predicate.name, *(t.name for t in a.terms))
 
 
+@dataclass
+class _LiftedSteps:
+    """One predicate's atoms over the demonstrated steps of one controller, lifted over its
+    arguments: their intersection over the steps and how many steps each holds before; for a
+    negated predicate the same of the atoms absent before; for one whose effects are read off the
+    data, the intersections of the lifted adds and deletes. Atoms of different predicates never
+    meet, so the intersection rule over a predicate set is the union of these per predicate."""
+
+    steps: int = 0
+    common: frozenset[Atom] | None = None
+    seen: dict[Atom, int] = field(default_factory=dict)
+    absent: frozenset[Atom] | None = None
+    absent_seen: dict[Atom, int] = field(default_factory=dict)
+    adds: frozenset[Atom] | None = None
+    dels: frozenset[Atom] | None = None
+
+
+def _demonstrated_steps(demos: AbstractDemos, params: Mapping[str, tuple[Variable, ...]]
+                        ) -> Iterator[tuple[int, int, str, dict[str, Variable]]]:
+    """(demonstration, step, controller, binding of its objects to the operator's parameters) of
+    every step an operator learns from: a known controller on distinct objects."""
+    for i, task in enumerate(demos.tasks):
+        for t, (cname, objs) in enumerate(task.steps):
+            if cname in params and len(set(objs)) == len(objs):
+                yield i, t, cname, dict(zip(objs, params[cname], strict=True))
+
+
+def _step_counts(demos: AbstractDemos, params: Mapping[str, tuple[Variable, ...]]) -> dict[str, int]:
+    """How many demonstrated steps each controller's operator learns from (once per demonstrations)."""
+    key = tuple(sorted(params.items()))
+    got = demos._steps.get(key)
+    if got is None:
+        got = demos._steps[key] = {c: 0 for c in params}
+        for _, _, cname, _ in _demonstrated_steps(demos, params):
+            got[cname] += 1
+    return got
+
+
+def _lifted_steps(demos: AbstractDemos, params: Mapping[str, tuple[Variable, ...]], name: str,
+                  negated: bool, data: bool) -> dict[str, _LiftedSteps]:
+    """Per controller, ``_LiftedSteps`` of predicate ``name``; computed once per demonstrations,
+    predicate and reading, so hill climbing lifts each predicate once instead of once per scored
+    candidate set."""
+    key = (name, negated, data, tuple(sorted(params.items())))
+    atoms = demos.atoms[name]
+    got = demos._lifted.get(key)
+    if got is not None and got[0] is atoms:  # the same atoms (a predicate's atoms may be replaced)
+        return got[1]
+    out = {c: _LiftedSteps() for c in params}
+    candidates = ({c: _lifted_candidates([demos.predicates[name]], vs, demos.hierarchy) for c, vs in params.items()}
+                  if negated else {})
+    for i, t, cname, binding in _demonstrated_steps(demos, params):
+        rec = out[cname]
+        rec.steps += 1
+        lifted = _lift(atoms[i][t], binding)
+        rec.common = lifted if rec.common is None else rec.common & lifted
+        for a in lifted:
+            rec.seen[a] = rec.seen.get(a, 0) + 1
+        if negated:
+            missing = candidates[cname] - lifted
+            rec.absent = missing if rec.absent is None else rec.absent & missing
+            for a in missing:
+                rec.absent_seen[a] = rec.absent_seen.get(a, 0) + 1
+        if data:
+            was, now = atoms[i][t], atoms[i][t + 1]
+            # a change on an atom outside the controller's arguments cannot be an effect: it
+            # makes the lifted set smaller, so the intersection drops it
+            la, ld = _lift(now - was, binding), _lift(was - now, binding)
+            rec.adds = la if rec.adds is None else rec.adds & la
+            rec.dels = ld if rec.dels is None else rec.dels & ld
+    demos._lifted[key] = (atoms, out)
+    return out
+
+
 def learn_operators(
     controllers: Sequence[ControllerSpec],
     demos: AbstractDemos,
@@ -214,55 +293,37 @@ def learn_operators(
     with items present when they are not in the way) goes too.
     """
     names = sorted(set(predicates))
-    data_names = sorted(set(data_effects) & set(names))
-    neg_names = sorted(set(negated) & set(names))
-    params_all = {c.name: controller_variables(c) for c in controllers}
-    absent_candidates = {c.name: _lifted_candidates([demos.predicates[n] for n in neg_names], params_all[c.name],
-                                                    demos.hierarchy) for c in controllers}
-    absent: dict[str, frozenset[Atom] | None] = {c.name: None for c in controllers}
-    absent_seen: dict[str, dict[Atom, int]] = {c.name: {} for c in controllers}
-    pre: dict[str, frozenset[Atom] | None] = {c.name: None for c in controllers}
-    seen: dict[str, dict[Atom, int]] = {c.name: {} for c in controllers}
-    steps: dict[str, int] = {c.name: 0 for c in controllers}
-    adds: dict[str, frozenset[Atom] | None] = {c.name: None for c in controllers}
-    dels: dict[str, frozenset[Atom] | None] = {c.name: None for c in controllers}
+    data_names = set(data_effects) & set(names)
+    neg_names = set(negated) & set(names)
     params = {c.name: controller_variables(c) for c in controllers}
-    for i, task in enumerate(demos.tasks):
-        for t, (cname, objs) in enumerate(task.steps):
-            if cname not in params or len(set(objs)) != len(objs):
-                continue
-            binding = dict(zip(objs, params[cname], strict=True))
-            before = demos.state(i, t, names)
-            lifted = _lift(before, binding)
-            common = pre[cname]
-            pre[cname] = lifted if common is None else common & lifted
-            missing = absent_candidates[cname] - lifted if neg_names else frozenset()
-            was_missing = absent[cname]
-            absent[cname] = missing if was_missing is None else was_missing & missing
-            if precondition_support < 1.0:
-                steps[cname] += 1
-                counts = seen[cname]
-                for a in lifted:
-                    counts[a] = counts.get(a, 0) + 1
-                for a in missing:
-                    absent_seen[cname][a] = absent_seen[cname].get(a, 0) + 1
-            if data_names:
-                was = demos.state(i, t, data_names)
-                now = demos.state(i, t + 1, data_names)
-                # a change on an atom outside the controller's arguments cannot be an effect: it
-                # makes the lifted set smaller, so the intersection drops it
-                la, ld = _lift(now - was, binding), _lift(was - now, binding)
-                add_so_far, del_so_far = adds[cname], dels[cname]
-                adds[cname] = la if add_so_far is None else add_so_far & la
-                dels[cname] = ld if del_so_far is None else del_so_far & ld
+    steps = _step_counts(demos, params)
+    per_name = [_lifted_steps(demos, params, n, n in neg_names, n in data_names) for n in names]
+
+    def union(field_of: Callable[[_LiftedSteps], frozenset[Atom] | None], cname: str) -> frozenset[Atom]:
+        return frozenset().union(*(field_of(p[cname]) or () for p in per_name))
+
+    pre: dict[str, frozenset[Atom] | None] = {}
+    absent: dict[str, frozenset[Atom]] = {}
+    seen: dict[str, dict[Atom, int]] = {}
+    absent_seen: dict[str, dict[Atom, int]] = {}
+    adds: dict[str, frozenset[Atom]] = {}
+    dels: dict[str, frozenset[Atom]] = {}
+    for cname in params:
+        pre[cname] = union(lambda r: r.common, cname) if steps[cname] else None
+        absent[cname] = union(lambda r: r.absent, cname)
+        adds[cname] = union(lambda r: r.adds, cname)
+        dels[cname] = union(lambda r: r.dels, cname)
+        if precondition_support < 1.0:
+            seen[cname] = {a: k for p in per_name for a, k in p[cname].seen.items()}
+            absent_seen[cname] = {a: k for p in per_name for a, k in p[cname].absent_seen.items()}
     ops = []
     for c in controllers:
         demonstrated = pre[c.name]
         if demonstrated is None:
             continue  # never demonstrated: nothing to learn it from
         vs = params[c.name]
-        add: set[Atom] = set(adds[c.name] or ())
-        delete: set[Atom] = set(dels[c.name] or ())
+        add: set[Atom] = set(adds[c.name])
+        delete: set[Atom] = set(dels[c.name])
         exclusive: list[EffectClause] = []
         for pname in names:
             h = hypotheses.get(pname)
@@ -276,7 +337,7 @@ def learn_operators(
             (add if e.kind is EffectKind.ADD else delete).add(Atom(pred, terms))
             if e.exclusive is not None:
                 exclusive.append(exclusive_delete(pred, terms, e.exclusive, h.types[e.exclusive], vs))
-        never = absent[c.name] or frozenset()
+        never = absent[c.name]
         if precondition_support < 1.0:
             need = precondition_support * steps[c.name] - 1e-9
             demonstrated = frozenset(a for a, k in seen[c.name].items() if k >= need)
