@@ -176,7 +176,9 @@ def test_a_failed_step_stays_excluded_wherever_its_own_objects_look_as_they_did(
     assert len(tasks) == 3
     results = {}
     for scope in ("abstract-state", "local-state"):
-        cfg = BilevelConfig(failure_scope=scope, samples_per_step=3, max_samples=60)
+        # every expected atom checked: the check on what the rest of the plan needs accepts other
+        # outcomes of a step, which rescues this model by other means
+        cfg = BilevelConfig(failure_scope=scope, samples_per_step=3, max_samples=60, step_check="expected")
         results[scope] = [BilevelPlanner(broken, env, cfg).solve(t.init, t.goal, np.random.default_rng(k), t.name)
                           for k, (t, _) in enumerate(tasks)]
     local, abstract = results["local-state"], results["abstract-state"]

@@ -7,11 +7,13 @@ closed-loop planning").
    abstract states it expects after every step;
 3. refinement in the simulator (``env.step``): per step, draw parameters from the learned sampler
    (its conditional mean first, then the parameters' marginal mean, then draws), simulate, and
-   accept when the observed next abstract state equals the expected one (on the atoms the task can
-   reach); a step whose draws all fail backtracks to redraw the step before it;
+   accept when the observed next abstract state is as planned (``BilevelConfig.step_check``:
+   equal to the expected one on the atoms the task can reach, or, with ``"plan"``, such that the
+   rest of the skeleton is still a plan of the model from it, the check on the atoms later steps
+   need of SeSamE); a step whose draws all fail backtracks to redraw the step before it;
 4. closed-loop execution: the refined actions run in the world one at a time (``world_step``,
-   the simulator by default); after each, the state is observed and re-grounded, and a mismatch
-   with the expected abstract state triggers replanning from where the world is;
+   the simulator by default); after each, the state is observed and re-grounded, and a state not
+   as planned (the same check) triggers replanning from where the world is;
 5. failure memory: when a skeleton's step ``k`` cannot be refined, the refined prefix runs and
    the ground step ``k`` is excluded (``planning.exclusion``) from the next skeletons planned from
    the abstract state it failed in, so replanning tries another skeleton instead of the planner's
@@ -37,7 +39,7 @@ import time
 from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Literal
+from typing import TYPE_CHECKING, Literal
 
 import numpy as np
 
@@ -46,6 +48,9 @@ from unipred_pddl.logic import Task
 from unipred_pddl.planning.deadline import Deadline, DeadlineExceeded
 
 from .model import LearnedModel
+
+if TYPE_CHECKING:
+    from unipred_pddl.planning.grounding import GroundTask
 
 
 @dataclass(frozen=True)
@@ -69,6 +74,11 @@ class BilevelConfig:
     # where a failed step stays excluded: "abstract-state" (as the first step from the abstract
     # state it failed in) or "local-state" (also anywhere the atoms over its objects are as there)
     failure_scope: Literal["abstract-state", "local-state"] = "local-state"
+    # when a simulated or executed step is as planned: "expected" (the observed abstract state is
+    # the expected one on every atom) or "plan" (the rest of the skeleton is still a plan of the
+    # model from the observed abstract state: every later precondition and the goal hold when its
+    # steps are applied there, so an atom no later step and no goal reads may differ)
+    step_check: Literal["expected", "plan"] = "plan"
     max_actions: int = 80  # executed in the world per episode
 
 
@@ -96,6 +106,30 @@ class Skeleton:
     expected: list[frozenset[tuple[str, ...]]]  # abstract state (atom keys) before step i / at the end
     universe: frozenset[tuple[str, ...]]  # the atom keys the expectations speak about
     seconds: float
+    ground: GroundTask | None = None  # the task it was planned in (for ``BilevelConfig.step_check = "plan"``)
+
+    def rest_is_plan(self, i: int, observed: frozenset[tuple[str, ...]]) -> bool:
+        """Whether steps ``i``, ``i + 1``, ... still reach the goal in the model from the abstract
+        state ``observed`` (basic atom keys; derived atoms by the model's closure)."""
+        gt = self.ground
+        if gt is None:
+            raise ValueError("a skeleton without its ground task cannot replay its rest")
+        s = 0
+        for key in observed & self.universe:
+            s |= 1 << gt.atom_index[key]
+        s = gt.close(s)
+        for name, objs in self.steps[i:]:
+            op = gt.operators[gt.operator_index[(name, objs)]]
+            if not op.applicable(s):
+                return False
+            s = gt.successor(s, op)
+        return gt.is_goal(s)
+
+    def as_planned(self, i: int, observed: frozenset[tuple[str, ...]], check: str) -> bool:
+        """Whether the abstract state ``observed`` after step ``i - 1`` is as the skeleton needs."""
+        if check == "plan":
+            return self.rest_is_plan(i, observed)
+        return (observed & self.universe) == self.expected[i]
 
 
 @dataclass(frozen=True)
@@ -179,7 +213,7 @@ class BilevelPlanner:
                 return None  # an external plan the model does not accept
             s = gt.successor(s, gt.operators[oi])
             expected.append(frozenset(k for k, i in basic if (s >> i) & 1))
-        return Skeleton(steps, expected, frozenset(k for k, _ in basic), time.perf_counter() - t0)
+        return Skeleton(steps, expected, frozenset(k for k, _ in basic), time.perf_counter() - t0, gt)
 
     def _fd_plan(self, task: Task, limit: float) -> list[tuple[str, tuple[str, ...]]] | None:
         from unipred_pddl.pddl_io import write_domain, write_problem
@@ -210,7 +244,7 @@ class BilevelPlanner:
             params = spec.params.sample(rng) if sampler is None else sampler.propose(obs, objs, rng, attempt)
             a = Action.make(name, objs, spec.params.clip(params))
             s2 = self.env.step(s, a)
-            return (a, s2) if (self.abstract(s2) & sk.universe) == sk.expected[i + 1] else None
+            return (a, s2) if sk.as_planned(i + 1, self.abstract(s2), self.config.step_check) else None
 
         return refine_backtracking(state, len(sk.steps), try_step, self.config.samples_per_step,
                                    self.config.max_samples, None if deadline is None else deadline.expired)
@@ -274,7 +308,7 @@ class BilevelPlanner:
                     break
                 state = world(state, a)
                 out.actions.append(a)
-                if (self.abstract(state) & sk.universe) != sk.expected[i + 1]:
+                if not sk.as_planned(i + 1, self.abstract(state), cfg.step_check):
                     out.reason = f"after {a.controller}: the world differs from the plan; replanning"
                     break
             else:
