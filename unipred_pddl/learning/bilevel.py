@@ -8,9 +8,12 @@ closed-loop planning").
 3. refinement in the simulator (``env.step``): per step, draw parameters from the learned sampler
    (its conditional mean first, then the parameters' marginal mean, then draws), simulate, and
    accept when the observed next abstract state is as planned (``BilevelConfig.step_check``:
-   equal to the expected one on the atoms the task can reach, or, with ``"plan"``, such that the
-   rest of the skeleton is still a plan of the model from it, the check on the atoms later steps
-   need of SeSamE); a step whose draws all fail backtracks to redraw the step before it;
+   equal to the expected one on the atoms the task can reach; with ``"plan"``, such that the rest
+   of the skeleton is still a plan of the model from it, SeSamE's check of the atoms later steps
+   need; the default ``"expected-first"`` asks the first for a step's first draws and the second
+   for as many more, so a step keeps to the expected state where a draw reaches it and an atom
+   no later step reads cannot block a plan); a step whose draws all fail backtracks to redraw the
+   step before it;
 4. closed-loop execution: the refined actions run in the world one at a time (``world_step``,
    the simulator by default); after each, the state is observed and re-grounded, and a state not
    as planned (the same check) triggers replanning from where the world is;
@@ -75,10 +78,17 @@ class BilevelConfig:
     # state it failed in) or "local-state" (also anywhere the atoms over its objects are as there)
     failure_scope: Literal["abstract-state", "local-state"] = "local-state"
     # when a simulated or executed step is as planned: "expected" (the observed abstract state is
-    # the expected one on every atom) or "plan" (the rest of the skeleton is still a plan of the
+    # the expected one on every atom), "plan" (the rest of the skeleton is still a plan of the
     # model from the observed abstract state: every later precondition and the goal hold when its
-    # steps are applied there, so an atom no later step and no goal reads may differ)
-    step_check: Literal["expected", "plan"] = "plan"
+    # steps are applied there, so an atom no later step and no goal reads may differ) or
+    # "expected-first" (a step's first samples_per_step draws must give the expected state, as
+    # many more only keep the rest a plan; execution replans when the rest is no longer a plan).
+    # "plan" alone accepts the first draw that keeps the plan, also one that knocks an object the
+    # goal does not mention off the table (Table Clean, tasks held out from evaluation: toys on
+    # the floor after 15-35 % of the "clean only" tasks, 0 % with the expected state); the
+    # expected state alone rejects a step whose unneeded atom no draw produces (a learned
+    # "pointing at it until calibrated" that an already calibrated satellite never shows)
+    step_check: Literal["expected", "plan", "expected-first"] = "expected-first"
     max_actions: int = 80  # executed in the world per episode
 
 
@@ -106,7 +116,7 @@ class Skeleton:
     expected: list[frozenset[tuple[str, ...]]]  # abstract state (atom keys) before step i / at the end
     universe: frozenset[tuple[str, ...]]  # the atom keys the expectations speak about
     seconds: float
-    ground: GroundTask | None = None  # the task it was planned in (for ``BilevelConfig.step_check = "plan"``)
+    ground: GroundTask | None = None  # the task it was planned in (to replay the rest: ``rest_is_plan``)
 
     def rest_is_plan(self, i: int, observed: frozenset[tuple[str, ...]]) -> bool:
         """Whether steps ``i``, ``i + 1``, ... still reach the goal in the model from the abstract
@@ -236,17 +246,27 @@ class BilevelPlanner:
         the overrun)."""
         from unipred_pddl.planning.refinement import refine_backtracking
 
+        k = self.config.samples_per_step
+        per_step = 2 * k if self.config.step_check == "expected-first" else k
+
+        def check_of(attempt: int) -> str:
+            if self.config.step_check == "expected-first":
+                return "expected" if attempt < k else "plan"
+            return self.config.step_check
+
         def try_step(i: int, s: State, attempt: int) -> tuple[Action, State] | None:
             name, objs = sk.steps[i]
             spec = self.env.controller(name)
             sampler = self.model.samplers.get(name)
             obs = self.env.observe(s)
-            params = spec.params.sample(rng) if sampler is None else sampler.propose(obs, objs, rng, attempt)
+            # the second round of "expected-first" draws starts the sampler's sequence again
+            draw = attempt % k if self.config.step_check == "expected-first" else attempt
+            params = spec.params.sample(rng) if sampler is None else sampler.propose(obs, objs, rng, draw)
             a = Action.make(name, objs, spec.params.clip(params))
             s2 = self.env.step(s, a)
-            return (a, s2) if sk.as_planned(i + 1, self.abstract(s2), self.config.step_check) else None
+            return (a, s2) if sk.as_planned(i + 1, self.abstract(s2), check_of(attempt)) else None
 
-        return refine_backtracking(state, len(sk.steps), try_step, self.config.samples_per_step,
+        return refine_backtracking(state, len(sk.steps), try_step, per_step,
                                    self.config.max_samples, None if deadline is None else deadline.expired)
 
     # -- closed loop ------------------------------------------------------------------------------
@@ -308,7 +328,10 @@ class BilevelPlanner:
                     break
                 state = world(state, a)
                 out.actions.append(a)
-                if not sk.as_planned(i + 1, self.abstract(state), cfg.step_check):
+                # a step refined as expected runs as expected in a deterministic world; one accepted
+                # by the second round only keeps the plan, so execution asks no more than that
+                check = "expected" if cfg.step_check == "expected" else "plan"
+                if not sk.as_planned(i + 1, self.abstract(state), check):
                     out.reason = f"after {a.controller}: the world differs from the plan; replanning"
                     break
             else:

@@ -37,7 +37,7 @@ import itertools
 import json
 import math
 import time
-from collections.abc import Iterable, Iterator, Mapping, Sequence
+from collections.abc import Callable, Iterable, Iterator, Mapping, Sequence
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import Any, cast
@@ -513,7 +513,7 @@ class TrainResult:
     seconds: float  # wall time of its group, divided evenly
 
 
-Logits = Any
+Logits = Callable[[np.ndarray], "tuple[torch.Tensor, np.ndarray, np.ndarray] | None"]
 """(transitions) -> (logits [hypotheses, 2 · rows] of the atom rows before then after, the rows,
 each row's position in the transitions), or None when the transitions have no atom rows."""
 

@@ -187,7 +187,6 @@ class _LiftedSteps:
     data, the intersections of the lifted adds and deletes. Atoms of different predicates never
     meet, so the intersection rule over a predicate set is the union of these per predicate."""
 
-    steps: int = 0
     common: frozenset[Atom] | None = None
     seen: dict[Atom, int] = field(default_factory=dict)
     absent: frozenset[Atom] | None = None
@@ -232,7 +231,6 @@ def _lifted_steps(demos: AbstractDemos, params: Mapping[str, tuple[Variable, ...
                   if negated else {})
     for i, t, cname, binding in _demonstrated_steps(demos, params):
         rec = out[cname]
-        rec.steps += 1
         lifted = _lift(atoms[i][t], binding)
         rec.common = lifted if rec.common is None else rec.common & lifted
         for a in lifted:
