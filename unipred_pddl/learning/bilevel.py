@@ -10,10 +10,10 @@ closed-loop planning").
    accept when the observed next abstract state is as planned (``BilevelConfig.step_check``:
    equal to the expected one on the atoms the task can reach; with ``"plan"``, such that the rest
    of the skeleton is still a plan of the model from it, SeSamE's check of the atoms later steps
-   need; the default ``"expected-first"`` asks the first for a step's first draws and the second
-   for as many more, so a step keeps to the expected state where a draw reaches it and an atom
-   no later step reads cannot block a plan); a step whose draws all fail backtracks to redraw the
-   step before it;
+   need; the default ``"expected-first"`` asks for the expected state in a step's first draws and
+   for the rest of the plan in as many more, so a step keeps to the expected state where a draw
+   reaches it and an atom no later step reads cannot block a plan); a step whose draws all fail
+   backtracks to redraw the step before it;
 4. closed-loop execution: the refined actions run in the world one at a time (``world_step``,
    the simulator by default); after each, the state is observed and re-grounded, and a state not
    as planned (the same check) triggers replanning from where the world is;
@@ -85,7 +85,8 @@ class BilevelConfig:
     # many more only keep the rest a plan; execution replans when the rest is no longer a plan).
     # "plan" alone accepts the first draw that keeps the plan, also one that knocks an object the
     # goal does not mention off the table (Table Clean, tasks held out from evaluation: toys on
-    # the floor after 15-35 % of the "clean only" tasks, 0 % with the expected state); the
+    # the floor after 15-35 % of the goal-shift tasks that leave them out, 0 % with the expected
+    # state); the
     # expected state alone rejects a step whose unneeded atom no draw produces (a learned
     # "pointing at it until calibrated" that an already calibrated satellite never shows)
     step_check: Literal["expected", "plan", "expected-first"] = "expected-first"
