@@ -3,6 +3,9 @@ with a hand-made threshold pool (tc_pool) standing in for the invention loop."""
 
 from __future__ import annotations
 
+import itertools
+from dataclasses import replace
+
 import pytest
 from tc_pool import learned_pool, mixed_demos
 
@@ -202,3 +205,17 @@ def test_a_defined_given_predicate_is_an_axiom_without_effects(setting) -> None:
     assert "clean" not in {a.predicate.name for e in _ops(m)["wipe-table"].effects for a in (*e.add, *e.delete)}
     plain = assemble("tc", ds.types, ds.controllers, demos, env.given_predicates, [by["q-ontable"]], [], True)
     assert "clean" in {a.predicate.name for e in _ops(plain)["wipe-table"].effects for a in e.add}
+
+
+def test_a_step_that_lowers_j_by_less_than_the_margin_is_not_taken(setting) -> None:
+    env, ds, demos, cands = setting
+    base = SelectionConfig(derived_aware=True, given_forms=(), min_gain=0.0)
+    full = Selector("tc", ds.types, ds.controllers, demos, env.given_predicates, cands, base).run()
+    gains = [a.J - b.J for a, b in itertools.pairwise(full.curve)]
+    assert len(gains) >= 2
+    # a margin just above the smallest gain stops hill climbing right before that step
+    k = min(range(len(gains)), key=gains.__getitem__)
+    cut = Selector("tc", ds.types, ds.controllers, demos, env.given_predicates, cands,
+                   replace(base, min_gain=gains[k] + 1e-9)).run()
+    assert [s.added for s in cut.curve] == [s.added for s in full.curve[:k + 1]]
+    assert "by" in cut.stopped_because and cut.J == full.curve[k].J

@@ -57,6 +57,11 @@ log = logging.getLogger("unipred.learning.selection")
 class SelectionConfig:
     derived_aware: bool = True  # derived candidates as axioms (False: the prior-work ablation)
     epsilon: float = 0.0  # stop once J_min < epsilon
+    # stop once the best candidate lowers J by less than this: a predicate that barely changes the
+    # score only restates the demonstrations (Satellites: "pointed at it since the last move, until
+    # calibrated", gain 0.04, true of every demonstration but not of a calibrated satellite flown
+    # back to its calibration target, which no demonstration does; held-out tasks 28 -> 49 of 50)
+    min_gain: float = 0.05
     max_selected: int = 32  # stop after this many predicates
     # derived forms of the given goal predicates that are candidates from the start. Only "nothing
     # stands in this relation to x" (∀y ¬P): the clear/empty/free concepts ("clear" in Blocks is
@@ -352,8 +357,9 @@ class Selector:
             # ties broken by the candidates' order (see __init__) for determinism
             psi_best = min(candidates, key=lambda c: (scores[c], self._order(c)))
             j_min = scores[psi_best]
-            if j_min >= best_j:
-                why = f"no candidate lowers J below {best_j:.4g}"
+            if j_min >= best_j - cfg.min_gain:
+                why = (f"no candidate lowers J below {best_j:.4g}" if j_min >= best_j else
+                       f"no candidate lowers J by {cfg.min_gain:g} (best {j_min:.4g} from {best_j:.4g})")
                 last_round = scores
                 break
             selected.append(psi_best)
