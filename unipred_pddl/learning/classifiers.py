@@ -518,6 +518,17 @@ Logits = Callable[[np.ndarray], "tuple[torch.Tensor, np.ndarray, np.ndarray] | N
 each row's position in the transitions), or None when the transitions have no atom rows."""
 
 
+def _transition_losses(logits: Logits, t_all: torch.Tensor, tr: np.ndarray, config: LossConfig
+                       ) -> torch.Tensor | None:
+    """L_n [hypotheses, len(tr)] of transitions ``tr`` (None when they have no atom rows)."""
+    got = logits(tr)
+    if got is None:
+        return None
+    z, rows, seg = got
+    r = rows.shape[0]
+    return per_transition_loss(z[:, :r], z[:, r:], t_all[:, rows], torch.as_tensor(seg), tr.shape[0], config)
+
+
 def _losses(logits: Logits, trainer: Trainer, t_all: torch.Tensor, w: torch.Tensor,
             ids: np.ndarray, chunk: int) -> torch.Tensor:
     """Σ_n w_n L_n over ``ids`` per hypothesis (no gradients)."""
@@ -525,14 +536,9 @@ def _losses(logits: Logits, trainer: Trainer, t_all: torch.Tensor, w: torch.Tens
     with torch.no_grad():
         for s in range(0, ids.shape[0], chunk):
             tr = ids[s:s + chunk]
-            got = logits(tr)
-            if got is None:
-                continue
-            z, rows, seg = got
-            r = rows.shape[0]
-            lt = per_transition_loss(z[:, :r], z[:, r:], t_all[:, rows], torch.as_tensor(seg), tr.shape[0],
-                                     trainer.config.loss)
-            total += (lt * w[:, tr]).sum(1).double()
+            lt = _transition_losses(logits, t_all, tr, trainer.config.loss)
+            if lt is not None:
+                total += (lt * w[:, tr]).sum(1).double()
     return total
 
 
@@ -642,13 +648,9 @@ def _train_group(trainer: Trainer, hyps: Sequence[EffectHypothesis], stacked: bo
             perm = rng.permutation(train_ids)
             for s in range(0, n_train, bsz):
                 tr = perm[s:s + bsz]
-                got = logits(tr)
-                if got is None:
+                lt = _transition_losses(logits, t_all, tr, cfg.loss)
+                if lt is None:
                     continue
-                z, rows, seg = got
-                r = rows.shape[0]
-                lt = per_transition_loss(z[:, :r], z[:, r:], t_all[:, rows], torch.as_tensor(seg), tr.shape[0],
-                                         cfg.loss)
                 loss = (lt * w_tr[:, tr]).sum() * (n_train / tr.shape[0])
                 if lasso > 0:
                     loss = loss + lasso * n_train * _column_norms(first_layer)
